@@ -1,0 +1,13 @@
+# Every dependency comes from a Debian package (scripts/install-deps.sh); nothing is downloaded.
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(tomlplusplus 3 REQUIRED)
+find_package(CLI11 2 REQUIRED)
+find_package(fmt REQUIRED)
+find_package(nlohmann_json 3 REQUIRED)
+find_package(Threads REQUIRED)
+if(IBRSIM_BUILD_TESTS)
+  find_package(GTest REQUIRED)
+endif()
+if(IBRSIM_BUILD_BENCH)
+  find_package(benchmark REQUIRED)
+endif()

@@ -1,0 +1,6 @@
+# IBRSIM_SANITIZE=ON builds everything with AddressSanitizer and UndefinedBehaviorSanitizer.
+if(IBRSIM_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer
+                      -fno-sanitize-recover=undefined)
+  add_link_options(-fsanitize=address,undefined)
+endif()

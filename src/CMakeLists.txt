@@ -1,0 +1,22 @@
+# One library, one folder per layer (DESIGN.md). Layers depend only downwards:
+# core <- network, control <- devices <- io, analysis.
+add_library(ibrsim_lib
+  core/error.cc
+  core/roots.cc
+  core/text.cc
+  network/network.cc
+  network/thevenin.cc
+  control/lvrt.cc
+  control/pll.cc
+  io/toml_reader.cc
+  io/overrides.cc
+  io/scenario.cc
+  io/csv.cc
+  analysis/ideal_converter.cc
+  analysis/coupling.cc
+  analysis/analyze.cc
+)
+target_include_directories(ibrsim_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(ibrsim_lib PUBLIC Eigen3::Eigen tomlplusplus::tomlplusplus fmt::fmt
+                                        nlohmann_json::nlohmann_json)
+ibrsim_set_warnings(ibrsim_lib)

@@ -1,0 +1,90 @@
+#include "control/lvrt.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include "core/complex.h"
+
+namespace ibrsim {
+
+std::string to_string(LvrtStrategy s) {
+  switch (s) {
+    case LvrtStrategy::kNone:
+      return "none";
+    case LvrtStrategy::kTraditional:
+      return "traditional";
+    case LvrtStrategy::kDecoupled:
+      return "decoupled";
+  }
+  return "?";
+}
+
+std::string to_string(DecoupledActivation a) {
+  return a == DecoupledActivation::kTimer ? "timer" : "at_clearing";
+}
+
+double lvrt_saturation_threshold_pu(const LvrtParams& p, const CurrentRefs& r) {
+  return p.u_low_pu - r.i_max_pu / p.k_q;
+}
+
+DqCurrent lvrt_current(double u_pu, const LvrtParams& p, const CurrentRefs& r) {
+  const double demand = std::max(0.0, p.k_q * (p.u_low_pu - u_pu));
+  const double iq = -std::min(demand, r.i_max_pu);
+  const double id =
+      std::min(std::sqrt(std::max(0.0, r.i_max_pu * r.i_max_pu - iq * iq)), r.i_d_ref_pu);
+  return {id, iq};
+}
+
+DqCurrent rotate_by_theta_v(DqCurrent primed, double theta_v_rad) {
+  const double c = std::cos(theta_v_rad), s = std::sin(theta_v_rad);
+  return {primed.d * c - primed.q * s, primed.q * c + primed.d * s};
+}
+
+DqCurrent converter_current(double u_pu, double theta_v_rad, LvrtMode mode, const LvrtParams& p,
+                            const CurrentRefs& r) {
+  DqCurrent primed = mode.lvrt_active && p.strategy != LvrtStrategy::kNone
+                         ? lvrt_current(u_pu, p, r)
+                         : DqCurrent{r.i_d_ref_pu, r.i_q_ref_pu};
+  if (mode.decoupled_active) return rotate_by_theta_v(primed, theta_v_rad);
+  return primed;
+}
+
+LvrtMode static_mode(double u_pu, const LvrtParams& p) {
+  return {p.strategy != LvrtStrategy::kNone && u_pu < p.u_low_pu,
+          p.strategy == LvrtStrategy::kDecoupled};
+}
+
+void update_lvrt_logic(LvrtLogic& logic, const LvrtParams& p, double t_s, double u_pu,
+                       double theta_v_rad, std::optional<double> clearing_s) {
+  if (p.strategy == LvrtStrategy::kNone) {
+    logic.mode = {};
+    return;
+  }
+  LvrtMode& m = logic.mode;
+  if (!m.lvrt_active && u_pu < p.u_low_pu) {
+    m.lvrt_active = true;
+    logic.entered_at_s = t_s;
+    logic.above_since_s = std::numeric_limits<double>::quiet_NaN();
+  } else if (m.lvrt_active) {
+    if (u_pu >= p.u_low_pu + p.exit_hysteresis_pu) {
+      if (std::isnan(logic.above_since_s)) logic.above_since_s = t_s;
+      if (t_s - logic.above_since_s >= p.exit_hold_s) m.lvrt_active = false;
+    } else {
+      logic.above_since_s = std::numeric_limits<double>::quiet_NaN();
+    }
+  }
+  if (p.strategy != LvrtStrategy::kDecoupled) {
+    m.decoupled_active = false;
+    return;
+  }
+  if (!m.decoupled_active) {
+    const bool due = p.activation == DecoupledActivation::kTimer
+                         ? m.lvrt_active && t_s - logic.entered_at_s >= p.activation_delay_s
+                         : clearing_s && t_s >= *clearing_s && std::isfinite(logic.entered_at_s);
+    if (due) m.decoupled_active = true;
+  } else if (!m.lvrt_active && std::fabs(theta_v_rad) < deg_to_rad(p.release_theta_deg)) {
+    m.decoupled_active = false;
+  }
+}
+
+}  // namespace ibrsim

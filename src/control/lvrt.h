@@ -1,0 +1,80 @@
+// LVRT current laws (SPEC.md §3), written once and used by every engine and by the analysis.
+// Currents are on the converter's own base; voltages in pu.
+#pragma once
+
+#include <limits>
+#include <optional>
+#include <string>
+
+namespace ibrsim {
+
+enum class LvrtStrategy { kNone, kTraditional, kDecoupled };
+enum class DecoupledActivation { kTimer, kAtClearing };
+
+std::string to_string(LvrtStrategy s);
+std::string to_string(DecoupledActivation a);
+
+struct LvrtParams {
+  LvrtStrategy strategy = LvrtStrategy::kTraditional;
+  double u_low_pu = 0.9;            // U_low: LVRT active while measured U < U_low
+  double k_q = 1.5;                 // K_q: reactive current gain, converter pu / pu
+  double activation_delay_s = 0.1;  // t_act of Fig. 11 (decoupled only)
+  DecoupledActivation activation = DecoupledActivation::kTimer;
+  double exit_hysteresis_pu = 0.0;  // LVRT exits when U >= U_low + hysteresis
+  double exit_hold_s = 0.0;         // ... and has stayed there this long
+  double release_theta_deg = 1.0;   // decoupled compensation released once |θ_v| < this
+};
+
+struct CurrentRefs {
+  double i_max_pu = 1.0;    // I_max
+  double i_d_ref_pu = 0.0;  // I_cd,ref
+  double i_q_ref_pu = 0.0;  // I_cq,ref
+};
+
+struct DqCurrent {
+  double d = 0.0;
+  double q = 0.0;
+};
+
+// U_low − I_max/K_q: below it I_cq saturates at −I_max (eq. 2; eq. 9 corrected, SPEC.md §7).
+double lvrt_saturation_threshold_pu(const LvrtParams& p, const CurrentRefs& r);
+
+// Eq. (2) corrected (SPEC.md §7), the law while LVRT is active:
+//   I_cq = −min(K_q·(U_low − U), I_max),  I_cd = min(√(I_max² − I_cq²), I_cd,ref).
+// K_q·(U_low − U) is clamped at 0 from below (U above U_low inside an exit hysteresis band).
+DqCurrent lvrt_current(double u_pu, const LvrtParams& p, const CurrentRefs& r);
+
+// Eq. (8): I_cd + jI_cq = (I'_cd + jI'_cq)·e^{jθ_v}, so that P_c = I'_cd·U_c and
+// Q_c = I'_cq·U_c (eq. 10).
+DqCurrent rotate_by_theta_v(DqCurrent primed, double theta_v_rad);
+
+// The discrete part of the LVRT logic: which law is in force.
+struct LvrtMode {
+  bool lvrt_active = false;       // Switch 2 of Fig. 11 in position B
+  bool decoupled_active = false;  // Switch 1 in the decoupled position (compensation applied)
+};
+
+// The current command of the converter for a measured magnitude U and PLL error θ_v:
+// I' = lvrt_current(U) when LVRT is active, else the references; rotated by θ_v when the
+// decoupled compensation is in force.
+DqCurrent converter_current(double u_pu, double theta_v_rad, LvrtMode mode, const LvrtParams& p,
+                            const CurrentRefs& r);
+
+// The mode a static analysis uses for an equilibrium at voltage U: LVRT active below U_low,
+// the decoupled compensation in force whenever the strategy is decoupled (it is the identity
+// at θ_v = 0).
+LvrtMode static_mode(double u_pu, const LvrtParams& p);
+
+// State of the switching logic of Fig. 11, advanced by the engines at located events.
+struct LvrtLogic {
+  LvrtMode mode;
+  double entered_at_s = -std::numeric_limits<double>::infinity();
+  double above_since_s = std::numeric_limits<double>::quiet_NaN();  // exit-hold timer start
+};
+
+// Applies every transition valid at time t for measured U and θ_v. `clearing_s` is the
+// scenario's clearing instant (used by activation = at_clearing).
+void update_lvrt_logic(LvrtLogic& logic, const LvrtParams& p, double t_s, double u_pu,
+                       double theta_v_rad, std::optional<double> clearing_s);
+
+}  // namespace ibrsim

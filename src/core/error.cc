@@ -1,0 +1,46 @@
+#include "core/error.h"
+
+#include <cstdio>
+#include <cstdlib>
+
+#include <fmt/format.h>
+
+namespace ibrsim {
+
+std::string InputLocation::to_string() const {
+  if (!override_text.empty()) return fmt::format("--set {}", override_text);
+  if (file.empty()) return {};
+  if (line > 0) return fmt::format("{}:{}", file, line);
+  return file;
+}
+
+namespace {
+std::string compose(const InputLocation& where, const std::string& key, const std::string& msg) {
+  std::string out;
+  std::string loc = where.to_string();
+  if (!loc.empty()) out += loc + ": ";
+  if (!key.empty()) out += key + ": ";
+  return out + msg;
+}
+}  // namespace
+
+InputError::InputError(InputLocation where, std::string key, std::string message)
+    : std::runtime_error(compose(where, key, message)),
+      where_(std::move(where)),
+      key_(std::move(key)),
+      message_(std::move(message)) {}
+
+NumericalError::NumericalError(double time_s, std::string state, std::string message)
+    : std::runtime_error(time_s >= 0.0
+                             ? fmt::format("at t = {:.6f} s: {} ({})", time_s, message, state)
+                             : fmt::format("{} ({})", message, state)),
+      time_s_(time_s),
+      state_(std::move(state)) {}
+
+void check_failed(const char* expr, const char* file, int line, const std::string& msg) {
+  std::fprintf(stderr, "ibrsim internal error: %s:%d: check '%s' failed: %s\n", file, line, expr,
+               msg.c_str());
+  std::abort();
+}
+
+}  // namespace ibrsim

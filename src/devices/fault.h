@@ -1,0 +1,23 @@
+// A balanced shunt fault to ground at a bus (SPEC.md §2), applied at start_s for duration_s.
+#pragma once
+
+#include <cstddef>
+#include <string>
+
+#include "core/complex.h"
+#include "network/network.h"
+
+namespace ibrsim {
+
+struct FaultParams {
+  std::string name;
+  std::size_t bus = 0;
+  Complex z_pu;  // Z_f on the system base; 0 = bolted
+  double start_s = 0.1;
+  double duration_s = 0.1;
+
+  double clearing_s() const { return start_s + duration_s; }
+  Shunt as_shunt() const { return {"fault " + name, bus, z_pu}; }
+};
+
+}  // namespace ibrsim

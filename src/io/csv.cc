@@ -1,0 +1,42 @@
+#include "io/csv.h"
+
+#include <filesystem>
+#include <fstream>
+
+#include <fmt/format.h>
+
+#include "core/error.h"
+
+namespace ibrsim {
+
+namespace {
+std::ofstream open_for_writing(const std::string& path) {
+  std::error_code ec;
+  const auto parent = std::filesystem::path(path).parent_path();
+  if (!parent.empty()) std::filesystem::create_directories(parent, ec);
+  std::ofstream out(path);
+  if (!out) throw InputError({path, 0, {}}, "", "cannot open the output file for writing");
+  return out;
+}
+}  // namespace
+
+void write_csv(const std::string& path, const std::vector<std::string>& header,
+               const std::vector<std::vector<double>>& rows) {
+  std::ofstream out = open_for_writing(path);
+  for (std::size_t i = 0; i < header.size(); ++i) out << (i ? "," : "") << header[i];
+  out << '\n';
+  for (const auto& row : rows) {
+    for (std::size_t i = 0; i < row.size(); ++i)
+      out << (i ? "," : "") << fmt::format("{:.10g}", row[i]);
+    out << '\n';
+  }
+  if (!out) throw InputError({path, 0, {}}, "", "failed while writing the output file");
+}
+
+void write_text_file(const std::string& path, const std::string& text) {
+  std::ofstream out = open_for_writing(path);
+  out << text;
+  if (!out) throw InputError({path, 0, {}}, "", "failed while writing the output file");
+}
+
+}  // namespace ibrsim

@@ -1,0 +1,342 @@
+#include "io/scenario.h"
+
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <memory>
+#include <sstream>
+
+#include <fmt/format.h>
+
+#include "core/text.h"
+#include "io/overrides.h"
+#include "io/toml_reader.h"
+
+namespace ibrsim {
+
+const GflConverterParams* Scenario::find_converter(std::string_view wanted) const {
+  for (const auto& c : converters)
+    if (c.name == wanted) return &c;
+  return nullptr;
+}
+
+const FaultParams* Scenario::find_fault(std::string_view wanted) const {
+  for (const auto& f : faults)
+    if (f.name == wanted) return &f;
+  return nullptr;
+}
+
+namespace {
+
+// Reads `<stem>_pu` or `<stem>_ohm` (exactly one) as a system-base impedance.
+Complex read_impedance(TableReader& t, const SystemBase& base, const std::string& stem,
+                       bool allow_zero) {
+  const std::string pu = stem + "_pu", ohm = stem + "_ohm";
+  const bool has_pu = t.has(pu), has_ohm = t.has(ohm);
+  t.accept(pu);
+  t.accept(ohm);
+  if (has_pu && has_ohm) t.fail(ohm, fmt::format("give {} or {}, not both", pu, ohm));
+  if (!has_pu && !has_ohm) t.fail(pu, fmt::format("missing required key (or {})", ohm));
+  const std::string key = has_pu ? pu : ohm;
+  const Complex z = has_pu ? t.complex(pu) : base.ohm_to_pu(t.complex(ohm));
+  if (z.real() < 0.0) t.fail(key, "expected a non-negative resistance (first element)");
+  if (!allow_zero && std::abs(z) <= kZeroImpedancePu) t.fail(key, "expected a non-zero impedance");
+  return z;
+}
+
+class ScenarioReader {
+ public:
+  ScenarioReader(const toml::table& root, std::shared_ptr<const ReadContext> ctx)
+      : root_(root, "", ctx) {}
+
+  Scenario read() {
+    Scenario s;
+    s.title = root_.string_or("title", "");
+    root_.accept("description");
+    read_system(s);
+    read_simulation(s);
+    read_buses(s);
+    read_sources(s);
+    read_branches(s);
+    read_loads(s);
+    read_converters(s);
+    read_faults(s);
+    root_.finish();
+    s.file = root_.location_of("").file;
+    check_connected(s);
+    return s;
+  }
+
+ private:
+  void read_system(Scenario& s) {
+    TableReader t = root_.table("system");
+    s.base.s_base_mva = t.positive("s_base_mva");
+    s.base.u_base_kv = t.positive("u_base_kv");
+    s.base.f_hz = t.positive("f_hz");
+    t.finish();
+  }
+
+  void read_simulation(Scenario& s) {
+    if (!root_.has("simulation")) {
+      root_.accept("simulation");
+      return;
+    }
+    TableReader t = root_.table("simulation");
+    SimulationParams& p = s.simulation;
+    p.t_end_s = t.positive_or("t_end_s", p.t_end_s);
+    p.output_step_s = t.positive_or("output_step_s", p.output_step_s);
+    p.max_step_s = t.positive_or("max_step_s", p.max_step_s);
+    p.step_s = t.positive_or("step_s", p.step_s);
+    if (p.output_step_s > p.t_end_s)
+      t.fail("output_step_s", fmt::format("expected at most t_end_s = {} s", p.t_end_s));
+    if (p.step_s > p.output_step_s)
+      t.fail("step_s", fmt::format("expected at most output_step_s = {} s", p.output_step_s));
+    t.finish();
+  }
+
+  // The [GROUP.NAME] tables of an optional group, in file order.
+  std::vector<std::pair<std::string, TableReader>> group(const char* key) {
+    if (!root_.has(key)) {
+      root_.accept(key);
+      return {};
+    }
+    return root_.table(key).named_tables();
+  }
+
+  void read_buses(Scenario& s) {
+    if (!root_.has("bus")) {
+      root_.accept("bus");
+      return;
+    }
+    for (auto& [name, t] : group("bus")) {
+      t.number_or("u_base_kv", s.base.u_base_kv);
+      t.finish();
+      s.network.add_bus(name);
+      where_named_[name] = t.location_of("");
+    }
+    explicit_buses_ = true;
+  }
+
+  // Buses are declared by [bus.NAME] tables, or else implicitly by branch ends and sources.
+  std::size_t define_bus(Scenario& s, TableReader& t, const std::string& key) {
+    const std::string name = t.string(key);
+    if (explicit_buses_) return lookup_bus(s, t, key);
+    if (!s.network.find_bus(name)) where_named_[name] = t.location_of(key);
+    return s.network.add_bus(name);
+  }
+
+  std::size_t lookup_bus(const Scenario& s, TableReader& t, const std::string& key) {
+    const std::string name = t.string(key);
+    if (auto i = s.network.find_bus(name)) return *i;
+    const auto names = s.network.bus_names();
+    const std::string hint = closest_match(name, names);
+    t.fail(key, fmt::format("unknown bus \"{}\"{}; known buses: {}{}", name,
+                            hint.empty() ? "" : fmt::format(" (did you mean \"{}\"?)", hint),
+                            names.empty() ? "(none)" : join(names),
+                            explicit_buses_ ? ""
+                                            : " (buses are defined by [branch] ends and "
+                                              "[source] tables, or by [bus.NAME] tables)"));
+  }
+
+  void read_sources(Scenario& s) {
+    if (!root_.has("source"))
+      root_.fail("source", "missing required table: at least one [source.NAME]");
+    TableReader group = root_.table("source");
+    for (auto& [name, t] : group.named_tables()) {
+      Source src;
+      src.name = name;
+      src.bus = define_bus(s, t, "bus");
+      const double u = t.positive("u_pu");
+      const double angle = t.number_or("angle_deg", 0.0);
+      src.u_pu = std::polar(u, deg_to_rad(angle));
+      src.z_pu = read_impedance(t, s.base, "z", /*allow_zero=*/true);
+      t.finish();
+      s.network.sources.push_back(src);
+    }
+    if (s.network.sources.empty()) group.fail_table("expected at least one [source.NAME] table");
+  }
+
+  void read_branches(Scenario& s) {
+    for (auto& [name, t] : group("branch")) {
+      Branch br;
+      br.name = name;
+      br.from = define_bus(s, t, "from");
+      br.to = define_bus(s, t, "to");
+      if (br.from == br.to) t.fail("to", "expected a bus different from 'from'");
+      br.z_pu = read_impedance(t, s.base, "z", /*allow_zero=*/false);
+      br.b_pu = t.non_negative_or("b_pu", 0.0);
+      t.finish();
+      s.network.branches.push_back(br);
+    }
+  }
+
+  void read_loads(Scenario& s) {
+    for (auto& [name, t] : group("load")) {
+      Shunt sh;
+      sh.name = name;
+      sh.bus = lookup_bus(s, t, "bus");
+      const bool by_power = t.has("p_mw") || t.has("q_mvar");
+      if (by_power) {
+        if (t.has("z_pu") || t.has("z_ohm"))
+          t.fail("p_mw", "give either z_pu / z_ohm or p_mw and q_mvar, not both");
+        // Constant impedance drawing P + jQ at u_pu: Z = U² / conj(S).
+        const double p = t.number("p_mw"), q = t.number_or("q_mvar", 0.0);
+        const double u = t.positive_or("u_pu", 1.0);
+        t.accept("z_pu");
+        t.accept("z_ohm");
+        if (p < 0.0) t.fail("p_mw", "expected a load power >= 0 (a load consumes)");
+        const Complex s_pu{p / s.base.s_base_mva, q / s.base.s_base_mva};
+        if (std::abs(s_pu) == 0.0) t.fail("p_mw", "expected a non-zero load power");
+        sh.z_pu = u * u / std::conj(s_pu);
+      } else {
+        t.accept("p_mw");
+        t.accept("q_mvar");
+        t.accept("u_pu");
+        sh.z_pu = read_impedance(t, s.base, "z", /*allow_zero=*/false);
+      }
+      t.finish();
+      s.network.shunts.push_back(sh);
+    }
+  }
+
+  void read_converters(Scenario& s) {
+    for (auto& [name, t] : group("converter")) {
+      GflConverterParams c;
+      c.name = name;
+      c.bus = lookup_bus(s, t, "bus");
+      c.s_mva = t.positive("s_mva");
+      c.refs.i_max_pu = t.positive("i_max_pu");
+      c.refs.i_d_ref_pu = t.number("i_d_ref_pu");
+      c.refs.i_q_ref_pu = t.number_or("i_q_ref_pu", 0.0);
+      if (c.refs.i_d_ref_pu > c.refs.i_max_pu)
+        t.fail("i_d_ref_pu", fmt::format("expected at most i_max_pu = {} (got {})", c.refs.i_max_pu,
+                                         c.refs.i_d_ref_pu));
+      if (c.refs.i_d_ref_pu < 0.0)
+        t.fail("i_d_ref_pu", "expected >= 0 (a negative d-axis current is absorption)");
+      if (std::hypot(c.refs.i_d_ref_pu, c.refs.i_q_ref_pu) > c.refs.i_max_pu * (1.0 + 1e-12))
+        t.fail("i_q_ref_pu",
+               fmt::format("expected |i_d_ref + j i_q_ref| <= i_max_pu = {}", c.refs.i_max_pu));
+
+      TableReader pll = t.table("pll");
+      c.pll.kp = pll.non_negative_or("kp", c.pll.kp);
+      c.pll.ki = pll.non_negative_or("ki", c.pll.ki);
+      if (c.pll.kp == 0.0 && c.pll.ki == 0.0) pll.fail("kp", "kp and ki cannot both be zero");
+      pll.finish();
+
+      TableReader lv = t.table("lvrt");
+      LvrtParams& l = c.lvrt;
+      const std::string strategy =
+          lv.choice("strategy", {"traditional", "decoupled", "none"}, "traditional");
+      l.strategy = strategy == "none"        ? LvrtStrategy::kNone
+                   : strategy == "decoupled" ? LvrtStrategy::kDecoupled
+                                             : LvrtStrategy::kTraditional;
+      l.u_low_pu = lv.positive_or("u_low_pu", l.u_low_pu);
+      if (l.u_low_pu >= 1.5) lv.fail("u_low_pu", "expected a value below 1.5 pu");
+      l.k_q = lv.positive_or("k_q", l.k_q);
+      l.activation_delay_s = lv.non_negative_or("activation_delay_s", l.activation_delay_s);
+      l.activation = lv.choice("activation", {"timer", "at_clearing"}, "timer") == "timer"
+                         ? DecoupledActivation::kTimer
+                         : DecoupledActivation::kAtClearing;
+      l.exit_hysteresis_pu = lv.non_negative_or("exit_hysteresis_pu", l.exit_hysteresis_pu);
+      l.exit_hold_s = lv.non_negative_or("exit_hold_s", l.exit_hold_s);
+      l.release_theta_deg = lv.positive_or("release_theta_deg", l.release_theta_deg);
+      lv.finish();
+
+      if (t.has("dynamics")) {
+        TableReader d = t.table("dynamics");
+        c.dynamics.measurement_tau_s = d.non_negative_or("measurement_tau_s", 0.0);
+        c.dynamics.current_tau_s = d.non_negative_or("current_tau_s", 0.0);
+        c.dynamics.delay_s = d.non_negative_or("delay_s", 0.0);
+        d.finish();
+      } else {
+        t.accept("dynamics");
+      }
+      t.finish();
+      for (const auto& other : s.converters)
+        if (other.bus == c.bus)
+          t.fail("bus", fmt::format("bus already has converter '{}'", other.name));
+      s.converters.push_back(c);
+    }
+  }
+
+  void read_faults(Scenario& s) {
+    for (auto& [name, t] : group("fault")) {
+      FaultParams f;
+      f.name = name;
+      f.bus = lookup_bus(s, t, "bus");
+      f.z_pu = read_impedance(t, s.base, "z", /*allow_zero=*/true);
+      f.start_s = t.non_negative_or("start_s", f.start_s);
+      f.duration_s = t.positive_or("duration_s", f.duration_s);
+      if (f.start_s >= s.simulation.t_end_s)
+        t.fail("start_s", fmt::format("expected a fault start before simulation.t_end_s = {} s",
+                                      s.simulation.t_end_s));
+      t.finish();
+      s.faults.push_back(f);
+    }
+  }
+
+  // Every bus must be reachable from the first source's bus; the first island that is not is
+  // reported where its first bus was named.
+  void check_connected(const Scenario& s) {
+    const auto groups = islands(s.network);
+    if (groups.size() <= 1) return;
+    const std::size_t main_bus = s.network.sources.front().bus;
+    const auto main_it = std::find_if(groups.begin(), groups.end(), [&](const auto& g) {
+      return std::find(g.begin(), g.end(), main_bus) != g.end();
+    });
+    const auto& other = main_it == groups.begin() ? groups[1] : groups[0];
+    std::vector<std::string> names, main_names;
+    for (auto i : other) names.push_back(s.network.buses[i].name);
+    for (auto i : *main_it) main_names.push_back(s.network.buses[i].name);
+    const auto where = where_named_.find(names[0]);
+    throw InputError(where != where_named_.end() ? where->second : InputLocation{s.file, 0, {}}, "",
+                     fmt::format("the network is disconnected: bus(es) {} have no branch to {} "
+                                 "(where source '{}' is); add a [branch] between them",
+                                 join(names), join(main_names), s.network.sources.front().name));
+  }
+
+  TableReader root_;
+  bool explicit_buses_ = false;
+  std::map<std::string, InputLocation> where_named_;
+};
+
+Scenario parse_with_context(std::string_view text, const std::string& file_label,
+                            const std::vector<std::string>& overrides) {
+  auto ctx = std::make_shared<ReadContext>();
+  ctx->file = file_label;
+  toml::table root;
+  try {
+    root = toml::parse(text, file_label);
+  } catch (const toml::parse_error& e) {
+    throw InputError({file_label, static_cast<int>(e.source().begin.line), {}}, "",
+                     fmt::format("not valid TOML: {}", e.description()));
+  }
+  for (const auto& o : overrides) apply_override(root, o, *ctx);
+  Scenario s = ScenarioReader(root, ctx).read();
+  s.file = file_label;
+  s.name = std::filesystem::path(file_label).stem().string();
+  return s;
+}
+
+}  // namespace
+
+Scenario parse_scenario(std::string_view toml_text, const std::string& file_label,
+                        const std::vector<std::string>& overrides) {
+  return parse_with_context(toml_text, file_label, overrides);
+}
+
+Scenario load_scenario(const std::string& path, const std::vector<std::string>& overrides) {
+  std::error_code ec;
+  if (std::filesystem::is_directory(path, ec))
+    throw InputError({path, 0, {}}, "", "is a directory, expected a scenario file (.toml)");
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw InputError({path, 0, {}}, "", "cannot open the scenario file for reading");
+  std::ostringstream ss;
+  ss << in.rdbuf();
+  if (in.bad()) throw InputError({path, 0, {}}, "", "cannot read the scenario file");
+  return parse_with_context(ss.str(), path, overrides);
+}
+
+}  // namespace ibrsim

@@ -1,0 +1,48 @@
+// The scenario: a network with devices, faults and simulation settings, read from a TOML file
+// (with `--set` overrides) and validated in one place. The key names are the public interface
+// (docs/SCENARIOS.md); they are extended, never renamed.
+#pragma once
+
+#include <optional>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "core/per_unit.h"
+#include "devices/fault.h"
+#include "devices/gfl_converter.h"
+#include "network/network.h"
+
+namespace ibrsim {
+
+struct SimulationParams {
+  double t_end_s = 1.0;
+  double output_step_s = 1e-3;  // one output row per step
+  double max_step_s = 1e-3;     // RMS engine: largest internal step
+  double step_s = 20e-6;        // EMT engine: fixed step
+};
+
+struct Scenario {
+  std::string name;  // the file's stem, used for default output folders
+  std::string file;  // the path it was read from
+  std::string title;
+  SystemBase base;
+  Network network;
+  std::vector<GflConverterParams> converters;
+  std::vector<FaultParams> faults;
+  SimulationParams simulation;
+
+  // By name; nullptr when absent.
+  const GflConverterParams* find_converter(std::string_view wanted) const;
+  const FaultParams* find_fault(std::string_view wanted) const;
+};
+
+// Reads and validates a scenario file, applying `overrides` ("key=value") first. Throws
+// InputError naming the file, line and key for anything it refuses.
+Scenario load_scenario(const std::string& path, const std::vector<std::string>& overrides = {});
+
+// The same from TOML text; `file_label` stands for the file name in messages.
+Scenario parse_scenario(std::string_view toml_text, const std::string& file_label,
+                        const std::vector<std::string>& overrides = {});
+
+}  // namespace ibrsim

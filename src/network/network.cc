@@ -1,0 +1,76 @@
+#include "network/network.h"
+
+#include <cmath>
+
+namespace ibrsim {
+
+std::optional<std::size_t> Network::find_bus(const std::string& name) const {
+  for (std::size_t i = 0; i < buses.size(); ++i)
+    if (buses[i].name == name) return i;
+  return std::nullopt;
+}
+
+std::size_t Network::add_bus(const std::string& name) {
+  if (auto i = find_bus(name)) return *i;
+  buses.push_back({name});
+  return buses.size() - 1;
+}
+
+std::vector<std::string> Network::bus_names() const {
+  std::vector<std::string> out;
+  for (const auto& b : buses) out.push_back(b.name);
+  return out;
+}
+
+std::vector<std::vector<std::size_t>> islands(const Network& net) {
+  const std::size_t n = net.buses.size();
+  std::vector<std::size_t> parent(n);
+  for (std::size_t i = 0; i < n; ++i) parent[i] = i;
+  auto find = [&](std::size_t x) {
+    while (parent[x] != x) x = parent[x] = parent[parent[x]];
+    return x;
+  };
+  for (const auto& br : net.branches) parent[find(br.from)] = find(br.to);
+  std::vector<std::vector<std::size_t>> groups;
+  std::vector<long> group_of(n, -1);
+  for (std::size_t i = 0; i < n; ++i) {
+    std::size_t r = find(i);
+    if (group_of[r] < 0) {
+      group_of[r] = static_cast<long>(groups.size());
+      groups.emplace_back();
+    }
+    groups[static_cast<std::size_t>(group_of[r])].push_back(i);
+  }
+  return groups;
+}
+
+Eigen::MatrixXcd admittance_matrix(const Network& net, const std::vector<Shunt>& extra) {
+  const auto n = static_cast<Eigen::Index>(net.buses.size());
+  Eigen::MatrixXcd y = Eigen::MatrixXcd::Zero(n, n);
+  for (const auto& br : net.branches) {
+    const auto f = static_cast<Eigen::Index>(br.from), t = static_cast<Eigen::Index>(br.to);
+    const Complex ys = 1.0 / br.z_pu;
+    const Complex ysh{0.0, br.b_pu / 2.0};
+    y(f, f) += ys + ysh;
+    y(t, t) += ys + ysh;
+    y(f, t) -= ys;
+    y(t, f) -= ys;
+  }
+  auto add_shunt = [&](const Shunt& s) {
+    if (std::abs(s.z_pu) > kZeroImpedancePu) {
+      const auto b = static_cast<Eigen::Index>(s.bus);
+      y(b, b) += 1.0 / s.z_pu;
+    }
+  };
+  for (const auto& s : net.shunts) add_shunt(s);
+  for (const auto& s : extra) add_shunt(s);
+  for (const auto& src : net.sources) {
+    if (std::abs(src.z_pu) > kZeroImpedancePu) {
+      const auto b = static_cast<Eigen::Index>(src.bus);
+      y(b, b) += 1.0 / src.z_pu;
+    }
+  }
+  return y;
+}
+
+}  // namespace ibrsim

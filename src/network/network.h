@@ -1,0 +1,68 @@
+// The network: buses, series branches (pi sections), shunt impedances, and sources behind
+// impedance (SPEC.md §2). Plain data, filled by the scenario reader; the admittance matrix and
+// the Thevenin / Kron equivalents are computed from it for any topology.
+#pragma once
+
+#include <cstddef>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <Eigen/Dense>
+
+#include "core/complex.h"
+
+namespace ibrsim {
+
+struct Bus {
+  std::string name;
+};
+
+// Series impedance z_pu between two buses with total line charging b_pu split at both ends.
+struct Branch {
+  std::string name;
+  std::size_t from = 0;
+  std::size_t to = 0;
+  Complex z_pu;
+  double b_pu = 0.0;
+};
+
+// A constant shunt impedance to ground (impedance load, fault, capacitor bank).
+struct Shunt {
+  std::string name;
+  std::size_t bus = 0;
+  Complex z_pu;
+};
+
+// An ideal voltage u_pu behind z_pu. z_pu == 0 makes the bus voltage fixed (an infinite bus).
+struct Source {
+  std::string name;
+  std::size_t bus = 0;
+  Complex u_pu;
+  Complex z_pu;
+};
+
+// Impedances with a magnitude below this are treated as zero (bolted faults, ideal sources).
+inline constexpr double kZeroImpedancePu = 1e-12;
+
+struct Network {
+  std::vector<Bus> buses;
+  std::vector<Branch> branches;
+  std::vector<Shunt> shunts;
+  std::vector<Source> sources;
+
+  std::optional<std::size_t> find_bus(const std::string& name) const;
+  // Adds the bus if it is not there yet; returns its index.
+  std::size_t add_bus(const std::string& name);
+  std::vector<std::string> bus_names() const;
+};
+
+// Groups of buses connected by branches. One group = a connected network.
+std::vector<std::vector<std::size_t>> islands(const Network& net);
+
+// The bus admittance matrix: branches (pi model), shunts, `extra` shunts (e.g. an applied
+// fault) and the Norton admittance 1/z of every non-ideal source. Shunts with zero impedance
+// are not representable here; see reduce_to_ports.
+Eigen::MatrixXcd admittance_matrix(const Network& net, const std::vector<Shunt>& extra = {});
+
+}  // namespace ibrsim

@@ -1,0 +1,24 @@
+include(GoogleTest)
+
+add_executable(ibrsim_unit_tests
+  unit/test_core.cc
+  unit/test_network.cc
+  unit/test_control.cc
+  unit/test_scenario.cc
+  unit/test_analysis.cc
+)
+target_link_libraries(ibrsim_unit_tests PRIVATE ibrsim_lib GTest::gtest_main)
+target_compile_definitions(ibrsim_unit_tests PRIVATE
+  IBRSIM_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+ibrsim_set_warnings(ibrsim_unit_tests)
+gtest_discover_tests(ibrsim_unit_tests TEST_PREFIX "unit." PROPERTIES LABELS "unit;quick")
+
+# The command-line program as a user runs it: exit codes and messages.
+add_executable(ibrsim_cli_tests cli/test_cli.cc)
+target_link_libraries(ibrsim_cli_tests PRIVATE GTest::gtest_main nlohmann_json::nlohmann_json)
+target_compile_definitions(ibrsim_cli_tests PRIVATE
+  IBRSIM_BINARY="$<TARGET_FILE:ibrsim>"
+  IBRSIM_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+add_dependencies(ibrsim_cli_tests ibrsim)
+ibrsim_set_warnings(ibrsim_cli_tests)
+gtest_discover_tests(ibrsim_cli_tests TEST_PREFIX "cli." PROPERTIES LABELS "cli;quick")

@@ -1,0 +1,174 @@
+// The ibrsim program as a user runs it: exit codes, messages, and the files it writes.
+#include <sys/wait.h>
+
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+namespace {
+
+namespace fs = std::filesystem;
+
+struct CliRun {
+  int code = -1;
+  std::string out, err;
+};
+
+std::string slurp(const fs::path& p) {
+  std::ifstream in(p);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+fs::path temp_dir() {
+  static fs::path dir = [] {
+    fs::path d = fs::temp_directory_path() / ("ibrsim_cli_" + std::to_string(::getpid()));
+    fs::create_directories(d);
+    return d;
+  }();
+  return dir;
+}
+
+// Runs `ibrsim ARGS` through the shell (ARGS already quoted as needed).
+CliRun ibrsim(const std::string& args) {
+  const fs::path out = temp_dir() / "stdout", err = temp_dir() / "stderr";
+  const std::string cmd = std::string("'") + IBRSIM_BINARY + "' " + args + " >'" + out.string() +
+                          "' 2>'" + err.string() + "' </dev/null";
+  const int status = std::system(cmd.c_str());
+  CliRun r;
+  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+  r.out = slurp(out);
+  r.err = slurp(err);
+  return r;
+}
+
+std::string paper(const std::string& name) {
+  return std::string("'") + IBRSIM_SOURCE_DIR + "/cases/paper/" + name + ".toml'";
+}
+
+fs::path write_scenario(const std::string& name, const std::string& text) {
+  const fs::path p = temp_dir() / name;
+  std::ofstream(p) << text;
+  return p;
+}
+
+TEST(Cli, AnalyzePrintsOneJsonObject) {
+  const CliRun r = ibrsim("analyze " + paper("case1") + " --delta-deg 0 --delta-deg -30");
+  ASSERT_EQ(r.code, 0) << r.err;
+  const auto j = nlohmann::json::parse(r.out);
+  EXPECT_EQ(j["fault"]["class"], "nearby");
+  EXPECT_EQ(j["fault"]["delta_trend"], "decrease");
+  EXPECT_EQ(j["tendency"], "high_voltage");
+  EXPECT_EQ(j["equilibria"].size(), 2u);
+  EXPECT_EQ(j["thevenin"]["on_fault"]["z_pu"][0], 0.1);
+  EXPECT_TRUE(r.err.empty()) << r.err;
+}
+
+TEST(Cli, SetOverridesTheStrategy) {
+  const CliRun r =
+      ibrsim("analyze " + paper("case1") + " --set converter.gfl.lvrt.strategy=decoupled");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(nlohmann::json::parse(r.out)["strategy"], "decoupled");
+}
+
+TEST(Cli, WritesTheSurfaceAndThePhaseDiagram) {
+  const fs::path csv = temp_dir() / "sub" / "fig3.csv", pd = temp_dir() / "fig6.json";
+  CliRun r = ibrsim("analyze " + paper("fig3") + " --surface '" + csv.string() + "'");
+  ASSERT_EQ(r.code, 0) << r.err;
+  const std::string text = slurp(csv);
+  EXPECT_EQ(text.substr(0, text.find('\n')),
+            "u_pu,theta_v_deg,p_actual_pu,q_actual_pu,p_ideal_pu,q_ideal_pu");
+  r = ibrsim("analyze " + paper("fig6") + " --phase-diagram '" + pd.string() + "'");
+  ASSERT_EQ(r.code, 0) << r.err;
+  const auto j = nlohmann::json::parse(slurp(pd));
+  EXPECT_TRUE(j.contains("reference_circle"));
+  EXPECT_TRUE(j.contains("higher_voltage_directions_deg"));
+}
+
+TEST(Cli, HelpAndVersionExitZero) {
+  EXPECT_EQ(ibrsim("--help").code, 0);
+  EXPECT_EQ(ibrsim("analyze --help").code, 0);
+  EXPECT_EQ(ibrsim("--version").code, 0);
+}
+
+// Each class of bad input: exit code 2 and a message with the file, line and key.
+struct BadInput {
+  const char* name;
+  std::string args;
+  std::string expected;
+};
+
+class CliBadInput : public ::testing::TestWithParam<BadInput> {};
+
+TEST_P(CliBadInput, IsRefusedWithExitCode2AndAClearMessage) {
+  const CliRun r = ibrsim(GetParam().args);
+  EXPECT_EQ(r.code, 2) << r.err;
+  EXPECT_NE(r.err.find(GetParam().expected), std::string::npos) << r.err;
+  EXPECT_TRUE(r.out.empty()) << r.out;
+}
+
+std::string case1_with(const std::string& from, const std::string& to) {
+  std::string text = slurp(std::string(IBRSIM_SOURCE_DIR) + "/cases/paper/case1.toml");
+  const auto pos = text.find(from);
+  if (pos != std::string::npos) text.replace(pos, from.size(), to);
+  static int n = 0;
+  return "'" + write_scenario("bad" + std::to_string(n++) + ".toml", text).string() + "'";
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    Classes, CliBadInput,
+    ::testing::Values(
+        BadInput{"unknown_key", "analyze " + case1_with("s_mva = 120", "s_mvaa = 120"),
+                 "converter.gfl.s_mvaa: unknown key (did you mean 's_mva'?)"},
+        BadInput{"wrong_type", "analyze " + case1_with("u_pu = 1.03", "u_pu = \"high\""),
+                 ":12: source.grid.u_pu: expected a number, got the string \"high\""},
+        BadInput{
+            "unknown_bus", "analyze " + paper("case1") + " --set converter.gfl.bus=pcd",
+            "--set converter.gfl.bus=pcd: converter.gfl.bus: unknown bus \"pcd\" (did you mean "
+            "\"pcc\"?)"},
+        BadInput{"missing_bus",
+                 "analyze " + case1_with("[converter.gfl]\nbus = \"pcc\"", "[converter.gfl]"),
+                 "converter.gfl.bus: missing required key"},
+        BadInput{"disconnected",
+                 "analyze " + case1_with("[simulation]",
+                                         "[branch.x]\nfrom = \"a\"\nto = \"b\"\n"
+                                         "z_pu = [0, 0.1]\n[simulation]"),
+                 "the network is disconnected"},
+        BadInput{"negative_base", "analyze " + paper("case1") + " --set system.s_base_mva=-100",
+                 "system.s_base_mva: expected a positive number, got -100"},
+        BadInput{"id_above_imax",
+                 "analyze " + paper("case1") + " --set converter.gfl.i_d_ref_pu=1.5",
+                 "converter.gfl.i_d_ref_pu: expected at most i_max_pu = 1 (got 1.5)"},
+        BadInput{"non_finite", "analyze " + case1_with("u_pu = 1.03", "u_pu = nan"),
+                 "source.grid.u_pu: expected a finite number"},
+        BadInput{"malformed_set", "analyze " + paper("case1") + " --set converter.gfl.pll.ki",
+                 "malformed --set: expected KEY=VALUE"},
+        BadInput{"unreadable_file", "analyze /nonexistent/case.toml",
+                 "/nonexistent/case.toml: cannot open the scenario file for reading"},
+        BadInput{"unknown_strategy",
+                 "analyze " + paper("case1") + " --set converter.gfl.lvrt.strategy=fast",
+                 "unknown value \"fast\""},
+        BadInput{"fault_after_end", "analyze " + paper("case1") + " --set fault.f1.start_s=5",
+                 "fault.f1.start_s: expected a fault start before simulation.t_end_s"},
+        BadInput{"unknown_converter", "analyze " + paper("case1") + " --converter nope",
+                 "no converter named \"nope\""},
+        BadInput{"unknown_option", "analyze " + paper("case1") + " --frobnicate", "frobnicate"},
+        BadInput{"missing_argument", "analyze", "scenario"}),
+    [](const auto& param_info) { return std::string(param_info.param.name); });
+
+TEST(Cli, NoOperatingPointIsANumericalFailureWithExitCode3) {
+  // A weak grid that cannot take the reference current: |U − Z·k·I| = |U'_g| has no root.
+  const CliRun r = ibrsim("analyze " + paper("case1") +
+                          " --set branch.zc.z_pu=[0.0,3.0] --set converter.gfl.lvrt.strategy=none");
+  EXPECT_EQ(r.code, 3) << r.err;
+  EXPECT_NE(r.err.find("no pre-fault operating point"), std::string::npos) << r.err;
+}
+
+}  // namespace

@@ -1,0 +1,120 @@
+#include <cmath>
+
+#include <gtest/gtest.h>
+
+#include "core/error.h"
+#include "network/network.h"
+#include "network/thevenin.h"
+
+namespace ibrsim {
+namespace {
+
+// The Fig. 1 network: grid source at "load" behind z_g, load z_l, branch z_c to "pcc".
+Network fig1(double u_g, Complex z_g, Complex z_l, Complex z_c) {
+  Network n;
+  const auto load = n.add_bus("load");
+  const auto pcc = n.add_bus("pcc");
+  n.sources.push_back({"grid", load, u_g, z_g});
+  n.shunts.push_back({"zl", load, z_l});
+  n.branches.push_back({"zc", load, pcc, z_c, 0.0});
+  return n;
+}
+
+TEST(Thevenin, ReproducesThePapersFig6Figures) {
+  // SPEC.md §2: U_g = 1.1, Z_g = j0.2, Z_c = j0.2, Z_l = 0.495 + j0.0495
+  //   -> U'_g = 0.9214 − j0.3544, Z_eq = 0.0644 + j0.3675 (paper's rounding).
+  const Network n = fig1(1.1, {0, 0.2}, {0.495, 0.0495}, {0, 0.2});
+  const Thevenin t = thevenin_at(n, *n.find_bus("pcc"));
+  EXPECT_NEAR(t.u_pu.real(), 0.9214, 5e-5);
+  EXPECT_NEAR(t.u_pu.imag(), -0.3544, 5e-5);
+  EXPECT_NEAR(t.z_pu.real(), 0.0644, 5e-5);
+  EXPECT_NEAR(t.z_pu.imag(), 0.3675, 5e-5);
+  // Eq. (3) in closed form.
+  const Complex zg{0, 0.2}, zl{0.495, 0.0495}, zc{0, 0.2};
+  EXPECT_NEAR(std::abs(t.u_pu - 1.1 * zl / (zg + zl)), 0.0, 1e-12);
+  EXPECT_NEAR(std::abs(t.z_pu - (zg * zl / (zg + zl) + zc)), 0.0, 1e-12);
+}
+
+TEST(Thevenin, BoltedFaultAtTheLoadBusLeavesOnlyZc) {
+  const Network n = fig1(1.03, {0, 0.1}, {0.495, 0.0495}, {0.1, 0.1});
+  const Thevenin t = thevenin_at(n, *n.find_bus("pcc"), {{"f", *n.find_bus("load"), 0.0}});
+  EXPECT_NEAR(std::abs(t.u_pu), 0.0, 1e-15);
+  EXPECT_NEAR(std::abs(t.z_pu - Complex(0.1, 0.1)), 0.0, 1e-15);
+}
+
+TEST(Thevenin, ImpedanceFaultDividesTheSource) {
+  // Fault z_f at the load bus: U'_g = U_g·(Z_l∥Z_f)/(Z_g + Z_l∥Z_f).
+  const Network n = fig1(1.2, {0, 0.12}, {0.5, 0.05}, {0, 0.12});
+  const Complex zf{10.0 / 529.0, 0.0};
+  const Thevenin t = thevenin_at(n, *n.find_bus("pcc"), {{"f", 0, zf}});
+  const Complex zp = 1.0 / (1.0 / Complex(0.5, 0.05) + 1.0 / zf);
+  EXPECT_NEAR(std::abs(t.u_pu - 1.2 * zp / (Complex(0, 0.12) + zp)), 0.0, 1e-12);
+  EXPECT_NEAR(
+      std::abs(t.z_pu - (Complex(0, 0.12) * zp / (Complex(0, 0.12) + zp) + Complex(0, 0.12))), 0.0,
+      1e-12);
+}
+
+TEST(Thevenin, IdealSourceFixesItsBus) {
+  Network n;
+  const auto a = n.add_bus("a"), b = n.add_bus("b");
+  n.sources.push_back({"inf", a, std::polar(1.0, 0.1), 0.0});
+  n.branches.push_back({"l", a, b, {0.01, 0.1}, 0.0});
+  const Thevenin t = thevenin_at(n, b);
+  EXPECT_NEAR(std::abs(t.u_pu - std::polar(1.0, 0.1)), 0.0, 1e-14);
+  EXPECT_NEAR(std::abs(t.z_pu - Complex(0.01, 0.1)), 0.0, 1e-14);
+  const Thevenin ta = thevenin_at(n, a);
+  EXPECT_EQ(ta.z_pu, Complex(0.0, 0.0));
+}
+
+TEST(Network, PiBranchAdmittanceMatrix) {
+  Network n;
+  n.add_bus("a");
+  n.add_bus("b");
+  n.branches.push_back({"l", 0, 1, {0.0, 0.5}, 0.2});
+  const auto y = admittance_matrix(n);
+  // y_series = 1/j0.5 = −j2; half charging j0.1 at each end.
+  EXPECT_NEAR(std::abs(y(0, 0) - Complex(0, -1.9)), 0.0, 1e-14);
+  EXPECT_NEAR(std::abs(y(1, 1) - Complex(0, -1.9)), 0.0, 1e-14);
+  EXPECT_NEAR(std::abs(y(0, 1) - Complex(0, 2.0)), 0.0, 1e-14);
+  EXPECT_NEAR(std::abs(y(1, 0) - Complex(0, 2.0)), 0.0, 1e-14);
+}
+
+TEST(Network, LineChargingRaisesTheOpenEndVoltage) {
+  // Ferranti effect: a source behind z_s feeding an open pi line: V_b = V_a / (1 − X·B/2).
+  Network n;
+  const auto a = n.add_bus("a"), b = n.add_bus("b");
+  n.sources.push_back({"s", a, 1.0, 0.0});
+  n.branches.push_back({"l", a, b, {0.0, 0.2}, 0.4});
+  const Thevenin t = thevenin_at(n, b);
+  EXPECT_NEAR(t.u_pu.real(), 1.0 / (1.0 - 0.2 * 0.2), 1e-12);
+}
+
+TEST(Network, MultiPortEquivalentIsReciprocal) {
+  Network n;
+  const auto a = n.add_bus("a"), b = n.add_bus("b"), c = n.add_bus("c");
+  n.sources.push_back({"s", a, 1.0, {0, 0.1}});
+  n.branches.push_back({"ab", a, b, {0.01, 0.1}, 0.02});
+  n.branches.push_back({"bc", b, c, {0.02, 0.2}, 0.0});
+  n.branches.push_back({"ac", a, c, {0.03, 0.15}, 0.0});
+  n.shunts.push_back({"l", c, {1.0, 0.3}});
+  const PortEquivalent eq = reduce_to_ports(n, {b, c});
+  EXPECT_NEAR(std::abs(eq.z(0, 1) - eq.z(1, 0)), 0.0, 1e-13);
+  // The single-port Thevenin is the diagonal of the multi-port one.
+  const Thevenin tb = thevenin_at(n, b);
+  EXPECT_NEAR(std::abs(tb.z_pu - eq.z(0, 0)), 0.0, 1e-13);
+  EXPECT_NEAR(std::abs(tb.u_pu - eq.u_open(0)), 0.0, 1e-13);
+}
+
+TEST(Network, IslandsAndSingularNetworks) {
+  Network n;
+  n.add_bus("a");
+  n.add_bus("b");
+  n.add_bus("c");
+  n.branches.push_back({"ab", 0, 1, {0, 0.1}, 0.0});
+  EXPECT_EQ(islands(n).size(), 2u);
+  // No source and no shunt: nothing ties the voltages down.
+  EXPECT_THROW(thevenin_at(n, 1), InputError);
+}
+
+}  // namespace
+}  // namespace ibrsim
