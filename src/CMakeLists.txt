@@ -8,6 +8,8 @@ add_library(ibrsim_lib
   network/thevenin.cc
   control/lvrt.cc
   control/pll.cc
+  devices/gfl_converter.cc
+  devices/induction_motor.cc
   io/toml_reader.cc
   io/overrides.cc
   io/scenario.cc
@@ -15,8 +17,16 @@ add_library(ibrsim_lib
   analysis/ideal_converter.cc
   analysis/coupling.cc
   analysis/analyze.cc
+  analysis/metrics.cc
+  rms/ports.cc
+  rms/steady_state.cc
+  rms/rms_model.cc
+  rms/rms_engine.cc
 )
 target_include_directories(ibrsim_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(ibrsim_lib PUBLIC Eigen3::Eigen tomlplusplus::tomlplusplus fmt::fmt
-                                        nlohmann_json::nlohmann_json)
+                                        nlohmann_json::nlohmann_json
+                                 PRIVATE SUNDIALS::ida_shared SUNDIALS::nvecserial_shared
+                                         SUNDIALS::sunmatrixdense_shared
+                                         SUNDIALS::sunlinsoldense_shared)
 ibrsim_set_warnings(ibrsim_lib)

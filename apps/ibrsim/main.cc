@@ -12,6 +12,7 @@
 #include "core/error.h"
 #include "io/csv.h"
 #include "io/scenario.h"
+#include "rms/rms_engine.h"
 
 namespace {
 
@@ -49,6 +50,56 @@ int run_analyze(const CommonArgs& common, const AnalyzeOptions& opt, const std::
   return kExitOk;
 }
 
+struct SimulateArgs {
+  std::string engine = "rms";
+  std::string out_dir;
+  std::string converter;
+};
+
+std::string fmt_metric(const nlohmann::json& v, const char* spec) {
+  if (v.is_null()) return "-";
+  if (v.is_string()) return v.get<std::string>();
+  return fmt::format(fmt::runtime(spec), v.get<double>());
+}
+
+int run_simulate(const CommonArgs& common, const SimulateArgs& a) {
+  const Scenario s = load_scenario(common.scenario, common.overrides);
+  if (a.engine != "rms")
+    throw InputError({}, "--engine",
+                     fmt::format("engine \"{}\" is not available; available: rms", a.engine));
+  RmsOptions o;
+  o.converter = a.converter;
+  SimulationResult r = simulate_rms(s, o);
+  const std::string dir = a.out_dir.empty() ? "out/" + s.name : a.out_dir;
+  nlohmann::json summary = r.summary;
+  summary["scenario"] = s.name;
+  summary["converter"] = r.converter;
+  summary["strategy"] = to_string(s.find_converter(r.converter)->lvrt.strategy);
+  summary["events"] = r.events;
+  write_csv(dir + "/timeseries.csv", r.series.columns, r.series.rows);
+  write_text_file(dir + "/summary.json", summary.dump(2) + "\n");
+  const auto& m = r.summary;
+  std::cout << fmt::format(
+      "{} ({} engine, {} LVRT): {} steps, {:.3f} s wall\n"
+      "  delta change on fault   {} deg\n"
+      "  max / min U_c post      {} / {} pu\n"
+      "  max / min Q_c post      {} / {} MVAr\n"
+      "  min P_c post            {} MW\n"
+      "  Q_c back to zero after  {} s\n"
+      "  recovery to [0.9, 1.1]  {} s\n"
+      "  max U_dc                {} pu\n"
+      "  synchronism             {}\n"
+      "  written to {}/timeseries.csv, summary.json\n",
+      s.name, r.engine, summary["strategy"].get<std::string>(), r.steps, r.wall_time_s,
+      fmt_metric(m["delta_change_on_fault_deg"], "{:.2f}"),
+      fmt_metric(m["max_voltage_pu_post"], "{:.4f}"),
+      fmt_metric(m["min_voltage_pu_post"], "{:.4f}"), fmt_metric(m["max_q_mvar_post"], "{:.2f}"),
+      fmt_metric(m["min_q_mvar_post"], "{:.2f}"), fmt_metric(m["min_p_mw_post"], "{:.2f}"),
+      fmt_metric(m["q_zero_time_s"], "{:.4f}"), fmt_metric(m["recovery_time_s"], "{:.4f}"),
+      fmt_metric(m["max_udc_pu"], "{:.4f}"), m["synchronism"].get<std::string>(), dir);
+  return kExitOk;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -75,6 +126,18 @@ int main(int argc, char** argv) {
   analyze_cmd->add_option("--phase-diagram", phase_path,
                           "Write the Figs. 6-8 phase-diagram geometry to this JSON file");
 
+  CommonArgs simulate_args;
+  SimulateArgs sim_opt;
+  CLI::App* simulate_cmd = app.add_subcommand(
+      "simulate", "Time-domain simulation: writes DIR/timeseries.csv and DIR/summary.json");
+  add_common(simulate_cmd, simulate_args);
+  simulate_cmd->add_option("--engine", sim_opt.engine, "Engine: rms (phasor)")
+      ->capture_default_str();
+  simulate_cmd->add_option("--out", sim_opt.out_dir,
+                           "Output folder (default: out/<scenario name>)");
+  simulate_cmd->add_option("--converter", sim_opt.converter,
+                           "Converter whose quantities are written (default: first)");
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {
@@ -91,6 +154,7 @@ int main(int argc, char** argv) {
   try {
     if (analyze_cmd->parsed())
       return run_analyze(analyze_args, analyze_opt, surface_path, phase_path);
+    if (simulate_cmd->parsed()) return run_simulate(simulate_args, sim_opt);
   } catch (const InputError& e) {
     std::cerr << "ibrsim: error: " << e.what() << std::endl;
     return kExitInputError;

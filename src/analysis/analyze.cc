@@ -9,6 +9,9 @@
 #include "core/error.h"
 #include "core/text.h"
 #include "network/thevenin.h"
+#include "rms/ports.h"
+#include "rms/rms_engine.h"
+#include "rms/steady_state.h"
 
 namespace ibrsim {
 
@@ -34,18 +37,6 @@ json point_json(const EquilibriumPoint& e) {
           {"q_pu", e.q_pu}};
 }
 
-const GflConverterParams& pick_converter(const Scenario& s, const std::string& name) {
-  if (s.converters.empty())
-    throw InputError({s.file, 0, {}}, "converter", "the scenario has no [converter.NAME] table");
-  if (name.empty()) return s.converters.front();
-  if (const auto* c = s.find_converter(name)) return *c;
-  std::vector<std::string> names;
-  for (const auto& c : s.converters) names.push_back(c.name);
-  throw InputError(
-      {}, "--converter",
-      fmt::format("no converter named \"{}\"; the scenario has: {}", name, join(names)));
-}
-
 const FaultParams* pick_fault(const Scenario& s, const std::string& name) {
   if (name.empty()) return s.faults.empty() ? nullptr : &s.faults.front();
   if (const auto* f = s.find_fault(name)) return f;
@@ -56,19 +47,60 @@ const FaultParams* pick_fault(const Scenario& s, const std::string& name) {
                                names.empty() ? "(none)" : join(names)));
 }
 
-Thevenin thevenin_or_input_error(const Scenario& s, std::size_t bus,
+Thevenin thevenin_or_input_error(const Scenario& s, const Network& net, std::size_t bus,
                                  const std::vector<Shunt>& extra, const char* topology) {
   try {
-    return thevenin_at(s.network, bus, extra);
+    return thevenin_at(net, bus, extra);
   } catch (const InputError& e) {
     throw InputError({s.file, 0, {}}, "", fmt::format("{} network: {}", topology, e.message()));
   }
 }
 
+// The network as the static analysis sees it: every motor as its equivalent-circuit impedance
+// at the given slip (system base).
+Network with_motors(const Scenario& s, const std::vector<double>& slips) {
+  Network net = s.network;
+  for (std::size_t m = 0; m < s.motors.size(); ++m)
+    net.shunts.push_back(
+        {"motor " + s.motors[m].name, s.motors[m].bus,
+         1.0 / motor_admittance_system_pu(s.motors[m], slips[m], s.base.s_base_mva)});
+  return net;
+}
+
+// The state at the clearing instant of an ideal converter (dynamics zero, traditional law) with
+// the motors' slip dynamics: the RMS engine run up to clearing.
+struct ClearingState {
+  double delta_rad = 0.0;
+  std::vector<double> slips;
+};
+ClearingState clearing_by_rms(const Scenario& s, const GflConverterParams& conv,
+                              const FaultParams& fault) {
+  Scenario ideal = s;
+  for (auto& c : ideal.converters) {
+    c.dynamics = {};
+    if (c.lvrt.strategy == LvrtStrategy::kDecoupled) c.lvrt.strategy = LvrtStrategy::kTraditional;
+  }
+  ideal.faults = {fault};
+  ideal.simulation.t_end_s = fault.clearing_s();
+  ideal.simulation.output_step_s =
+      std::min(ideal.simulation.output_step_s, fault.duration_s / 10.0);
+  ideal.simulation.max_step_s =
+      std::min(ideal.simulation.max_step_s, ideal.simulation.output_step_s);
+  RmsOptions o;
+  o.converter = conv.name;
+  const SimulationResult r = simulate_rms(ideal, o);
+  const auto& last = r.series.rows.back();
+  ClearingState cs;
+  cs.delta_rad = deg_to_rad(last[r.series.col("delta_deg")]);
+  for (const auto& m : s.motors)
+    cs.slips.push_back(last[r.series.col("motor_" + m.name + "_slip")]);
+  return cs;
+}
+
 }  // namespace
 
 AnalysisResult analyze(const Scenario& s, const AnalyzeOptions& opt) {
-  const GflConverterParams& conv = pick_converter(s, opt.converter);
+  const GflConverterParams& conv = s.select_converter(opt.converter);
   const FaultParams* fault = pick_fault(s, opt.fault);
   AnalysisResult result;
   json& out = result.report;
@@ -78,16 +110,22 @@ AnalysisResult analyze(const Scenario& s, const AnalyzeOptions& opt) {
         "other converters are not represented in this single-converter analysis (open circuit)");
 
   const double k = converter_to_system(conv.s_mva, s.base);
-  const Thevenin th_pre = thevenin_or_input_error(s, conv.bus, {}, "pre-fault");
+  // Motors enter the static analysis as impedances at their slip: the pre-fault slip from the
+  // steady state, the post-fault slip from the on-fault dynamics (eq. 7).
+  std::vector<double> slip0;
+  if (!s.motors.empty()) {
+    PortNetwork ports(s);
+    slip0 = solve_steady_state(s, ports).motor_slip;
+  }
+  const Network net_pre = with_motors(s, slip0);
+  const Thevenin th_pre = thevenin_or_input_error(s, net_pre, conv.bus, {}, "pre-fault");
   IdealConverter pre{th_pre, k, conv.refs, conv.lvrt};
-  IdealConverter post =
-      pre;  // no topology change at clearing: the post-fault network is the pre-fault one
+  IdealConverter post = pre;  // the post-fault network is the pre-fault one, motors aside
 
   out["scenario"] = s.name;
   out["converter"] = conv.name;
   out["strategy"] = to_string(conv.lvrt.strategy);
   out["thevenin"]["pre_fault"] = thevenin_json(th_pre);
-  out["thevenin"]["post_fault"] = thevenin_json(post.th);
 
   // Pre-fault operating point: θ_v = 0 with the reference currents (the highest-voltage root).
   const auto aligned = aligned_points(pre);
@@ -101,28 +139,24 @@ AnalysisResult analyze(const Scenario& s, const AnalyzeOptions& opt) {
                       {"delta_deg", rad_to_deg(op.delta_rad)},
                       {"p_pu", op.p_pu},
                       {"q_pu", op.q_pu}};
+  if (!slip0.empty()) {
+    json sl = json::object();
+    for (std::size_t m = 0; m < s.motors.size(); ++m) sl[s.motors[m].name] = slip0[m];
+    out["pre_fault"]["motor_slip"] = sl;
+  }
   if (op.u_pu < conv.lvrt.u_low_pu)
     notes.push_back(
         fmt::format("the pre-fault voltage {:.4f} pu is below u_low_pu = {}: LVRT "
                     "would be active in steady state",
                     op.u_pu, conv.lvrt.u_low_pu));
 
-  // Reference voltage of eqs. (6)/(7): the post-fault voltage at δ_c0 under the traditional law.
-  IdealConverter post_trad = post;
-  if (post_trad.lvrt.strategy == LvrtStrategy::kDecoupled)
-    post_trad.lvrt.strategy = LvrtStrategy::kTraditional;
-  double u_ref = op.u_pu;
-  if (const auto pts = equilibria_at_delta(post_trad, op.delta_rad); !pts.empty())
-    u_ref = nearest_by_voltage(pts, op.u_pu).u_pu;
-  out["reference_voltage_pu"] = u_ref;
-  json crit = json::array();
-  for (double d : critical_angles(post_trad, u_ref)) crit.push_back(rad_to_deg(d));
-  out["critical_delta_deg"] = crit;
-
   out["fault"] = nullptr;
   out["tendency"] = nullptr;
+  std::optional<FaultClassification> fc;
+  std::optional<EquilibriumPoint> post_at_clearing;
   if (fault) {
-    const Thevenin th_on = thevenin_or_input_error(s, conv.bus, {fault->as_shunt()}, "on-fault");
+    const Thevenin th_on =
+        thevenin_or_input_error(s, net_pre, conv.bus, {fault->as_shunt()}, "on-fault");
     out["thevenin"]["on_fault"] = thevenin_json(th_on);
     IdealConverter on = pre;
     on.th = th_on;
@@ -138,75 +172,113 @@ AnalysisResult analyze(const Scenario& s, const AnalyzeOptions& opt) {
             conv.lvrt.activation_delay_s, fault->duration_s));
     }
     const double u_inception = std::abs(th_on.u_pu + th_on.z_pu * op.i_c_pu);
-    const FaultClassification fc =
-        classify_fault(on, op.delta_rad, fault->bus == conv.bus, fault->z_pu, u_inception);
+    fc = classify_fault(on, op.delta_rad, fault->bus == conv.bus, fault->z_pu, u_inception);
     json f = {{"name", fault->name},
               {"bus", s.network.buses[fault->bus].name},
-              {"class", to_string(fc.fault_class)},
-              {"u_on_fault_pu", fc.u_on_fault_pu},
-              {"threshold_pu", fc.threshold_pu},
-              {"theta_v_on_fault_deg", rad_to_deg(fc.theta_v_rad)},
-              {"u_cq_on_fault_pu", fc.u_cq_pu},
-              {"delta_trend", to_string(fc.trend)},
-              {"duration_s", fault->duration_s}};
-    if (!fc.solvable) notes.push_back("no on-fault solution at the pre-fault PLL angle");
+              {"class", to_string(fc->fault_class)},
+              {"u_on_fault_pu", fc->u_on_fault_pu},
+              {"threshold_pu", fc->threshold_pu},
+              {"theta_v_on_fault_deg", rad_to_deg(fc->theta_v_rad)},
+              {"u_cq_on_fault_pu", fc->u_cq_pu},
+              {"delta_trend", to_string(fc->trend)},
+              {"duration_s", fault->duration_s},
+              {"delta_at_clearing_deg", nullptr}};
+    if (!fc->solvable) notes.push_back("no on-fault solution at the pre-fault PLL angle");
 
-    // The ideal on-fault trajectory (eq. 13) gives the clearing angle.
-    const IdealTrajectory tr =
-        integrate_ideal(on, conv.pll, {op.delta_rad, 0.0}, fc.u_on_fault_pu, fault->duration_s);
-    if (!tr.solvable) {
-      notes.push_back("on-fault trajectory: " + tr.reason + " (loss of synchronism)");
-      f["delta_at_clearing_deg"] = nullptr;
+    // The clearing angle: the ideal on-fault trajectory (eq. 13); with motors, the RMS engine
+    // with an ideal converter, which also gives the slip at clearing.
+    std::optional<double> delta_clear;
+    IdealConverter on_end = on;
+    if (s.motors.empty()) {
+      const IdealTrajectory tr =
+          integrate_ideal(on, conv.pll, {op.delta_rad, 0.0}, fc->u_on_fault_pu, fault->duration_s);
+      if (tr.solvable)
+        delta_clear = tr.delta_rad.back();
+      else
+        notes.push_back("on-fault trajectory: " + tr.reason + " (loss of synchronism)");
     } else {
-      const double delta_clear = tr.delta_rad.back();
-      f["delta_at_clearing_deg"] = rad_to_deg(delta_clear);
-      f["delta_change_deg"] = rad_to_deg(delta_clear - op.delta_rad);
-      if (const double slip = std::fabs(delta_clear - op.delta_rad); slip > kPi)
+      try {
+        const ClearingState cs = clearing_by_rms(s, conv, *fault);
+        delta_clear = cs.delta_rad;
+        const Network net_post = with_motors(s, cs.slips);
+        post.th = thevenin_or_input_error(s, net_post, conv.bus, {}, "post-fault");
+        on_end.th = thevenin_or_input_error(s, net_post, conv.bus, {fault->as_shunt()}, "on-fault");
+        json sl = json::object();
+        for (std::size_t m = 0; m < s.motors.size(); ++m) sl[s.motors[m].name] = cs.slips[m];
+        f["motor_slip_at_clearing"] = sl;
+      } catch (const NumericalError& e) {
+        notes.push_back(std::string("on-fault trajectory (RMS, ideal converter): ") + e.what());
+      }
+    }
+    if (delta_clear) {
+      f["delta_at_clearing_deg"] = rad_to_deg(*delta_clear);
+      f["delta_change_deg"] = rad_to_deg(*delta_clear - op.delta_rad);
+      if (const double turn = std::fabs(*delta_clear - op.delta_rad); turn > kPi)
         notes.push_back(fmt::format(
             "the PLL turns {:.0f} deg during the fault (more than half a turn): the post-fault "
             "analysis below is at the wrapped clearing angle, and synchronism is doubtful",
-            rad_to_deg(slip)));
+            rad_to_deg(turn)));
       // At clearing the on-fault currents meet the post-fault network; the post-fault
       // equilibrium nearest that voltage is the start of the recovery.
-      const EquilibriumPoint on_end =
-          nearest_by_voltage(equilibria_at_delta(on, delta_clear), tr.u_pu.back());
-      const double u_guess = std::abs(post.th.u_pu + post.th.z_pu * on_end.i_c_pu);
-      const auto post_pts = equilibria_at_delta(post, delta_clear);
+      const auto on_pts = equilibria_at_delta(on_end, *delta_clear);
+      const double u_on_end =
+          on_pts.empty() ? fc->u_on_fault_pu : nearest_by_voltage(on_pts, fc->u_on_fault_pu).u_pu;
+      const Complex i_on_end =
+          on_pts.empty() ? op.i_c_pu : nearest_by_voltage(on_pts, u_on_end).i_c_pu;
+      const double u_guess = std::abs(post.th.u_pu + post.th.z_pu * i_on_end);
+      const auto post_pts = equilibria_at_delta(post, *delta_clear);
       if (post_pts.empty()) {
         notes.push_back("no post-fault equilibrium at the clearing angle");
       } else {
-        const EquilibriumPoint& pc = nearest_by_voltage(post_pts, u_guess);
-        f["post_at_clearing"] = point_json(pc);
-        out["tendency"] = to_string(predict_tendency(fc, pc, u_ref, post));
-        if (opt.phase_diagram) {
-          const PhaseDiagram d = phase_diagram(post, op, pc, u_ref);
-          result.phase_diagram = {
-              {"scenario", s.name},
-              {"u_g_th_pu", complex_json(d.u_g_th)},
-              {"z_eq_pu", complex_json(d.z_eq)},
-              {"pre_fault",
-               {{"delta_deg", rad_to_deg(d.delta_c0_rad)},
-                {"u_c_pu", complex_json(d.u_c0)},
-                {"i_c_pu", complex_json(d.i_c0)},
-                {"i_c_z_eq_pu", complex_json(d.i_c0_z)}}},
-              {"post_fault",
-               {{"delta_deg", rad_to_deg(d.delta_clear_rad)},
-                {"u_c_pu", complex_json(d.u_c)},
-                {"i_c_pu", complex_json(d.i_c)},
-                {"i_c_z_eq_pu", complex_json(d.i_c_z)}}},
-              {"reference_circle",
-               {{"center_pu", complex_json(d.reference_circle.center)},
-                {"radius_pu", d.reference_circle.radius}}},
-              {"current_circle",
-               {{"center_pu", complex_json(d.current_circle.center)},
-                {"radius_pu", d.current_circle.radius}}},
-              {"higher_voltage_directions_deg", range_json(d.higher_voltage_directions)},
-              {"u_c_directions_deg", range_json(d.u_c_directions)},
-              {"critical_delta_deg", crit}};
-        }
+        post_at_clearing = nearest_by_voltage(post_pts, u_guess);
+        f["post_at_clearing"] = point_json(*post_at_clearing);
       }
     }
     out["fault"] = f;
+  }
+  out["thevenin"]["post_fault"] = thevenin_json(post.th);
+
+  // Reference voltage of eqs. (6)/(7): the post-fault voltage at δ_c0 under the traditional law
+  // (U_c0 itself when the network is unchanged; U'_c0 with motors).
+  IdealConverter post_trad = post;
+  if (post_trad.lvrt.strategy == LvrtStrategy::kDecoupled)
+    post_trad.lvrt.strategy = LvrtStrategy::kTraditional;
+  double u_ref = op.u_pu;
+  if (const auto pts = equilibria_at_delta(post_trad, op.delta_rad); !pts.empty())
+    u_ref = nearest_by_voltage(pts, op.u_pu).u_pu;
+  out["reference_voltage_pu"] = u_ref;
+  json crit = json::array();
+  for (double d : critical_angles(post_trad, u_ref)) crit.push_back(rad_to_deg(d));
+  out["critical_delta_deg"] = crit;
+
+  if (fc && post_at_clearing) {
+    out["tendency"] = to_string(predict_tendency(*fc, *post_at_clearing, u_ref, post));
+    if (opt.phase_diagram) {
+      const PhaseDiagram d = phase_diagram(post, op, *post_at_clearing, u_ref);
+      result.phase_diagram = {
+          {"scenario", s.name},
+          {"u_g_th_pu", complex_json(d.u_g_th)},
+          {"z_eq_pu", complex_json(d.z_eq)},
+          {"pre_fault",
+           {{"delta_deg", rad_to_deg(d.delta_c0_rad)},
+            {"u_c_pu", complex_json(d.u_c0)},
+            {"i_c_pu", complex_json(d.i_c0)},
+            {"i_c_z_eq_pu", complex_json(d.i_c0_z)}}},
+          {"post_fault",
+           {{"delta_deg", rad_to_deg(d.delta_clear_rad)},
+            {"u_c_pu", complex_json(d.u_c)},
+            {"i_c_pu", complex_json(d.i_c)},
+            {"i_c_z_eq_pu", complex_json(d.i_c_z)}}},
+          {"reference_circle",
+           {{"center_pu", complex_json(d.reference_circle.center)},
+            {"radius_pu", d.reference_circle.radius}}},
+          {"current_circle",
+           {{"center_pu", complex_json(d.current_circle.center)},
+            {"radius_pu", d.current_circle.radius}}},
+          {"higher_voltage_directions_deg", range_json(d.higher_voltage_directions)},
+          {"u_c_directions_deg", range_json(d.u_c_directions)},
+          {"critical_delta_deg", crit}};
+    }
   }
 
   json eqs = json::array();

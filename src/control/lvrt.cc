@@ -54,6 +54,38 @@ LvrtMode static_mode(double u_pu, const LvrtParams& p) {
           p.strategy == LvrtStrategy::kDecoupled};
 }
 
+void enter_lvrt(LvrtLogic& logic, double t_s) {
+  logic.mode.lvrt_active = true;
+  logic.entered_at_s = t_s;
+  logic.above_since_s = std::numeric_limits<double>::quiet_NaN();
+}
+
+void voltage_recovered(LvrtLogic& logic, const LvrtParams& p, double t_s) {
+  if (std::isnan(logic.above_since_s)) logic.above_since_s = t_s;
+  if (t_s - logic.above_since_s >= p.exit_hold_s) exit_lvrt(logic);
+}
+
+void voltage_sagged_again(LvrtLogic& logic) {
+  logic.above_since_s = std::numeric_limits<double>::quiet_NaN();
+}
+
+void exit_lvrt(LvrtLogic& logic) {
+  logic.mode.lvrt_active = false;
+  logic.above_since_s = std::numeric_limits<double>::quiet_NaN();
+}
+
+void activate_decoupled(LvrtLogic& logic, const LvrtParams& p) {
+  if (p.strategy == LvrtStrategy::kDecoupled) logic.mode.decoupled_active = true;
+}
+
+void release_decoupled(LvrtLogic& logic) {
+  logic.mode.decoupled_active = false;
+}
+
+double decoupled_due_s(const LvrtLogic& logic, const LvrtParams& p) {
+  return logic.entered_at_s + p.activation_delay_s;
+}
+
 void update_lvrt_logic(LvrtLogic& logic, const LvrtParams& p, double t_s, double u_pu,
                        double theta_v_rad, std::optional<double> clearing_s) {
   if (p.strategy == LvrtStrategy::kNone) {
@@ -62,16 +94,12 @@ void update_lvrt_logic(LvrtLogic& logic, const LvrtParams& p, double t_s, double
   }
   LvrtMode& m = logic.mode;
   if (!m.lvrt_active && u_pu < p.u_low_pu) {
-    m.lvrt_active = true;
-    logic.entered_at_s = t_s;
-    logic.above_since_s = std::numeric_limits<double>::quiet_NaN();
+    enter_lvrt(logic, t_s);
   } else if (m.lvrt_active) {
-    if (u_pu >= p.u_low_pu + p.exit_hysteresis_pu) {
-      if (std::isnan(logic.above_since_s)) logic.above_since_s = t_s;
-      if (t_s - logic.above_since_s >= p.exit_hold_s) m.lvrt_active = false;
-    } else {
-      logic.above_since_s = std::numeric_limits<double>::quiet_NaN();
-    }
+    if (u_pu >= lvrt_exit_level_pu(p))
+      voltage_recovered(logic, p, t_s);
+    else
+      voltage_sagged_again(logic);
   }
   if (p.strategy != LvrtStrategy::kDecoupled) {
     m.decoupled_active = false;
@@ -79,11 +107,11 @@ void update_lvrt_logic(LvrtLogic& logic, const LvrtParams& p, double t_s, double
   }
   if (!m.decoupled_active) {
     const bool due = p.activation == DecoupledActivation::kTimer
-                         ? m.lvrt_active && t_s - logic.entered_at_s >= p.activation_delay_s
+                         ? m.lvrt_active && t_s >= decoupled_due_s(logic, p)
                          : clearing_s && t_s >= *clearing_s && std::isfinite(logic.entered_at_s);
-    if (due) m.decoupled_active = true;
+    if (due) activate_decoupled(logic, p);
   } else if (!m.lvrt_active && std::fabs(theta_v_rad) < deg_to_rad(p.release_theta_deg)) {
-    m.decoupled_active = false;
+    release_decoupled(logic);
   }
 }
 

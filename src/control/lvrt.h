@@ -72,6 +72,23 @@ struct LvrtLogic {
   double above_since_s = std::numeric_limits<double>::quiet_NaN();  // exit-hold timer start
 };
 
+// The transitions of the logic. Engines that locate events (RMS) call them at the located
+// instant; fixed-step engines (EMT) poll update_lvrt_logic, which calls the same functions.
+void enter_lvrt(LvrtLogic& logic, double t_s);
+// U has risen to the exit level: starts the hold timer, or exits at once when exit_hold_s = 0.
+void voltage_recovered(LvrtLogic& logic, const LvrtParams& p, double t_s);
+// U has dropped back below the exit level before the hold timer expired.
+void voltage_sagged_again(LvrtLogic& logic);
+void exit_lvrt(LvrtLogic& logic);
+void activate_decoupled(LvrtLogic& logic, const LvrtParams& p);
+void release_decoupled(LvrtLogic& logic);
+// The voltage at which an active LVRT starts to exit.
+inline double lvrt_exit_level_pu(const LvrtParams& p) {
+  return p.u_low_pu + p.exit_hysteresis_pu;
+}
+// When the decoupled compensation is due under activation = "timer" (entry + t_act).
+double decoupled_due_s(const LvrtLogic& logic, const LvrtParams& p);
+
 // Applies every transition valid at time t for measured U and θ_v. `clearing_s` is the
 // scenario's clearing instant (used by activation = at_clearing).
 void update_lvrt_logic(LvrtLogic& logic, const LvrtParams& p, double t_s, double u_pu,

@@ -22,6 +22,27 @@ struct ConverterDynamics {
   }
 };
 
+// The DC link (SPEC.md §3, Case 3): capacitor energy ½·C·U_dc², source power P_in held at its
+// pre-fault value, lossless converter:  2·H_dc·u_dc·du_dc/dt = p_in − p_c − p_chopper  (converter
+// pu, H_dc = ½·C·U_dc,n²/S_c). In normal operation a PI on u_dc sets I_cd,ref:
+//   I_cd,ref = clamp(I_cd,ref0 + K_p·(u_dc − 1) + x,  0, I_max),  dx/dt = K_i·(u_dc − 1).
+// An optional chopper dissipates p_chopper = gain·(u_dc − u_on) above u_on.
+struct DcLinkParams {
+  bool enabled = false;
+  double u_dc_kv = 640.0;  // nominal U_dc (Table III: 640 kV)
+  double c_uf = 20.0;      // capacitance
+  double kp = 2.0;         // converter pu current per pu voltage
+  double ki = 20.0;        // per second
+  bool chopper = false;
+  double chopper_u_on_pu = 1.1;
+  double chopper_gain_pu = 20.0;  // converter pu power per pu voltage above u_on
+
+  // H_dc = ½·C·U_dc² / S_c in seconds.
+  double energy_time_s(double s_mva) const {
+    return 0.5 * c_uf * 1e-6 * u_dc_kv * u_dc_kv * 1e6 / (s_mva * 1e6);
+  }
+};
+
 struct GflConverterParams {
   std::string name;
   std::size_t bus = 0;
@@ -30,6 +51,18 @@ struct GflConverterParams {
   PllParams pll;
   LvrtParams lvrt;
   ConverterDynamics dynamics;
+  DcLinkParams dc_link;
 };
+
+// I_cd,ref: the fixed reference, or the DC-voltage PI output when a DC link is modelled.
+double gfl_d_reference(const GflConverterParams& c, double u_dc_pu, double x_dc);
+
+// The current command (PLL frame, converter base) for measured U, θ_v, the LVRT mode and the
+// d-axis reference in force — the control law every engine uses.
+DqCurrent gfl_current_command(const GflConverterParams& c, double u_meas_pu, double theta_meas_rad,
+                              LvrtMode mode, double i_d_ref_pu);
+
+// Power dissipated by the chopper (converter pu).
+double dc_chopper_power(const DcLinkParams& d, double u_dc_pu);
 
 }  // namespace ibrsim

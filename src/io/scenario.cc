@@ -22,6 +22,19 @@ const GflConverterParams* Scenario::find_converter(std::string_view wanted) cons
   return nullptr;
 }
 
+const GflConverterParams& Scenario::select_converter(const std::string& wanted,
+                                                     const std::string& option) const {
+  if (converters.empty())
+    throw InputError({file, 0, {}}, "converter", "the scenario has no [converter.NAME] table");
+  if (wanted.empty()) return converters.front();
+  if (const auto* c = find_converter(wanted)) return *c;
+  std::vector<std::string> names;
+  for (const auto& c : converters) names.push_back(c.name);
+  throw InputError(
+      {}, option,
+      fmt::format("no converter named \"{}\"; the scenario has: {}", wanted, join(names)));
+}
+
 const FaultParams* Scenario::find_fault(std::string_view wanted) const {
   for (const auto& f : faults)
     if (f.name == wanted) return &f;
@@ -62,6 +75,7 @@ class ScenarioReader {
     read_branches(s);
     read_loads(s);
     read_converters(s);
+    read_motors(s);
     read_faults(s);
     root_.finish();
     s.file = root_.location_of("").file;
@@ -89,6 +103,8 @@ class ScenarioReader {
     p.output_step_s = t.positive_or("output_step_s", p.output_step_s);
     p.max_step_s = t.positive_or("max_step_s", p.max_step_s);
     p.step_s = t.positive_or("step_s", p.step_s);
+    p.rtol = t.positive_or("rtol", p.rtol);
+    p.atol = t.positive_or("atol", p.atol);
     if (p.output_step_s > p.t_end_s)
       t.fail("output_step_s", fmt::format("expected at most t_end_s = {} s", p.t_end_s));
     if (p.step_s > p.output_step_s)
@@ -244,20 +260,80 @@ class ScenarioReader {
       l.release_theta_deg = lv.positive_or("release_theta_deg", l.release_theta_deg);
       lv.finish();
 
+      c.dynamics = kDefaultDynamics;
       if (t.has("dynamics")) {
         TableReader d = t.table("dynamics");
-        c.dynamics.measurement_tau_s = d.non_negative_or("measurement_tau_s", 0.0);
-        c.dynamics.current_tau_s = d.non_negative_or("current_tau_s", 0.0);
-        c.dynamics.delay_s = d.non_negative_or("delay_s", 0.0);
+        c.dynamics.measurement_tau_s =
+            d.non_negative_or("measurement_tau_s", kDefaultDynamics.measurement_tau_s);
+        c.dynamics.current_tau_s =
+            d.non_negative_or("current_tau_s", kDefaultDynamics.current_tau_s);
+        c.dynamics.delay_s = d.non_negative_or("delay_s", kDefaultDynamics.delay_s);
         d.finish();
       } else {
         t.accept("dynamics");
+      }
+      if (t.has("dc_link")) {
+        TableReader d = t.table("dc_link");
+        DcLinkParams& dc = c.dc_link;
+        dc.enabled = true;
+        dc.u_dc_kv = d.positive_or("u_dc_kv", dc.u_dc_kv);
+        dc.c_uf = d.positive_or("c_uf", dc.c_uf);
+        dc.kp = d.non_negative_or("kp", dc.kp);
+        dc.ki = d.non_negative_or("ki", dc.ki);
+        if (d.has("chopper_u_on_pu")) {
+          dc.chopper = true;
+          dc.chopper_u_on_pu = d.positive("chopper_u_on_pu");
+          if (dc.chopper_u_on_pu <= 1.0)
+            d.fail("chopper_u_on_pu", "expected a value above the nominal 1.0 pu");
+        } else {
+          d.accept("chopper_u_on_pu");
+        }
+        dc.chopper_gain_pu = d.positive_or("chopper_gain_pu", dc.chopper_gain_pu);
+        d.finish();
+      } else {
+        t.accept("dc_link");
       }
       t.finish();
       for (const auto& other : s.converters)
         if (other.bus == c.bus)
           t.fail("bus", fmt::format("bus already has converter '{}'", other.name));
       s.converters.push_back(c);
+    }
+  }
+
+  void read_motors(Scenario& s) {
+    for (auto& [name, t] : group("motor")) {
+      InductionMotorParams m;
+      m.name = name;
+      m.bus = lookup_bus(s, t, "bus");
+      m.s_mva = t.positive("s_mva");
+      m.x_m_pu = t.positive_or("x_m_pu", m.x_m_pu);
+      m.x_r_pu = t.positive_or("x_r_pu", m.x_r_pu);
+      m.r_r_pu = t.positive_or("r_r_pu", m.r_r_pu);
+      if (t.has("z_s_pu")) {
+        m.z_s_pu = t.complex("z_s_pu");
+        if (m.z_s_pu.real() < 0.0) t.fail("z_s_pu", "expected a non-negative resistance");
+      } else {
+        t.accept("z_s_pu");
+      }
+      m.h_s = t.positive_or("h_s", m.h_s);
+      if (t.has("torque")) {
+        TableReader q = t.table("torque");
+        m.torque.a = q.non_negative_or("a", m.torque.a);
+        m.torque.b = q.non_negative_or("b", m.torque.b);
+        m.torque.c = q.non_negative_or("c", m.torque.c);
+        if (m.torque.a + m.torque.b + m.torque.c <= 0.0)
+          q.fail("a", "a + b + c must be positive (T_m = T_0·(a + b·ω + c·ω²))");
+        q.finish();
+      } else {
+        t.accept("torque");
+      }
+      m.p_mw = t.positive("p_mw");
+      if (m.p_mw > 1.5 * m.s_mva)
+        t.fail("p_mw", fmt::format("expected at most 1.5·s_mva = {} MW (the motor would stall)",
+                                   1.5 * m.s_mva));
+      t.finish();
+      s.motors.push_back(m);
     }
   }
 

@@ -11,6 +11,7 @@
 #include "core/per_unit.h"
 #include "devices/fault.h"
 #include "devices/gfl_converter.h"
+#include "devices/induction_motor.h"
 #include "network/network.h"
 
 namespace ibrsim {
@@ -20,7 +21,13 @@ struct SimulationParams {
   double output_step_s = 1e-3;  // one output row per step
   double max_step_s = 1e-3;     // RMS engine: largest internal step
   double step_s = 20e-6;        // EMT engine: fixed step
+  double rtol = 1e-6;           // RMS engine: relative tolerance
+  double atol = 1e-8;           // RMS engine: absolute tolerance
 };
+
+// Inner-dynamics values used when a converter has no `dynamics` table: typical published
+// values (WECC REGC_A/REEC_A defaults T_rv = 0.02 s, T_g = 0.02 s; no transport delay).
+inline constexpr ConverterDynamics kDefaultDynamics{0.02, 0.02, 0.0};
 
 struct Scenario {
   std::string name;  // the file's stem, used for default output folders
@@ -29,11 +36,16 @@ struct Scenario {
   SystemBase base;
   Network network;
   std::vector<GflConverterParams> converters;
+  std::vector<InductionMotorParams> motors;
   std::vector<FaultParams> faults;
   SimulationParams simulation;
 
   // By name; nullptr when absent.
   const GflConverterParams* find_converter(std::string_view wanted) const;
+  // The converter a command works on: the named one, or the first when `wanted` is empty.
+  // Throws InputError (key `option`) when there is none or the name is unknown.
+  const GflConverterParams& select_converter(const std::string& wanted,
+                                             const std::string& option = "--converter") const;
   const FaultParams* find_fault(std::string_view wanted) const;
 };
 

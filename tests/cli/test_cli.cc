@@ -1,6 +1,7 @@
 // The ibrsim program as a user runs it: exit codes, messages, and the files it writes.
 #include <sys/wait.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -161,6 +162,79 @@ INSTANTIATE_TEST_SUITE_P(
                  "no converter named \"nope\""},
         BadInput{"unknown_option", "analyze " + paper("case1") + " --frobnicate", "frobnicate"},
         BadInput{"missing_argument", "analyze", "scenario"}),
+    [](const auto& param_info) { return std::string(param_info.param.name); });
+
+TEST(Cli, SimulateWritesTheSeriesAndTheSummary) {
+  const fs::path out = temp_dir() / "sim_case1";
+  const CliRun r = ibrsim("simulate " + paper("case1") + " --out '" + out.string() + "'");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.out.find("synchronism"), std::string::npos) << r.out;
+  const std::string csv = slurp(out / "timeseries.csv");
+  EXPECT_EQ(csv.substr(0, csv.find('\n')),
+            "t_s,delta_deg,omega_rad_s,theta_v_deg,u_pu,p_mw,q_mvar,i_d_pu,i_q_pu,lvrt_active,"
+            "decoupled_active");
+  const auto j = nlohmann::json::parse(slurp(out / "summary.json"));
+  for (const char* k :
+       {"max_voltage_pu_post", "min_voltage_pu_post", "max_q_mvar_post", "min_q_mvar_post",
+        "min_p_mw_post", "q_zero_time_s", "delta_change_on_fault_deg", "recovery_time_s",
+        "synchronism", "max_udc_pu", "engine", "steps", "wall_time_s"})
+    EXPECT_TRUE(j.contains(k)) << k;
+  EXPECT_EQ(j["engine"], "rms");
+  // 1 s at 1 ms: 1001 rows plus the header.
+  EXPECT_EQ(std::count(csv.begin(), csv.end(), '\n'), 1002);
+}
+
+TEST(Cli, SimulateWithMotorAndDcLinkAddsColumns) {
+  const fs::path out = temp_dir() / "sim_case3";
+  const CliRun r = ibrsim("simulate " + paper("case3") + " --out '" + out.string() + "'");
+  ASSERT_EQ(r.code, 0) << r.err;
+  const std::string csv = slurp(out / "timeseries.csv");
+  EXPECT_NE(csv.substr(0, csv.find('\n')).find(",u_dc_pu,motor_im_slip,motor_im_speed_pu"),
+            std::string::npos);
+}
+
+TEST(Cli, LossOfSynchronismIsAResultNotAnError) {
+  // Case 2 with Table II's K_p = 200: the PLL slips poles during the fault.
+  const fs::path out = temp_dir() / "sim_los";
+  const CliRun r = ibrsim("simulate " + paper("case2") + " --out '" + out.string() + "'");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(nlohmann::json::parse(slurp(out / "summary.json"))["synchronism"], "lost");
+}
+
+TEST(Cli, SolverFailureIsExitCode3WithTheTimeAndState) {
+  // The ideal decoupled law activates 0.1 s into Case 1's 0.15 s bolted fault: eq. (11) has no
+  // solution.
+  const CliRun r =
+      ibrsim("simulate " + paper("case1") + " --out '" + (temp_dir() / "fail").string() +
+             "' --set converter.gfl.lvrt.strategy=decoupled"
+             " --set converter.gfl.dynamics.measurement_tau_s=0"
+             " --set converter.gfl.dynamics.current_tau_s=0"
+             " --set converter.gfl.dynamics.delay_s=0");
+  EXPECT_EQ(r.code, 3) << r.err;
+  EXPECT_NE(r.err.find("at t = 0.200000 s"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("U_c = "), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("eq. 11"), std::string::npos) << r.err;
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    Simulate, CliBadInput,
+    ::testing::Values(
+        BadInput{"unknown_strategy",
+                 "simulate " + paper("case1") + " --set converter.gfl.lvrt.strategy=smart",
+                 "converter.gfl.lvrt.strategy: unknown value \"smart\""},
+        BadInput{"motor_on_missing_bus",
+                 "simulate " + paper("case3") + " --set motor.im.bus=nowhere",
+                 "motor.im.bus: unknown bus \"nowhere\""},
+        BadInput{"t_end_not_positive", "simulate " + paper("case1") + " --set simulation.t_end_s=0",
+                 "simulation.t_end_s: expected a positive number"},
+        BadInput{"fault_after_end", "simulate " + paper("case1") + " --set fault.f1.start_s=1.5",
+                 "fault.f1.start_s: expected a fault start before simulation.t_end_s = 1 s"},
+        BadInput{"unknown_engine", "simulate " + paper("case1") + " --engine pscad",
+                 "engine \"pscad\" is not available"},
+        BadInput{"motor_missing_rating",
+                 "simulate " +
+                     case1_with("[fault.f1]", "[motor.m]\nbus = \"load\"\np_mw = 50\n[fault.f1]"),
+                 "motor.m.s_mva: missing required key"}),
     [](const auto& param_info) { return std::string(param_info.param.name); });
 
 TEST(Cli, NoOperatingPointIsANumericalFailureWithExitCode3) {

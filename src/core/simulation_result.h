@@ -1,0 +1,24 @@
+// What a time-domain engine returns: the sampled series of one converter (and the motors), the
+// §6 metrics, and the run's statistics. The same for every engine.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "core/timeseries.h"
+
+namespace ibrsim {
+
+struct SimulationResult {
+  std::string engine;     // "rms" | "emt"
+  std::string converter;  // the converter whose quantities the series holds
+  TimeSeries series;
+  nlohmann::json summary;           // SPEC.md §6 metrics + engine, steps, wall_time_s
+  std::vector<std::string> events;  // "t = 0.100000 s: fault f1 applied", ...
+  long steps = 0;
+  double wall_time_s = 0.0;
+};
+
+}  // namespace ibrsim

@@ -1,0 +1,25 @@
+#include "devices/gfl_converter.h"
+
+#include <algorithm>
+
+namespace ibrsim {
+
+double gfl_d_reference(const GflConverterParams& c, double u_dc_pu, double x_dc) {
+  if (!c.dc_link.enabled) return c.refs.i_d_ref_pu;
+  const double v = c.refs.i_d_ref_pu + c.dc_link.kp * (u_dc_pu - 1.0) + x_dc;
+  return std::clamp(v, 0.0, c.refs.i_max_pu);
+}
+
+DqCurrent gfl_current_command(const GflConverterParams& c, double u_meas_pu, double theta_meas_rad,
+                              LvrtMode mode, double i_d_ref_pu) {
+  CurrentRefs r = c.refs;
+  r.i_d_ref_pu = i_d_ref_pu;
+  return converter_current(u_meas_pu, theta_meas_rad, mode, c.lvrt, r);
+}
+
+double dc_chopper_power(const DcLinkParams& d, double u_dc_pu) {
+  if (!d.enabled || !d.chopper) return 0.0;
+  return std::max(0.0, d.chopper_gain_pu * (u_dc_pu - d.chopper_u_on_pu));
+}
+
+}  // namespace ibrsim

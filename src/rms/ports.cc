@@ -1,0 +1,40 @@
+#include "rms/ports.h"
+
+#include <algorithm>
+
+#include <fmt/format.h>
+
+#include "core/error.h"
+
+namespace ibrsim {
+
+PortNetwork::PortNetwork(const Scenario& s) : scenario_(&s) {
+  auto port_of = [&](std::size_t bus) {
+    auto it = std::find(buses_.begin(), buses_.end(), bus);
+    if (it != buses_.end()) return static_cast<std::size_t>(it - buses_.begin());
+    buses_.push_back(bus);
+    return buses_.size() - 1;
+  };
+  for (const auto& c : s.converters) converter_port_.push_back(port_of(c.bus));
+  for (const auto& m : s.motors) motor_port_.push_back(port_of(m.bus));
+}
+
+const PortEquivalent& PortNetwork::equivalent(const std::vector<bool>& active) {
+  auto it = cache_.find(active);
+  if (it != cache_.end()) return it->second;
+  std::vector<Shunt> extra;
+  std::string names;
+  for (std::size_t f = 0; f < active.size(); ++f)
+    if (active[f]) {
+      extra.push_back(scenario_->faults[f].as_shunt());
+      names += (names.empty() ? "" : ", ") + scenario_->faults[f].name;
+    }
+  try {
+    return cache_.emplace(active, reduce_to_ports(scenario_->network, buses_, extra)).first->second;
+  } catch (const InputError& e) {
+    throw InputError({scenario_->file, 0, {}}, "",
+                     fmt::format("network with fault(s) [{}] applied: {}", names, e.message()));
+  }
+}
+
+}  // namespace ibrsim

@@ -1,0 +1,259 @@
+#include "rms/rms_engine.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <iterator>
+#include <memory>
+
+#include <fmt/format.h>
+#include <ida/ida.h>
+#include <nvector/nvector_serial.h>
+#include <sundials/sundials_context.h>
+#include <sunlinsol/sunlinsol_dense.h>
+#include <sunmatrix/sunmatrix_dense.h>
+
+#include "analysis/metrics.h"
+#include "core/error.h"
+#include "core/text.h"
+#include "rms/rms_model.h"
+#include "rms/steady_state.h"
+
+namespace ibrsim {
+
+namespace {
+
+int residual_fn(sunrealtype t, N_Vector y, N_Vector yp, N_Vector r, void* data) {
+  static_cast<const RmsModel*>(data)->residual(t, N_VGetArrayPointer(y), N_VGetArrayPointer(yp),
+                                               N_VGetArrayPointer(r));
+  return 0;
+}
+
+int root_fn(sunrealtype t, N_Vector y, N_Vector /*yp*/, sunrealtype* g, void* data) {
+  static_cast<const RmsModel*>(data)->roots(t, N_VGetArrayPointer(y), g);
+  return 0;
+}
+
+void error_fn(int /*code*/, const char* /*module*/, const char* function, char* msg, void* data) {
+  *static_cast<std::string*>(data) = fmt::format("{}: {}", function, msg);
+}
+
+// RAII owner of the SUNDIALS objects of one run.
+struct Ida {
+  SUNContext ctx = nullptr;
+  void* mem = nullptr;
+  N_Vector y = nullptr, yp = nullptr, id = nullptr;
+  SUNMatrix a = nullptr;
+  SUNLinearSolver ls = nullptr;
+  ~Ida() {
+    if (ls) SUNLinSolFree(ls);
+    if (a) SUNMatDestroy(a);
+    if (id) N_VDestroy(id);
+    if (yp) N_VDestroy(yp);
+    if (y) N_VDestroy(y);
+    if (mem) IDAFree(&mem);
+    if (ctx) SUNContext_Free(&ctx);
+  }
+};
+
+void check_flag(int flag, const char* what) {
+  IBRSIM_CHECK(flag >= 0, fmt::format("SUNDIALS call {} failed with flag {}", what, flag));
+}
+
+struct TimeEvent {
+  double t;
+  std::size_t fault;
+  bool apply;  // true: fault applied, false: cleared
+};
+
+}  // namespace
+
+SimulationResult simulate_rms(const Scenario& s, const RmsOptions& options) {
+  const auto wall_start = std::chrono::steady_clock::now();
+  const GflConverterParams& conv = s.select_converter(options.converter);
+  const auto sel = static_cast<std::size_t>(&conv - s.converters.data());
+  const SimulationParams& sim = s.simulation;
+
+  PortNetwork ports(s);
+  const SteadyState ss = solve_steady_state(s, ports);
+  RmsModel model(s, ports, ss);
+  const int n = model.size();
+
+  // Time events: fault application and clearing, in order.
+  std::vector<TimeEvent> tev;
+  for (std::size_t f = 0; f < s.faults.size(); ++f) {
+    tev.push_back({s.faults[f].start_s, f, true});
+    if (s.faults[f].clearing_s() < sim.t_end_s) tev.push_back({s.faults[f].clearing_s(), f, false});
+  }
+  std::stable_sort(tev.begin(), tev.end(), [](const auto& a, const auto& b) { return a.t < b.t; });
+
+  SimulationResult res;
+  res.engine = "rms";
+  res.converter = conv.name;
+  TimeSeries& ts = res.series;
+  ts.columns = {"t_s",    "delta_deg", "omega_rad_s", "theta_v_deg",     "u_pu", "p_mw", "q_mvar",
+                "i_d_pu", "i_q_pu",    "lvrt_active", "decoupled_active"};
+  if (conv.dc_link.enabled) ts.columns.push_back("u_dc_pu");
+  for (const auto& m : s.motors) {
+    ts.columns.push_back("motor_" + m.name + "_slip");
+    ts.columns.push_back("motor_" + m.name + "_speed_pu");
+  }
+  const double sb = s.base.s_base_mva;
+  // States right after each event: not part of the uniform output, but the metrics see them, so
+  // that a peak at a jump (e.g. right after clearing) does not depend on the output step.
+  std::vector<std::vector<double>> event_rows;
+  auto record = [&](double t, const double* y) {
+    const ConverterView v = model.converter(sel, y);
+    const LvrtMode mode = model.logic()[sel].mode;
+    std::vector<double> row{t,
+                            rad_to_deg(v.delta),
+                            v.omega,
+                            rad_to_deg(wrap_pi(std::arg(v.v) - v.delta)),
+                            std::abs(v.v),
+                            v.p_pu * sb,
+                            v.q_pu * sb,
+                            v.i.d,
+                            v.i.q,
+                            mode.lvrt_active ? 1.0 : 0.0,
+                            mode.decoupled_active ? 1.0 : 0.0};
+    if (conv.dc_link.enabled) row.push_back(v.u_dc);
+    for (std::size_t m = 0; m < s.motors.size(); ++m) {
+      row.push_back(model.motor_slip(m, y));
+      row.push_back(1.0 - model.motor_slip(m, y));
+    }
+    ts.rows.push_back(std::move(row));
+  };
+
+  std::vector<double> y = model.initial_y(), yp(n, 0.0);
+  model.settle(0.0, y, yp);
+
+  Ida ida;
+  std::string last_error;
+  check_flag(SUNContext_Create(nullptr, &ida.ctx), "SUNContext_Create");
+  ida.y = N_VNew_Serial(n, ida.ctx);
+  ida.yp = N_VNew_Serial(n, ida.ctx);
+  ida.id = N_VNew_Serial(n, ida.ctx);
+  std::copy(y.begin(), y.end(), N_VGetArrayPointer(ida.y));
+  std::copy(yp.begin(), yp.end(), N_VGetArrayPointer(ida.yp));
+  std::copy(model.differential().begin(), model.differential().end(), N_VGetArrayPointer(ida.id));
+  ida.mem = IDACreate(ida.ctx);
+  IBRSIM_CHECK(ida.mem != nullptr, "IDACreate failed");
+  check_flag(IDASetErrHandlerFn(ida.mem, error_fn, &last_error), "IDASetErrHandlerFn");
+  check_flag(IDAInit(ida.mem, residual_fn, 0.0, ida.y, ida.yp), "IDAInit");
+  check_flag(IDASStolerances(ida.mem, sim.rtol, sim.atol), "IDASStolerances");
+  check_flag(IDASetUserData(ida.mem, &model), "IDASetUserData");
+  ida.a = SUNDenseMatrix(n, n, ida.ctx);
+  ida.ls = SUNLinSol_Dense(ida.y, ida.a, ida.ctx);
+  check_flag(IDASetLinearSolver(ida.mem, ida.ls, ida.a), "IDASetLinearSolver");
+  check_flag(IDASetId(ida.mem, ida.id), "IDASetId");
+  // Algebraic variables are solved exactly by the corrector; leaving them out of the local error
+  // test keeps a limiter with an infinite slope (I_cd = √(I_max² − I_cq²) as I_cq leaves −I_max)
+  // from driving the step to zero right after the kink is located.
+  check_flag(IDASetSuppressAlg(ida.mem, SUNTRUE), "IDASetSuppressAlg");
+  check_flag(IDASetMaxStep(ida.mem, std::min(sim.max_step_s, sim.output_step_s)), "IDASetMaxStep");
+  check_flag(IDASetMaxNumSteps(ida.mem, 200000), "IDASetMaxNumSteps");
+  if (model.num_roots() > 0)
+    check_flag(IDARootInit(ida.mem, model.num_roots(), root_fn), "IDARootInit");
+
+  long steps = 0;
+  auto restart = [&](double t, bool jumped) {
+    long nst = 0;
+    IDAGetNumSteps(ida.mem, &nst);
+    steps += nst;
+    double* py = N_VGetArrayPointer(ida.y);
+    y.assign(py, py + n);
+    if (jumped) {
+      const std::string what = model.settle(t, y, yp);
+      if (!what.empty()) res.events.push_back(fmt::format("t = {:.6f} s: {}", t, what));
+    } else {
+      model.make_consistent(t, y, yp);
+    }
+    std::copy(y.begin(), y.end(), py);
+    std::copy(yp.begin(), yp.end(), N_VGetArrayPointer(ida.yp));
+    check_flag(IDAReInit(ida.mem, t, ida.y, ida.yp), "IDAReInit");
+    record(t, py);
+    event_rows.push_back(std::move(ts.rows.back()));
+    ts.rows.pop_back();
+  };
+
+  record(0.0, N_VGetArrayPointer(ida.y));
+  const double h_out = sim.output_step_s, t_end = sim.t_end_s;
+  const double eps = 1e-12 * std::max(1.0, t_end);
+  long k_out = 1;
+  std::size_t next_ev = 0;
+  std::vector<int> found(std::max(1, model.num_roots()));
+  int events_here = 0;
+  double last_event_t = -1.0;
+  double t = 0.0;
+  while (t < t_end - eps) {
+    const double t_next_out = std::min(static_cast<double>(k_out) * h_out, t_end);
+    const double t_stop = next_ev < tev.size() ? std::min(tev[next_ev].t, t_end) : t_end;
+    check_flag(IDASetStopTime(ida.mem, t_stop), "IDASetStopTime");
+    double tret = t;
+    const int flag =
+        IDASolve(ida.mem, std::min(t_next_out, t_stop), &tret, ida.y, ida.yp, IDA_NORMAL);
+    if (flag < 0) {
+      throw NumericalError(tret, model.describe(N_VGetArrayPointer(ida.y)),
+                           fmt::format("the RMS solver (IDA) failed: {} (flag {}); last event: {}",
+                                       last_error.empty() ? "no message" : last_error, flag,
+                                       res.events.empty() ? "none" : res.events.back()));
+    }
+    t = tret;
+    if (t >= t_next_out - eps) {
+      record(t_next_out, N_VGetArrayPointer(ida.y));
+      ++k_out;
+    }
+    bool changed = false, jumped = false;
+    if (flag == IDA_ROOT_RETURN) {
+      check_flag(IDAGetRootInfo(ida.mem, found.data()), "IDAGetRootInfo");
+      const std::string what = model.on_roots(t, N_VGetArrayPointer(ida.y), found.data());
+      if (!what.empty()) res.events.push_back(fmt::format("t = {:.6f} s: {}", t, what));
+      changed = true;
+      // Guard against chattering between two modes at one instant.
+      if (std::fabs(t - last_event_t) < 1e-9) {
+        if (++events_here > 100)
+          throw NumericalError(t, model.describe(N_VGetArrayPointer(ida.y)),
+                               "event chattering: the LVRT logic switches back and forth without "
+                               "time advancing");
+      } else {
+        events_here = 0;
+      }
+      last_event_t = t;
+    }
+    while (next_ev < tev.size() && tev[next_ev].t <= t + eps) {
+      const TimeEvent& e = tev[next_ev++];
+      std::vector<bool> active = model.faults();
+      active[e.fault] = e.apply;
+      model.set_faults(active);
+      res.events.push_back(fmt::format("t = {:.6f} s: fault {} {}", t, s.faults[e.fault].name,
+                                       e.apply ? "applied" : "cleared"));
+      jumped = true;
+    }
+    if ((changed || jumped) && t < t_end - eps) restart(t, jumped);
+  }
+  long nst = 0;
+  IDAGetNumSteps(ida.mem, &nst);
+  res.steps = steps + nst;
+
+  MetricContext mc;
+  if (!s.faults.empty()) {
+    mc.fault_start_s = s.faults.front().start_s;
+    mc.clearing_s = s.faults.front().clearing_s();
+  }
+  mc.delta0_deg = rad_to_deg(ss.converter_delta[sel]);
+  TimeSeries merged;
+  merged.columns = ts.columns;
+  merged.rows.reserve(ts.rows.size() + event_rows.size());
+  std::merge(ts.rows.begin(), ts.rows.end(), event_rows.begin(), event_rows.end(),
+             std::back_inserter(merged.rows),
+             [](const auto& a, const auto& b) { return a[0] < b[0]; });
+  res.summary = compute_metrics(merged, mc);
+  res.wall_time_s =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
+  res.summary["engine"] = "rms";
+  res.summary["steps"] = res.steps;
+  res.summary["wall_time_s"] = res.wall_time_s;
+  return res;
+}
+
+}  // namespace ibrsim

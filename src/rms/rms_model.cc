@@ -1,0 +1,343 @@
+#include "rms/rms_model.h"
+
+#include <cmath>
+
+#include <fmt/format.h>
+#include <Eigen/Dense>
+
+#include "core/error.h"
+
+namespace ibrsim {
+
+namespace {
+Complex port_voltage(const double* y, std::size_t p) {
+  return {y[2 * p], y[2 * p + 1]};
+}
+
+// A first-order lag T·x' = u − x; T = 0 makes it the algebraic x = u.
+double lag_residual(double tau, double x, double xp, double u) {
+  return tau > 0.0 ? tau * xp - (u - x) : x - u;
+}
+}  // namespace
+
+RmsModel::RmsModel(const Scenario& s, PortNetwork& ports, const SteadyState& ss)
+    : s_(&s), ports_(&ports) {
+  const int np = static_cast<int>(ports.size());
+  conv_off_ = 2 * np;
+  motor_off_ = conv_off_ + static_cast<int>(s.converters.size()) * kConverterVars;
+  n_ = motor_off_ + static_cast<int>(s.motors.size());
+  y0_.assign(n_, 0.0);
+  diff_.assign(n_, 0.0);
+  for (int p = 0; p < np; ++p) {
+    y0_[2 * p] = ss.v_port[p].real();
+    y0_[2 * p + 1] = ss.v_port[p].imag();
+  }
+  for (std::size_t c = 0; c < s.converters.size(); ++c) {
+    const auto& cp = s.converters[c];
+    converters_.push_back(&cp);
+    const int o = converter_offset(c);
+    const Complex v = ss.v_port[ports.converter_port(c)];
+    const Complex u_pll = v * unit_phasor(-ss.converter_delta[c]);
+    const DqCurrent i = ss.converter_i[c];
+    y0_[o + kDelta] = ss.converter_delta[c];
+    y0_[o + kUdMeas] = u_pll.real();
+    y0_[o + kUqMeas] = u_pll.imag();
+    for (int k : {kDelay1D, kDelay2D, kId}) y0_[o + k] = i.d;
+    for (int k : {kDelay1Q, kDelay2Q, kIq}) y0_[o + k] = i.q;
+    y0_[o + kUdc] = 1.0;
+    const ConverterDynamics& d = cp.dynamics;
+    diff_[o + kDelta] = diff_[o + kPllIntegrator] = 1.0;
+    diff_[o + kUdMeas] = diff_[o + kUqMeas] = d.measurement_tau_s > 0.0;
+    for (int k : {kDelay1D, kDelay1Q, kDelay2D, kDelay2Q}) diff_[o + k] = d.delay_s > 0.0;
+    diff_[o + kId] = diff_[o + kIq] = d.current_tau_s > 0.0;
+    diff_[o + kUdc] = diff_[o + kDcIntegrator] = cp.dc_link.enabled;
+    // P_in held at the pre-fault converter power (converter base).
+    const double k = cp.s_mva / s.base.s_base_mva;
+    const Complex i_sys = k * Complex(i.d, i.q) * unit_phasor(ss.converter_delta[c]);
+    p_in_.push_back((v * std::conj(i_sys)).real() / k);
+    i_d0_.push_back(cp.refs.i_d_ref_pu);
+    LvrtLogic logic;
+    if (ss.converter_lvrt[c]) enter_lvrt(logic, 0.0);  // in LVRT from the start (U_c0 < U_low)
+    logic_.push_back(logic);
+  }
+  for (std::size_t m = 0; m < s.motors.size(); ++m) {
+    y0_[motor_offset(m)] = ss.motor_slip[m];
+    diff_[motor_offset(m)] = 1.0;
+    motor_t0_.push_back(ss.motor_t0[m]);
+  }
+  set_faults(std::vector<bool>(s.faults.size(), false));
+  if (!s.faults.empty()) clearing_s_ = s.faults.front().clearing_s();
+}
+
+void RmsModel::set_faults(const std::vector<bool>& active) {
+  active_faults_ = active;
+  eq_ = &ports_->equivalent(active);
+}
+
+ConverterView RmsModel::converter(std::size_t c, const double* y) const {
+  const GflConverterParams& cp = *converters_[c];
+  const int o = converter_offset(c);
+  ConverterView v;
+  v.v = port_voltage(y, ports_->converter_port(c));
+  v.delta = y[o + kDelta];
+  const Complex u_pll = v.v * unit_phasor(-v.delta);
+  v.omega = pll_omega(cp.pll, {v.delta, y[o + kPllIntegrator]}, u_pll.imag());
+  const bool filtered = cp.dynamics.measurement_tau_s > 0.0;
+  const double ud = filtered ? y[o + kUdMeas] : u_pll.real();
+  const double uq = filtered ? y[o + kUqMeas] : u_pll.imag();
+  v.u_meas = std::hypot(ud, uq);
+  v.theta_meas = std::atan2(uq, ud);
+  v.i = {y[o + kId], y[o + kIq]};
+  const double k = cp.s_mva / s_->base.s_base_mva;
+  v.i_sys = k * Complex(v.i.d, v.i.q) * unit_phasor(v.delta);
+  const Complex sp = v.v * std::conj(v.i_sys);
+  v.p_pu = sp.real();
+  v.q_pu = sp.imag();
+  v.u_dc = cp.dc_link.enabled ? y[o + kUdc] : 1.0;
+  v.i_d_ref = gfl_d_reference(cp, v.u_dc, y[o + kDcIntegrator]);
+  return v;
+}
+
+void RmsModel::residual(double /*t*/, const double* y, const double* yp, double* r) const {
+  const std::size_t np = ports_->size();
+  std::vector<Complex> inj(np, 0.0);
+  for (std::size_t c = 0; c < converters_.size(); ++c) {
+    const GflConverterParams& cp = *converters_[c];
+    const ConverterDynamics& d = cp.dynamics;
+    const int o = converter_offset(c);
+    const ConverterView v = converter(c, y);
+    const Complex u_pll = v.v * unit_phasor(-v.delta);
+    // Eq. (1): the PLL sees the instantaneous U_cq.
+    r[o + kDelta] = yp[o + kDelta] - v.omega;
+    r[o + kPllIntegrator] = yp[o + kPllIntegrator] - cp.pll.ki * u_pll.imag();
+    r[o + kUdMeas] =
+        lag_residual(d.measurement_tau_s, y[o + kUdMeas], yp[o + kUdMeas], u_pll.real());
+    r[o + kUqMeas] =
+        lag_residual(d.measurement_tau_s, y[o + kUqMeas], yp[o + kUqMeas], u_pll.imag());
+    const DqCurrent cmd =
+        gfl_current_command(cp, v.u_meas, v.theta_meas, logic_[c].mode, v.i_d_ref);
+    // Transport delay: two lags of T_d/2 (same mean delay, no overshoot); then the current lag.
+    const double td = d.delay_s / 2.0;
+    r[o + kDelay1D] = lag_residual(td, y[o + kDelay1D], yp[o + kDelay1D], cmd.d);
+    r[o + kDelay1Q] = lag_residual(td, y[o + kDelay1Q], yp[o + kDelay1Q], cmd.q);
+    r[o + kDelay2D] = lag_residual(td, y[o + kDelay2D], yp[o + kDelay2D], y[o + kDelay1D]);
+    r[o + kDelay2Q] = lag_residual(td, y[o + kDelay2Q], yp[o + kDelay2Q], y[o + kDelay1Q]);
+    r[o + kId] = lag_residual(d.current_tau_s, y[o + kId], yp[o + kId], y[o + kDelay2D]);
+    r[o + kIq] = lag_residual(d.current_tau_s, y[o + kIq], yp[o + kIq], y[o + kDelay2Q]);
+    if (cp.dc_link.enabled) {
+      const double k = cp.s_mva / s_->base.s_base_mva;
+      const double h = cp.dc_link.energy_time_s(cp.s_mva);
+      const double p_c = v.p_pu / k;
+      r[o + kUdc] =
+          2.0 * h * v.u_dc * yp[o + kUdc] - (p_in_[c] - p_c - dc_chopper_power(cp.dc_link, v.u_dc));
+      r[o + kDcIntegrator] = yp[o + kDcIntegrator] - cp.dc_link.ki * (v.u_dc - 1.0);
+    } else {
+      r[o + kUdc] = y[o + kUdc] - 1.0;
+      r[o + kDcIntegrator] = y[o + kDcIntegrator];
+    }
+    inj[ports_->converter_port(c)] += v.i_sys;
+  }
+  for (std::size_t m = 0; m < s_->motors.size(); ++m) {
+    const InductionMotorParams& mp = s_->motors[m];
+    const int o = motor_offset(m);
+    const std::size_t p = ports_->motor_port(m);
+    const Complex v = port_voltage(y, p);
+    const double slip = y[o];
+    inj[p] -= v * motor_admittance_system_pu(mp, slip, s_->base.s_base_mva);
+    // 2H·ds/dt = T_m − T_e. A stalled rotor (s >= 1) is held by the load: the load torque is
+    // reactive at standstill and cannot drive the rotor backwards.
+    double net = motor_mechanical_torque_pu(mp, motor_t0_[m], slip) -
+                 motor_electrical_torque_pu(mp, slip, std::abs(v));
+    if (slip >= 1.0) net = std::min(net, 0.0);
+    r[o] = 2.0 * mp.h_s * yp[o] - net;
+  }
+  const PortEquivalent& eq = *eq_;
+  for (std::size_t p = 0; p < np; ++p) {
+    Complex e = port_voltage(y, p) - eq.u_open(static_cast<Eigen::Index>(p));
+    for (std::size_t q = 0; q < np; ++q)
+      e -= eq.z(static_cast<Eigen::Index>(p), static_cast<Eigen::Index>(q)) * inj[q];
+    r[2 * p] = e.real();
+    r[2 * p + 1] = e.imag();
+  }
+}
+
+void RmsModel::roots(double t, const double* y, double* g) const {
+  for (std::size_t c = 0; c < converters_.size(); ++c) {
+    const GflConverterParams& cp = *converters_[c];
+    const LvrtParams& lp = cp.lvrt;
+    const LvrtLogic& lg = logic_[c];
+    const ConverterView v = converter(c, y);
+    double* gc = g + c * kConverterRoots;
+    for (int k = 0; k < kConverterRoots; ++k) gc[k] = 1.0;
+    if (lp.strategy == LvrtStrategy::kNone) continue;
+    gc[kRootLvrtLevel] = v.u_meas - (lg.mode.lvrt_active ? lvrt_exit_level_pu(lp) : lp.u_low_pu);
+    if (lp.strategy == LvrtStrategy::kDecoupled && lp.activation == DecoupledActivation::kTimer &&
+        lg.mode.lvrt_active && !lg.mode.decoupled_active)
+      gc[kRootDecoupledDue] = t - decoupled_due_s(lg, lp);
+    if (lg.mode.decoupled_active && !lg.mode.lvrt_active)
+      gc[kRootRelease] = std::fabs(v.theta_meas) - deg_to_rad(lp.release_theta_deg);
+    if (lg.mode.lvrt_active) {
+      const double demand = lp.k_q * (lp.u_low_pu - v.u_meas);
+      gc[kRootSaturation] = demand - cp.refs.i_max_pu;
+      const double iq = std::min(std::max(0.0, demand), cp.refs.i_max_pu);
+      gc[kRootDLimit] =
+          std::sqrt(std::max(0.0, cp.refs.i_max_pu * cp.refs.i_max_pu - iq * iq)) - v.i_d_ref;
+      if (!std::isnan(lg.above_since_s))
+        gc[kRootExitHold] = t - (lg.above_since_s + lp.exit_hold_s);
+    }
+    if (cp.dc_link.enabled && cp.dc_link.chopper)
+      gc[kRootChopper] = v.u_dc - cp.dc_link.chopper_u_on_pu;
+  }
+}
+
+std::string RmsModel::on_roots(double t, const double* /*y*/, const int* found) {
+  std::string what;
+  for (std::size_t c = 0; c < converters_.size(); ++c) {
+    const GflConverterParams& cp = *converters_[c];
+    LvrtLogic& lg = logic_[c];
+    const int* f = found + c * kConverterRoots;
+    auto note = [&](const std::string& s) {
+      what += (what.empty() ? "" : "; ") + fmt::format("{}: {}", cp.name, s);
+    };
+    if (f[kRootLvrtLevel] != 0) {
+      if (!lg.mode.lvrt_active && f[kRootLvrtLevel] < 0) {
+        enter_lvrt(lg, t);
+        note("LVRT entry");
+        if (cp.lvrt.strategy == LvrtStrategy::kDecoupled &&
+            cp.lvrt.activation == DecoupledActivation::kTimer &&
+            cp.lvrt.activation_delay_s == 0.0) {
+          activate_decoupled(lg, cp.lvrt);
+          note("decoupled compensation on");
+        }
+      } else if (lg.mode.lvrt_active && f[kRootLvrtLevel] > 0) {
+        voltage_recovered(lg, cp.lvrt, t);
+        note(lg.mode.lvrt_active ? "voltage recovered, exit hold started" : "LVRT exit");
+      } else if (lg.mode.lvrt_active && f[kRootLvrtLevel] < 0) {
+        voltage_sagged_again(lg);
+        note("voltage sagged again during exit hold");
+      }
+    }
+    if (f[kRootDecoupledDue] != 0 && !lg.mode.decoupled_active) {
+      activate_decoupled(lg, cp.lvrt);
+      note("decoupled compensation on");
+    }
+    if (f[kRootRelease] < 0 && lg.mode.decoupled_active && !lg.mode.lvrt_active) {
+      release_decoupled(lg);
+      note("decoupled compensation released");
+    }
+    if (f[kRootSaturation] != 0)
+      note(f[kRootSaturation] > 0 ? "q-axis current saturates at I_max"
+                                  : "q-axis current leaves I_max");
+    if (f[kRootDLimit] != 0)
+      note(f[kRootDLimit] > 0 ? "d-axis current back at its reference"
+                              : "d-axis current limited by I_max");
+    if (f[kRootExitHold] != 0 && lg.mode.lvrt_active) {
+      exit_lvrt(lg);
+      note("LVRT exit");
+    }
+  }
+  return what;
+}
+
+std::string RmsModel::settle(double t, std::vector<double>& y, std::vector<double>& yp) {
+  std::string what;
+  for (int iter = 0;; ++iter) {
+    make_consistent(t, y, yp);
+    bool changed = false;
+    for (std::size_t c = 0; c < converters_.size(); ++c) {
+      const LvrtMode before = logic_[c].mode;
+      const ConverterView v = converter(c, y.data());
+      update_lvrt_logic(logic_[c], converters_[c]->lvrt, t, v.u_meas, v.theta_meas, clearing_s_);
+      const LvrtMode& after = logic_[c].mode;
+      if (after.lvrt_active != before.lvrt_active ||
+          after.decoupled_active != before.decoupled_active) {
+        changed = true;
+        std::string s;
+        if (after.lvrt_active != before.lvrt_active)
+          s = after.lvrt_active ? "LVRT entry" : "LVRT exit";
+        if (after.decoupled_active != before.decoupled_active)
+          s += std::string(s.empty() ? "" : ", ") + (after.decoupled_active
+                                                         ? "decoupled compensation on"
+                                                         : "decoupled compensation released");
+        what += (what.empty() ? "" : "; ") + converters_[c]->name + ": " + s;
+      }
+    }
+    if (!changed) return what;
+    if (iter > 20)
+      throw NumericalError(t, describe(y.data()),
+                           "the LVRT logic does not settle after the event: the ideal converter's "
+                           "voltage jumps back and forth across U_low (give it a measurement "
+                           "filter or an exit hysteresis)");
+  }
+}
+
+void RmsModel::make_consistent(double t, std::vector<double>& y, std::vector<double>& yp) const {
+  std::vector<int> alg;
+  for (int i = 0; i < n_; ++i)
+    if (diff_[i] == 0.0) alg.push_back(i);
+  const auto na = static_cast<Eigen::Index>(alg.size());
+  std::vector<double> zero(n_, 0.0), r(n_), rp(n_);
+  auto f = [&](const std::vector<double>& yy, Eigen::VectorXd& out) {
+    residual(t, yy.data(), zero.data(), r.data());
+    out.resize(na);
+    for (Eigen::Index a = 0; a < na; ++a) out(a) = r[alg[a]];
+  };
+  Eigen::VectorXd fa;
+  f(y, fa);
+  int it = 0;
+  for (; it < 60 && fa.norm() > 1e-12; ++it) {
+    Eigen::MatrixXd J(na, na);
+    for (Eigen::Index b = 0; b < na; ++b) {
+      std::vector<double> yb = y;
+      const double h = 1e-8 * std::max(1.0, std::fabs(y[alg[b]]));
+      yb[alg[b]] += h;
+      Eigen::VectorXd fb;
+      f(yb, fb);
+      J.col(b) = (fb - fa) / h;
+    }
+    const Eigen::VectorXd dx = J.fullPivLu().solve(-fa);
+    double lambda = 1.0;
+    std::vector<double> yn;
+    Eigen::VectorXd fn;
+    for (int ls = 0; ls < 40; ++ls, lambda /= 2.0) {
+      yn = y;
+      for (Eigen::Index a = 0; a < na; ++a) yn[alg[a]] += lambda * dx(a);
+      f(yn, fn);
+      if (fn.norm() < fa.norm()) break;
+    }
+    if (!(fn.norm() < fa.norm())) break;
+    y = yn;
+    fa = fn;
+  }
+  if (!(fa.norm() <= 1e-8))
+    throw NumericalError(t, describe(y.data()),
+                         fmt::format("the algebraic (network and control) equations have no "
+                                     "solution after the event (residual {:.3g}); an ideal "
+                                     "converter with the decoupled law on a fault has no "
+                                     "equilibrium in general (eq. 11): give it inner dynamics",
+                                     fa.norm()));
+  // y' of the differential variables: F is linear in y' with a diagonal coefficient.
+  std::vector<double> ones(n_, 1.0);
+  residual(t, y.data(), zero.data(), r.data());
+  residual(t, y.data(), ones.data(), rp.data());
+  yp.assign(n_, 0.0);
+  for (int i = 0; i < n_; ++i)
+    if (diff_[i] != 0.0) yp[i] = -r[i] / (rp[i] - r[i]);
+}
+
+std::string RmsModel::describe(const double* y) const {
+  std::string out;
+  for (std::size_t c = 0; c < converters_.size(); ++c) {
+    const ConverterView v = converter(c, y);
+    out += fmt::format(
+        "{}converter {}: U_c = {:.4f} pu, delta_c = {:.2f} deg, theta_v = {:.2f} deg, "
+        "I_cd = {:.4f}, I_cq = {:.4f}",
+        out.empty() ? "" : "; ", converters_[c]->name, std::abs(v.v), rad_to_deg(v.delta),
+        rad_to_deg(std::arg(v.v) - v.delta), v.i.d, v.i.q);
+  }
+  for (std::size_t m = 0; m < s_->motors.size(); ++m)
+    out += fmt::format("; motor {}: slip = {:.4f}", s_->motors[m].name, y[motor_offset(m)]);
+  return out;
+}
+
+}  // namespace ibrsim
