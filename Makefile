@@ -8,7 +8,7 @@ PYTHON ?= /usr/bin/python3
 IBRSIM := $(BUILD_DIR)/bin/ibrsim
 PAPER_CASES := $(wildcard cases/paper/*.toml)
 
-.PHONY: all deps configure build run test test-sanitize format clean
+.PHONY: all deps configure build run validate test test-sanitize bench format clean
 
 all: build
 
@@ -21,11 +21,21 @@ configure: deps
 build: configure
 	@cmake --build $(BUILD_DIR) -j $(JOBS)
 
-# The main job: the Section III analysis of every paper case, as one table.
+# The main job: the paper's Case 1 with both LVRT strategies and a comparison table; then the
+# Section III analysis of every paper case, and docs/VALIDATION.md regenerated from the output.
 run: build
+	@$(PYTHON) scripts/run_case1.py $(IBRSIM) out
+	@echo
+	@echo "Section III voltage-angle coupling analysis of the paper's cases:"
 	@$(PYTHON) scripts/analysis_table.py $(IBRSIM) $(PAPER_CASES) \
 	  cases/paper/case1.toml@converter.gfl.lvrt.strategy=decoupled \
 	  cases/paper/case2.toml@converter.gfl.pll.kp=20
+	@echo
+	@$(PYTHON) scripts/validate.py $(IBRSIM)
+
+# docs/VALIDATION.md: the paper's numbers beside ours, from the simulator's own output.
+validate: build
+	@$(PYTHON) scripts/validate.py $(IBRSIM)
 
 test: build
 	@cd $(BUILD_DIR) && ctest --output-on-failure -j $(JOBS)
@@ -35,6 +45,12 @@ test-sanitize: deps
 	@cmake -S . -B $(BUILD_DIR)-sanitize -G Ninja -DCMAKE_BUILD_TYPE=Debug -DIBRSIM_SANITIZE=ON >/dev/null
 	@cmake --build $(BUILD_DIR)-sanitize -j $(JOBS)
 	@cd $(BUILD_DIR)-sanitize && ctest --output-on-failure -j $(JOBS) -L "unit|cli"
+
+# Benchmarks (Google Benchmark), Release build with the bench target.
+bench: deps
+	@cmake -S . -B $(BUILD_DIR) -G Ninja -DCMAKE_BUILD_TYPE=Release -DIBRSIM_BUILD_BENCH=ON >/dev/null
+	@cmake --build $(BUILD_DIR) -j $(JOBS) --target ibrsim_bench
+	@$(BUILD_DIR)/bin/ibrsim_bench
 
 format:
 	@clang-format -i $$(git ls-files '*.cc' '*.h')

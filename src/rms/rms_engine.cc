@@ -150,7 +150,7 @@ SimulationResult simulate_rms(const Scenario& s, const RmsOptions& options) {
   // test keeps a limiter with an infinite slope (I_cd = √(I_max² − I_cq²) as I_cq leaves −I_max)
   // from driving the step to zero right after the kink is located.
   check_flag(IDASetSuppressAlg(ida.mem, SUNTRUE), "IDASetSuppressAlg");
-  check_flag(IDASetMaxStep(ida.mem, std::min(sim.max_step_s, sim.output_step_s)), "IDASetMaxStep");
+  check_flag(IDASetMaxStep(ida.mem, sim.max_step_s), "IDASetMaxStep");
   check_flag(IDASetMaxNumSteps(ida.mem, 200000), "IDASetMaxNumSteps");
   if (model.num_roots() > 0)
     check_flag(IDARootInit(ida.mem, model.num_roots(), root_fn), "IDARootInit");

@@ -100,7 +100,8 @@ ConverterView RmsModel::converter(std::size_t c, const double* y) const {
 
 void RmsModel::residual(double /*t*/, const double* y, const double* yp, double* r) const {
   const std::size_t np = ports_->size();
-  std::vector<Complex> inj(np, 0.0);
+  std::vector<Complex>& inj = injection_;
+  inj.assign(np, 0.0);
   for (std::size_t c = 0; c < converters_.size(); ++c) {
     const GflConverterParams& cp = *converters_[c];
     const ConverterDynamics& d = cp.dynamics;

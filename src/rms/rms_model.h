@@ -111,7 +111,8 @@ class RmsModel {
   std::vector<LvrtLogic> logic_;
   std::vector<bool> active_faults_;
   const PortEquivalent* eq_ = nullptr;
-  std::optional<double> clearing_s_;  // of the first fault: activation = "at_clearing"
+  mutable std::vector<Complex> injection_;  // residual() scratch: port current injections
+  std::optional<double> clearing_s_;        // of the first fault: activation = "at_clearing"
 };
 
 }  // namespace ibrsim

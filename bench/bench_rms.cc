@@ -1,0 +1,50 @@
+// RMS engine benchmarks: wall time per simulated second of the paper's cases, per strategy,
+// with the number of integrator steps as a counter. Goal (issue 3): under 2 ms per simulated
+// second on one core for Case 1. Run: make bench.
+#include <benchmark/benchmark.h>
+
+#include "analysis/analyze.h"
+#include "io/scenario.h"
+#include "rms/rms_engine.h"
+
+namespace {
+
+using namespace ibrsim;
+
+Scenario paper(const char* name, const char* strategy) {
+  return load_scenario(std::string(IBRSIM_SOURCE_DIR) + "/cases/paper/" + name + ".toml",
+                       {std::string("converter.gfl.lvrt.strategy=") + strategy});
+}
+
+void BM_Simulate(benchmark::State& state, const char* name, const char* strategy) {
+  const Scenario s = paper(name, strategy);
+  long steps = 0;
+  for (auto _ : state) {
+    const SimulationResult r = simulate_rms(s);
+    steps = r.steps;
+    benchmark::DoNotOptimize(r.summary);
+  }
+  state.counters["steps"] = static_cast<double>(steps);
+  state.counters["sim_s"] = s.simulation.t_end_s;
+  // Wall time per simulated second, in ms.
+  state.counters["ms_per_sim_s"] = benchmark::Counter(
+      s.simulation.t_end_s * 1e-3, benchmark::Counter::kIsIterationInvariantRate |
+                                       benchmark::Counter::kInvert);
+}
+
+void BM_Analyze(benchmark::State& state, const char* name) {
+  const Scenario s = paper(name, "traditional");
+  for (auto _ : state) benchmark::DoNotOptimize(analyze(s, {}).report);
+}
+
+BENCHMARK_CAPTURE(BM_Simulate, case1_traditional, "case1", "traditional")->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_Simulate, case1_decoupled, "case1", "decoupled")->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_Simulate, case2_traditional, "case2", "traditional")->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_Simulate, case3_traditional, "case3", "traditional")->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_Simulate, case3_decoupled, "case3", "decoupled")->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_Analyze, case1, "case1")->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_Analyze, case3, "case3")->Unit(benchmark::kMillisecond);
+
+}  // namespace
+
+BENCHMARK_MAIN();
