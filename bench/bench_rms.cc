@@ -28,8 +28,8 @@ void BM_Simulate(benchmark::State& state, const char* name, const char* strategy
   state.counters["sim_s"] = s.simulation.t_end_s;
   // Wall time per simulated second, in ms.
   state.counters["ms_per_sim_s"] = benchmark::Counter(
-      s.simulation.t_end_s * 1e-3, benchmark::Counter::kIsIterationInvariantRate |
-                                       benchmark::Counter::kInvert);
+      s.simulation.t_end_s * 1e-3,
+      benchmark::Counter::kIsIterationInvariantRate | benchmark::Counter::kInvert);
 }
 
 void BM_Analyze(benchmark::State& state, const char* name) {
@@ -37,11 +37,16 @@ void BM_Analyze(benchmark::State& state, const char* name) {
   for (auto _ : state) benchmark::DoNotOptimize(analyze(s, {}).report);
 }
 
-BENCHMARK_CAPTURE(BM_Simulate, case1_traditional, "case1", "traditional")->Unit(benchmark::kMillisecond);
-BENCHMARK_CAPTURE(BM_Simulate, case1_decoupled, "case1", "decoupled")->Unit(benchmark::kMillisecond);
-BENCHMARK_CAPTURE(BM_Simulate, case2_traditional, "case2", "traditional")->Unit(benchmark::kMillisecond);
-BENCHMARK_CAPTURE(BM_Simulate, case3_traditional, "case3", "traditional")->Unit(benchmark::kMillisecond);
-BENCHMARK_CAPTURE(BM_Simulate, case3_decoupled, "case3", "decoupled")->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_Simulate, case1_traditional, "case1", "traditional")
+    ->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_Simulate, case1_decoupled, "case1", "decoupled")
+    ->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_Simulate, case2_traditional, "case2", "traditional")
+    ->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_Simulate, case3_traditional, "case3", "traditional")
+    ->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_Simulate, case3_decoupled, "case3", "decoupled")
+    ->Unit(benchmark::kMillisecond);
 BENCHMARK_CAPTURE(BM_Analyze, case1, "case1")->Unit(benchmark::kMillisecond);
 BENCHMARK_CAPTURE(BM_Analyze, case3, "case3")->Unit(benchmark::kMillisecond);
 

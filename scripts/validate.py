@@ -33,6 +33,13 @@ def simulate(ibrsim, case, tmp, *sets):
         return json.load(f)
 
 
+def cct(ibrsim, case, criterion, *sets):
+    cmd = [ibrsim, "cct", os.path.join(CASES, case + ".toml"), "--criterion", criterion, "--tol-s", "1e-4"]
+    for s in sets:
+        cmd += ["--set", s]
+    return json.loads(run_json(cmd))
+
+
 def analyze(ibrsim, case, *sets):
     cmd = [ibrsim, "analyze", os.path.join(CASES, case + ".toml")]
     for s in sets:
@@ -69,6 +76,13 @@ def main(argv):
                 c2[(kp, st)] = simulate(ibrsim, "case2", tmp, "converter.gfl.pll.kp=" + kp,
                                         "converter.gfl.lvrt.strategy=" + st)
         an = {c: analyze(ibrsim, c) for c in ("case1", "case2", "fig6", "fig7", "fig8")}
+        cct2 = {(kp, st): cct(ibrsim, "case2", "synchronism", "converter.gfl.pll.kp=" + kp,
+                              "converter.gfl.lvrt.strategy=" + st)
+                for kp in ("200", "20") for st in ("traditional", "decoupled")}
+        cct3 = {st: cct(ibrsim, "case3", "lvrt-curve:gbt19963", "converter.gfl.lvrt.strategy=" + st)
+                for st in ("traditional", "decoupled")}
+        cct12 = {st: cct(ibrsim, "fig12", "synchronism", "converter.gfl.lvrt.strategy=" + st)
+                 for st in ("traditional", "decoupled")}
         an["case2_kp20"] = analyze(ibrsim, "case2", "converter.gfl.pll.kp=20")
 
     w("# Validation: the paper's numbers beside ibrsim's")
@@ -102,8 +116,20 @@ def main(argv):
         d = same_order(pt, pd, c1t[key], c1d[key])
         row(1, qty, "traditional", pt, c1t[key], unit, d)
         row(1, qty, "decoupled", pd, c1d[key], unit, d)
-    w("| 2 | critical clearing time | both | 0.144 s (traditional) | — | — | with the CCT issue (`ibrsim cct`) | |")
-    w("| 3 | longest fault meeting the LVRT curve | both | 0.180 s / 0.224 s | — | — | with the CCT issue (`ibrsim cct`) | |")
+    for kp in ("20", "200"):
+        t2, d2 = cct2[(kp, "traditional")]["cct_s"], cct2[(kp, "decoupled")]["cct_s"]
+        larger = d2 is None or (t2 is not None and d2 > t2)
+        row(2, "critical clearing time, K_p = %s" % kp, "traditional", 0.144, t2, " s",
+            "same" if larger else "**reversed**")
+        w("| 2 | critical clearing time, K_p = %s | decoupled | (larger) | %s | — | %s | %s |" % (
+            kp, "none below 1 s" if d2 is None else "%.4g s" % d2,
+            "larger, as the paper says" if larger else "smaller", "same" if larger else "**reversed**"))
+    t3, d3 = cct3["traditional"]["cct_s"], cct3["decoupled"]["cct_s"]
+    d = same_order(0.180, 0.224, t3, d3)
+    row(3, "longest fault meeting the LVRT curve (GB/T 19963.1)", "traditional", 0.180, t3, " s", d)
+    row(3, "longest fault meeting the LVRT curve (GB/T 19963.1)", "decoupled", 0.224, d3, " s", d)
+    if t3 and d3:
+        w("| 3 | gain of the decoupled law | | +24.4 %% | %+.1f %% | | | |" % (100 * (d3 / t3 - 1)))
     u3t, u3d = c3t["min_voltage_pu_post"], c3d["min_voltage_pu_post"]
     d = same_order(100 / U_BASE_KV, 166 / U_BASE_KV, u3t, u3d)
     row(3, "U_c at the start of recovery (min after clearing)", "traditional, 0.180 s", 100 / U_BASE_KV, u3t, " pu", d)
@@ -133,6 +159,11 @@ def main(argv):
     for (kp, st), s in c2.items():
         w("| %s | %s | %s | %s | %s | %s |" % (kp, st, fmt(s["delta_change_on_fault_deg"], "{:.1f}"), s["synchronism"],
                                               fmt(s["min_voltage_pu_post"]), fmt(s["max_voltage_pu_post"])))
+    w("")
+    w("Fig. 12 circuit, ideal converter (`cases/paper/fig12.toml`, the decoupled law switching at")
+    w("clearing): CCT %s s (traditional), %s s (decoupled); the paper states only that the"
+      % (fmt(cct12["traditional"]["cct_s"]), fmt(cct12["decoupled"]["cct_s"])))
+    w("decoupled domain, and so the CCT, is larger.")
     w("")
     w("## Section III analysis")
     w("")
@@ -174,12 +205,17 @@ def main(argv):
     w("  %.3f pu, below U_low = 0.9: the converter is in LVRT before the fault, the voltage never" % an["case2"]["pre_fault"]["u_pu"])
     w("  enters [0.9, 1.1] (so `recovery_time_s` is null), and the decoupled timer started at t = 0")
     w("  has already expired when the fault starts at 0.1 s.")
-    w("- **Case 2, K_p.** With Table II's K_p = 200 the traditional PLL turns about two full turns")
-    w("  during the 0.144 s fault in our model and re-locks (a pole slip); with the Fig. 12 reading")
-    w("  K_p = 20 it turns about 100° and loses synchronism after clearing, i.e. our CCT is below")
-    w("  0.144 s. The CCT itself comes with the CCT issue.")
+    w("- **Case 2, K_p.** The Fig. 12 reading K_p = 20 reproduces the stated CCT of 0.144 s (see the")
+    w("  table); with Table II's K_p = 200 the traditional PLL runs away during the fault (about two")
+    w("  full turns in 0.144 s) and the CCT is several times shorter. We take this as evidence that")
+    w("  Case 2 used K_p = 20 (SPEC.md §7). The decoupled CCT is beyond 1 s under both readings")
+    w("  because, with the pre-fault voltage below U_low, the decoupled compensation is already in")
+    w("  force when the fault starts (see above): its on-fault trajectory is not the traditional one.")
+    w("- **Case 3, LVRT curve.** The paper does not name its curve; we use GB/T 19963.1-2021 (the")
+    w("  authors' grid code) and require the recovery, the voltage from clearing on, to stay above it.")
     w("- **Case 3, motor.** Rating, inertia and loading are not in the paper; ours (400 MVA, H = 1 s,")
-    w("  200 MW) let the motor re-accelerate after 0.180 s but not after 0.224 s.")
+    w("  200 MW, constant torque) bound the longest fault under both laws by the motor's")
+    w("  re-acceleration, which narrows the decoupled law's gain.")
     text = "\n".join(lines) + "\n"
     os.makedirs(os.path.dirname(out_path), exist_ok=True)
     with open(out_path, "w") as f:

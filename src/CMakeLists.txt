@@ -18,6 +18,10 @@ add_library(ibrsim_lib
   analysis/coupling.cc
   analysis/analyze.cc
   analysis/metrics.cc
+  analysis/pll_plane.cc
+  analysis/domain.cc
+  analysis/grid_codes.cc
+  analysis/cct.cc
   rms/ports.cc
   rms/steady_state.cc
   rms/rms_model.cc
@@ -25,7 +29,7 @@ add_library(ibrsim_lib
 )
 target_include_directories(ibrsim_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(ibrsim_lib PUBLIC Eigen3::Eigen tomlplusplus::tomlplusplus fmt::fmt
-                                        nlohmann_json::nlohmann_json
+                                        nlohmann_json::nlohmann_json Threads::Threads
                                  PRIVATE SUNDIALS::ida_shared SUNDIALS::nvecserial_shared
                                          SUNDIALS::sunmatrixdense_shared
                                          SUNDIALS::sunlinsoldense_shared)

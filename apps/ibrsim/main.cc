@@ -1,5 +1,8 @@
 // The ibrsim command-line program: parses arguments, calls the library, prints results.
 // Exit codes: 0 success (loss of synchronism included), 2 bad input, 3 numerical failure.
+#include <unistd.h>
+
+#include <chrono>
 #include <cstdio>
 #include <iostream>
 #include <string>
@@ -9,6 +12,8 @@
 #include <CLI/CLI.hpp>
 
 #include "analysis/analyze.h"
+#include "analysis/cct.h"
+#include "analysis/domain.h"
 #include "core/error.h"
 #include "io/csv.h"
 #include "io/scenario.h"
@@ -100,6 +105,106 @@ int run_simulate(const CommonArgs& common, const SimulateArgs& a) {
   return kExitOk;
 }
 
+// Progress on stderr when it is a terminal (done / total, elapsed, ETA); silent otherwise, so
+// that scripts and CI logs stay clean.
+class Progress {
+ public:
+  explicit Progress(std::string what)
+      : what_(std::move(what)), tty_(::isatty(STDERR_FILENO) != 0) {}
+  ~Progress() {
+    if (tty_ && shown_) std::fprintf(stderr, "\n");
+  }
+  void operator()(long done, long total) {
+    if (!tty_) return;
+    const double el =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
+    const double eta =
+        done > 0 ? el * static_cast<double>(total - done) / static_cast<double>(done) : 0.0;
+    std::fprintf(stderr, "\r%s: %ld / %ld, %.1f s elapsed, ETA %.1f s   ", what_.c_str(), done,
+                 total, el, eta);
+    shown_ = true;
+  }
+
+ private:
+  std::string what_;
+  bool tty_, shown_ = false;
+  std::chrono::steady_clock::time_point start_ = std::chrono::steady_clock::now();
+};
+
+struct DomainArgs {
+  std::string method = "reverse";
+  std::string out_dir;
+  DomainOptions opt;
+};
+
+int run_domain(const CommonArgs& common, DomainArgs& a) {
+  const Scenario s = load_scenario(common.scenario, common.overrides);
+  a.opt.method = a.method == "grid"   ? DomainMethod::kGrid
+                 : a.method == "both" ? DomainMethod::kBoth
+                                      : DomainMethod::kReverse;
+  Progress progress("domain grid");
+  a.opt.progress = [&](long done, long total) { progress(done, total); };
+  const DomainResult r = stability_domain(s, a.opt);
+  auto eq_json = [](const std::vector<PlaneEquilibrium>& v) {
+    nlohmann::json out = nlohmann::json::array();
+    for (const auto& e : v)
+      out.push_back(
+          {{"delta_deg", rad_to_deg(e.delta_rad)},
+           {"omega_rad_s", 0.0},
+           {"eigenvalues", e.complex_pair ? nlohmann::json("complex pair, real part " +
+                                                           fmt::format("{:.6g}", e.lambda1))
+                                          : nlohmann::json::array({e.lambda1, e.lambda2})}});
+    return out;
+  };
+  nlohmann::json j;
+  j["scenario"] = s.name;
+  j["strategy"] = r.strategy;
+  j["method"] = a.method;
+  j["window"] = {{"delta_deg", {r.delta_min_deg, r.delta_max_deg}},
+                 {"omega_rad_s", {r.omega_min_rad_s, r.omega_max_rad_s}}};
+  j["equilibria"] = {{"stable", eq_json(r.stable)}, {"unstable", eq_json(r.unstable)}};
+  long boundary_points = 0;
+  std::vector<std::vector<double>> rows;
+  for (std::size_t b = 0; b < r.branches.size(); ++b)
+    for (const auto& p : r.branches[b])
+      if (p.delta_deg >= r.delta_min_deg && p.delta_deg <= r.delta_max_deg &&
+          p.omega_rad_s >= r.omega_min_rad_s && p.omega_rad_s <= r.omega_max_rad_s) {
+        rows.push_back({p.delta_deg, p.omega_rad_s, static_cast<double>(b)});
+        ++boundary_points;
+      }
+  if (r.area_reverse && r.area_grid) {
+    j["area_fraction"] = {{"reverse", *r.area_reverse}, {"grid", *r.area_grid}};
+  } else {
+    j["area_fraction"] = r.area_reverse ? *r.area_reverse : *r.area_grid;
+  }
+  j["boundary_points"] = boundary_points;
+  const std::string dir = a.out_dir.empty() ? "out/" + s.name + "-domain" : a.out_dir;
+  if (r.area_reverse)
+    write_csv(dir + "/boundary.csv", {"delta_deg", "omega_rad_s", "branch"}, rows);
+  if (r.area_grid) write_csv(dir + "/grid.csv", {"delta_deg", "omega_rad_s", "stable"}, r.grid);
+  j["out"] = dir;
+  std::cout << j.dump(2) << std::endl;
+  return kExitOk;
+}
+
+int run_cct(const CommonArgs& common, CctOptions opt) {
+  const Scenario s = load_scenario(common.scenario, common.overrides);
+  Progress progress("cct probes");
+  opt.progress = [&](int done, int total) { progress(done, total); };
+  const CctResult r = critical_clearing_time(s, opt);
+  nlohmann::json j;
+  j["cct_s"] = r.cct_s ? nlohmann::json(*r.cct_s) : nlohmann::json(nullptr);
+  j["criterion"] = r.criterion;
+  j["engine"] = r.engine;
+  j["strategy"] = r.strategy;
+  j["bracket_s"] = {r.lo_s, r.hi_s};
+  j["simulations"] = r.simulations;
+  if (!r.message.empty()) j["message"] = r.message;
+  if (!r.failed_runs.empty()) j["failed_runs"] = r.failed_runs;
+  std::cout << j.dump(2) << std::endl;
+  return kExitOk;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -138,6 +243,50 @@ int main(int argc, char** argv) {
   simulate_cmd->add_option("--converter", sim_opt.converter,
                            "Converter whose quantities are written (default: first)");
 
+  CommonArgs domain_args;
+  DomainArgs dom;
+  CLI::App* domain_cmd = app.add_subcommand(
+      "domain",
+      "Post-fault stability domain of the ideal converter in the (delta, omega) plane "
+      "(Fig. 12): trajectory-reverse boundary and/or a grid of forward runs");
+  add_common(domain_cmd, domain_args);
+  domain_cmd->add_option("--method", dom.method, "reverse | grid | both")
+      ->check(CLI::IsMember({"reverse", "grid", "both"}))
+      ->capture_default_str();
+  domain_cmd->add_option("--out", dom.out_dir, "Output folder (default: out/<scenario>-domain)");
+  domain_cmd->add_option("--converter", dom.opt.converter, "Converter (default: first)");
+  domain_cmd
+      ->add_option("--delta-half-width-deg", dom.opt.delta_half_width_deg,
+                   "Window: delta_c0 +/- this")
+      ->check(CLI::Range(1.0, 360.0))
+      ->capture_default_str();
+  domain_cmd
+      ->add_option("--omega-max", dom.opt.omega_max_rad_s, "Window: omega in [-this, this] rad/s")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
+  domain_cmd->add_option("--grid-points", dom.opt.grid_points, "Grid method: points per axis")
+      ->check(CLI::Range(3, 5001))
+      ->capture_default_str();
+
+  CommonArgs cct_args;
+  CctOptions cct_opt;
+  CLI::App* cct_cmd = app.add_subcommand(
+      "cct", "Critical clearing time: bisection on the fault duration over full simulations");
+  add_common(cct_cmd, cct_args);
+  cct_cmd->add_option("--engine", cct_opt.engine, "Engine: rms")->capture_default_str();
+  cct_cmd
+      ->add_option("--criterion", cct_opt.criterion,
+                   "synchronism | lvrt-curve:NAME (gbt19963, prc024, ieee1547-cat2)")
+      ->capture_default_str();
+  cct_cmd->add_option("--tol-s", cct_opt.tol_s, "Bracket width at which to stop")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
+  cct_cmd->add_option("--max-s", cct_opt.max_s, "Longest duration tried")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
+  cct_cmd->add_option("--fault", cct_opt.fault, "Fault whose duration is varied (default: first)");
+  cct_cmd->add_option("--converter", cct_opt.converter, "Converter (default: first)");
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {
@@ -155,6 +304,8 @@ int main(int argc, char** argv) {
     if (analyze_cmd->parsed())
       return run_analyze(analyze_args, analyze_opt, surface_path, phase_path);
     if (simulate_cmd->parsed()) return run_simulate(simulate_args, sim_opt);
+    if (domain_cmd->parsed()) return run_domain(domain_args, dom);
+    if (cct_cmd->parsed()) return run_cct(cct_args, cct_opt);
   } catch (const InputError& e) {
     std::cerr << "ibrsim: error: " << e.what() << std::endl;
     return kExitInputError;

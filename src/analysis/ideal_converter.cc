@@ -142,17 +142,52 @@ const EquilibriumPoint& nearest_by_voltage(const std::vector<EquilibriumPoint>& 
   });
 }
 
+std::optional<EquilibriumPoint> track_equilibrium(const IdealConverter& c, double delta_rad,
+                                                  double u_guess) {
+  const bool decoupled = c.lvrt.strategy == LvrtStrategy::kDecoupled;
+  const Complex zk = c.th.z_pu * c.k;
+  const Complex rot = zk * unit_phasor(delta_rad);
+  const double ug = std::abs(c.th.u_pu);
+  auto f = [&](double u) {
+    const Complex i = dq(primed_current(c, u));
+    return decoupled ? std::abs(u - zk * i) - ug : std::abs(c.th.u_pu + rot * i) - u;
+  };
+  if (!(decoupled && ug < 1e-12) && u_guess > 0.0) {
+    double u = u_guess;
+    for (int it = 0; it < 30; ++it) {
+      const double fu = f(u), h = 1e-7 * std::max(1.0, u);
+      const double d = (f(u + h) - fu) / h;
+      if (d == 0.0 || !std::isfinite(d)) break;
+      const double step = fu / d;
+      u -= step;
+      if (u <= 0.0) break;
+      if (std::fabs(step) < 1e-12 * std::max(1.0, u)) {
+        if (std::fabs(f(u)) < 1e-10 && std::fabs(u - u_guess) < 0.05) {
+          const DqCurrent ip = primed_current(c, u);
+          if (!decoupled) return make_point(c, delta_rad, c.th.u_pu + rot * dq(ip), ip);
+          const double phi = std::arg(c.th.u_pu) - std::arg(u - zk * dq(ip));
+          return make_point(c, delta_rad, std::polar(u, phi),
+                            rotate_by_theta_v(ip, wrap_pi(phi - delta_rad)));
+        }
+        break;
+      }
+    }
+  }
+  const auto pts = equilibria_at_delta(c, delta_rad);
+  if (pts.empty()) return std::nullopt;
+  return nearest_by_voltage(pts, u_guess);
+}
+
 IdealTrajectory integrate_ideal(const IdealConverter& c, const PllParams& pll, PllState x,
                                 double u0_guess, double duration_s, double dt_s) {
   IdealTrajectory tr;
   double u_prev = u0_guess;
   // U_cq and U at a PLL angle, following the branch nearest to the previous voltage.
   auto solve = [&](double delta, double& u_out, double& theta_out) -> bool {
-    const auto pts = equilibria_at_delta(c, delta);
-    if (pts.empty()) return false;
-    const EquilibriumPoint& e = nearest_by_voltage(pts, u_prev);
-    u_out = e.u_pu;
-    theta_out = e.theta_v_rad;
+    const auto e = track_equilibrium(c, delta, u_prev);
+    if (!e) return false;
+    u_out = e->u_pu;
+    theta_out = e->theta_v_rad;
     return true;
   };
   auto deriv = [&](const PllState& s, PllDerivative& d) -> bool {

@@ -4,6 +4,7 @@
 // and the PLL trajectory when the currents are algebraic in U_c.
 #pragma once
 
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -50,6 +51,12 @@ std::vector<EquilibriumPoint> aligned_points(const IdealConverter& c);
 // Of `points`, the one whose U is closest to `u_guess` (continuation); points must not be empty.
 const EquilibriumPoint& nearest_by_voltage(const std::vector<EquilibriumPoint>& points,
                                            double u_guess);
+
+// The equilibrium at δ_c on the branch through `u_guess`: Newton on the scalar equation from
+// u_guess, accepted when it converges within 0.05 pu of the guess; otherwise the full root scan
+// and the root nearest the guess. Empty when there is no root at all.
+std::optional<EquilibriumPoint> track_equilibrium(const IdealConverter& c, double delta_rad,
+                                                  double u_guess);
 
 // A trajectory of the ideal model: eq. (1) with the algebraic network (3) and law (2),
 // integrated by fixed-step RK4; the algebraic U_c follows the root nearest to the previous one.

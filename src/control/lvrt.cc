@@ -93,6 +93,13 @@ void update_lvrt_logic(LvrtLogic& logic, const LvrtParams& p, double t_s, double
     return;
   }
   LvrtMode& m = logic.mode;
+  // At the clearing instant, before the voltage jump can end LVRT: the decoupled law takes over
+  // if LVRT is active then (activation = "at_clearing", once).
+  if (p.strategy == LvrtStrategy::kDecoupled && p.activation == DecoupledActivation::kAtClearing &&
+      clearing_s && t_s >= *clearing_s && !logic.clearing_seen) {
+    logic.clearing_seen = true;
+    if (m.lvrt_active) activate_decoupled(logic, p);
+  }
   if (!m.lvrt_active && u_pu < p.u_low_pu) {
     enter_lvrt(logic, t_s);
   } else if (m.lvrt_active) {
@@ -106,10 +113,9 @@ void update_lvrt_logic(LvrtLogic& logic, const LvrtParams& p, double t_s, double
     return;
   }
   if (!m.decoupled_active) {
-    const bool due = p.activation == DecoupledActivation::kTimer
-                         ? m.lvrt_active && t_s >= decoupled_due_s(logic, p)
-                         : clearing_s && t_s >= *clearing_s && std::isfinite(logic.entered_at_s);
-    if (due) activate_decoupled(logic, p);
+    if (p.activation == DecoupledActivation::kTimer && m.lvrt_active &&
+        t_s >= decoupled_due_s(logic, p))
+      activate_decoupled(logic, p);
   } else if (!m.lvrt_active && std::fabs(theta_v_rad) < deg_to_rad(p.release_theta_deg)) {
     release_decoupled(logic);
   }

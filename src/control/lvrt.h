@@ -70,6 +70,7 @@ struct LvrtLogic {
   LvrtMode mode;
   double entered_at_s = -std::numeric_limits<double>::infinity();
   double above_since_s = std::numeric_limits<double>::quiet_NaN();  // exit-hold timer start
+  bool clearing_seen = false;  // activation = "at_clearing" fires once, at the clearing instant
 };
 
 // The transitions of the logic. Engines that locate events (RMS) call them at the located

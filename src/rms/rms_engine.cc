@@ -5,6 +5,7 @@
 #include <cmath>
 #include <iterator>
 #include <memory>
+#include <optional>
 
 #include <fmt/format.h>
 #include <ida/ida.h>
@@ -185,6 +186,7 @@ SimulationResult simulate_rms(const Scenario& s, const RmsOptions& options) {
   int events_here = 0;
   double last_event_t = -1.0;
   double t = 0.0;
+  std::optional<double> stopped_at;
   while (t < t_end - eps) {
     const double t_next_out = std::min(static_cast<double>(k_out) * h_out, t_end);
     const double t_stop = next_ev < tev.size() ? std::min(tev[next_ev].t, t_end) : t_end;
@@ -202,6 +204,10 @@ SimulationResult simulate_rms(const Scenario& s, const RmsOptions& options) {
     if (t >= t_next_out - eps) {
       record(t_next_out, N_VGetArrayPointer(ida.y));
       ++k_out;
+      if (options.stop_when && options.stop_when(ts.rows.back())) {
+        stopped_at = t;
+        break;
+      }
     }
     bool changed = false, jumped = false;
     if (flag == IDA_ROOT_RETURN) {
@@ -251,6 +257,7 @@ SimulationResult simulate_rms(const Scenario& s, const RmsOptions& options) {
   res.wall_time_s =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
   res.summary["engine"] = "rms";
+  if (stopped_at) res.summary["stopped_early_s"] = *stopped_at;
   res.summary["steps"] = res.steps;
   res.summary["wall_time_s"] = res.wall_time_s;
   return res;

@@ -237,6 +237,59 @@ INSTANTIATE_TEST_SUITE_P(
                  "motor.m.s_mva: missing required key"}),
     [](const auto& param_info) { return std::string(param_info.param.name); });
 
+TEST(Cli, DomainWritesTheBoundaryAndTheGrid) {
+  const fs::path out = temp_dir() / "domain";
+  const CliRun r = ibrsim("domain " + paper("fig12") + " --method both --grid-points 41 --out '" +
+                          out.string() + "'");
+  ASSERT_EQ(r.code, 0) << r.err;
+  const auto j = nlohmann::json::parse(r.out);
+  for (const char* k :
+       {"strategy", "method", "window", "equilibria", "area_fraction", "boundary_points"})
+    EXPECT_TRUE(j.contains(k)) << k;
+  EXPECT_EQ(j["equilibria"]["stable"].size(), 1u);
+  EXPECT_GT(j["boundary_points"].get<long>(), 100);
+  const std::string b = slurp(out / "boundary.csv"), g = slurp(out / "grid.csv");
+  EXPECT_EQ(b.substr(0, b.find('\n')), "delta_deg,omega_rad_s,branch");
+  EXPECT_EQ(g.substr(0, g.find('\n')), "delta_deg,omega_rad_s,stable");
+  EXPECT_EQ(std::count(g.begin(), g.end(), '\n'), 41 * 41 + 1);
+  EXPECT_TRUE(r.err.empty()) << "no progress output when stderr is not a terminal: " << r.err;
+}
+
+TEST(Cli, CctPrintsTheBracket) {
+  const CliRun r = ibrsim("cct " + paper("fig12") + " --tol-s 1e-3");
+  ASSERT_EQ(r.code, 0) << r.err;
+  const auto j = nlohmann::json::parse(r.out);
+  EXPECT_EQ(j["criterion"], "synchronism");
+  EXPECT_EQ(j["engine"], "rms");
+  EXPECT_EQ(j["strategy"], "traditional");
+  const double lo = j["bracket_s"][0], hi = j["bracket_s"][1];
+  EXPECT_LE(hi - lo, 1e-3);
+  EXPECT_DOUBLE_EQ(j["cct_s"].get<double>(), lo);
+  EXPECT_GT(j["simulations"].get<int>(), 4);
+  EXPECT_TRUE(r.err.empty()) << r.err;
+}
+
+TEST(Cli, CctSaysWhenNothingIsUnstable) {
+  const CliRun r = ibrsim("cct " + paper("fig12") + " --max-s 0.05");
+  ASSERT_EQ(r.code, 0) << r.err;
+  const auto j = nlohmann::json::parse(r.out);
+  EXPECT_TRUE(j["cct_s"].is_null());
+  EXPECT_NE(j["message"].get<std::string>().find("no unstable duration"), std::string::npos);
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    DomainCct, CliBadInput,
+    ::testing::Values(
+        BadInput{"unknown_curve", "cct " + paper("case3") + " --criterion lvrt-curve:gbt1996",
+                 "unknown LVRT curve \"gbt1996\" (did you mean \"gbt19963\"?)"},
+        BadInput{"unknown_criterion", "cct " + paper("case3") + " --criterion fast",
+                 "unknown criterion \"fast\""},
+        BadInput{"domain_with_motor", "domain " + paper("case3"),
+                 "the stability domain is computed for impedance loads only"},
+        BadInput{"domain_bad_method", "domain " + paper("fig12") + " --method fast", "method"},
+        BadInput{"cct_no_fault", "cct " + paper("fig12") + " --fault f9", "no fault named \"f9\""}),
+    [](const auto& param_info) { return std::string(param_info.param.name); });
+
 TEST(Cli, NoOperatingPointIsANumericalFailureWithExitCode3) {
   // A weak grid that cannot take the reference current: |U − Z·k·I| = |U'_g| has no root.
   const CliRun r = ibrsim("analyze " + paper("case1") +

@@ -1,0 +1,56 @@
+// Stability-domain and CCT benchmarks (issue 4 goals: `domain --method reverse` under 50 ms,
+// `cct` on the ideal Case 2 under 0.2 s, `domain --method grid` at 201 × 201 under 5 s on two
+// cores).
+#include <benchmark/benchmark.h>
+
+#include "analysis/cct.h"
+#include "analysis/domain.h"
+#include "io/scenario.h"
+
+namespace {
+
+using namespace ibrsim;
+
+Scenario load(const char* name, std::vector<std::string> sets) {
+  return load_scenario(std::string(IBRSIM_SOURCE_DIR) + "/cases/paper/" + name + ".toml", sets);
+}
+
+void BM_Domain(benchmark::State& state, const char* strategy, DomainMethod method) {
+  const Scenario s = load("fig12", {std::string("converter.gfl.lvrt.strategy=") + strategy});
+  DomainOptions o;
+  o.method = method;
+  double area = 0;
+  for (auto _ : state) {
+    const DomainResult r = stability_domain(s, o);
+    area = r.area_reverse ? *r.area_reverse : *r.area_grid;
+  }
+  state.counters["area_fraction"] = area;
+}
+
+void BM_CctIdealCase2(benchmark::State& state, const char* strategy) {
+  const Scenario s = load("case2", {"converter.gfl.pll.kp=20", std::string("converter.gfl.lvrt.strategy=") + strategy,
+                                    "converter.gfl.dynamics.measurement_tau_s=0",
+                                    "converter.gfl.dynamics.current_tau_s=0",
+                                    "converter.gfl.dynamics.delay_s=0"});
+  CctOptions o;
+  int sims = 0;
+  double cct = 0;
+  for (auto _ : state) {
+    const CctResult r = critical_clearing_time(s, o);
+    sims = r.simulations;
+    cct = r.cct_s.value_or(-1.0);
+  }
+  state.counters["simulations"] = sims;
+  state.counters["cct_s"] = cct;
+}
+
+BENCHMARK_CAPTURE(BM_Domain, reverse_traditional, "traditional", DomainMethod::kReverse)
+    ->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_Domain, reverse_decoupled, "decoupled", DomainMethod::kReverse)
+    ->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_Domain, grid201_traditional, "traditional", DomainMethod::kGrid)
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
+BENCHMARK_CAPTURE(BM_CctIdealCase2, traditional, "traditional")->Unit(benchmark::kMillisecond)->UseRealTime();
+
+}  // namespace

@@ -1,0 +1,150 @@
+#include "analysis/cct.h"
+
+#include <algorithm>
+#include <cmath>
+#include <exception>
+#include <future>
+#include <limits>
+#include <mutex>
+#include <thread>
+
+#include <fmt/format.h>
+
+#include "analysis/grid_codes.h"
+#include "core/error.h"
+#include "rms/rms_engine.h"
+
+namespace ibrsim {
+
+namespace {
+
+const LvrtCurve* curve_of(const std::string& criterion) {
+  if (criterion == "synchronism") return nullptr;
+  const std::string prefix = "lvrt-curve:";
+  if (criterion.rfind(prefix, 0) != 0)
+    throw InputError({}, "--criterion",
+                     fmt::format("unknown criterion \"{}\"; expected synchronism or "
+                                 "lvrt-curve:NAME (NAME one of {})",
+                                 criterion, fmt::join(lvrt_curve_names(), ", ")));
+  return &lvrt_curve(criterion.substr(prefix.size()));
+}
+
+std::size_t fault_index(const Scenario& s, const std::string& name) {
+  if (s.faults.empty())
+    throw InputError({s.file, 0, {}}, "fault", "the scenario has no [fault.NAME] table");
+  if (name.empty()) return 0;
+  for (std::size_t i = 0; i < s.faults.size(); ++i)
+    if (s.faults[i].name == name) return i;
+  throw InputError({}, "--fault", fmt::format("no fault named \"{}\"", name));
+}
+
+}  // namespace
+
+bool cct_probe(const Scenario& base, const CctOptions& opt, double d) {
+  const LvrtCurve* curve = curve_of(opt.criterion);
+  Scenario s = base;
+  FaultParams& f = s.faults[fault_index(s, opt.fault)];
+  f.duration_s = d;
+  // Long enough to see the outcome: a second after clearing, and the whole LVRT curve.
+  s.simulation.t_end_s = std::max({s.simulation.t_end_s, f.clearing_s() + 1.0,
+                                   curve ? f.start_s + curve->last_time_s() + 0.1 : 0.0});
+  if (opt.engine != "rms")
+    throw InputError({}, "--engine", fmt::format("engine \"{}\" is not available; available: rms", opt.engine));
+  // Stop a probe as soon as its outcome is known: a pole slip after clearing (SPEC.md §6), or the
+  // voltage below the curve. An ideal converter spinning after a slip can also defeat the solver,
+  // which must not count as a numerical failure of the bisection.
+  const double delta0 = std::numeric_limits<double>::quiet_NaN();
+  double d0 = delta0;
+  bool failed = false;
+  RmsOptions ro;
+  ro.converter = opt.converter;
+  const double clearing = f.clearing_s(), start = f.start_s;
+  ro.stop_when = [&](const std::vector<double>& row) {
+    const double t = row[0], delta = row[1], u = row[4];  // t_s, delta_deg, …, u_pu
+    if (std::isnan(d0)) d0 = delta;
+    if (t > clearing && std::fabs(delta - d0) >= 180.0) failed = true;
+    // The recovery must meet the curve (Section V-C): from clearing on, U_c(t) stays above the
+    // curve of the time since the fault started. During the fault the voltage is the fault's.
+    if (curve && t > clearing && u < curve->voltage_at(t - start)) failed = true;
+    return failed;
+  };
+  const SimulationResult r = simulate_rms(s, ro);
+  if (failed) return false;
+  return r.summary["synchronism"] == "kept";
+}
+
+CctResult critical_clearing_time(const Scenario& s, const CctOptions& opt) {
+  curve_of(opt.criterion);  // validate before any run
+  const std::size_t fi = fault_index(s, opt.fault);
+  if (!(opt.tol_s > 0.0)) throw InputError({}, "--tol-s", "expected a positive tolerance");
+  if (!(opt.max_s > opt.tol_s)) throw InputError({}, "--max-s", "expected --max-s larger than --tol-s");
+  CctResult r;
+  r.criterion = opt.criterion;
+  r.engine = opt.engine;
+  r.strategy = to_string(s.select_converter(opt.converter).lvrt.strategy);
+  const int rounds_estimate =
+      2 + static_cast<int>(std::ceil(std::log(opt.max_s / opt.tol_s) / std::log(3.0))) * 2;
+  auto report = [&] {
+    if (opt.progress) opt.progress(r.simulations, std::max(r.simulations, rounds_estimate));
+  };
+  const bool parallel = opt.threads != 1 && std::thread::hardware_concurrency() > 1;
+  // A probe whose run fails numerically fails the criterion, and is reported.
+  std::mutex failures_mutex;
+  auto probe = [&](double d) {
+    try {
+      return cct_probe(s, opt, d);
+    } catch (const NumericalError& e) {
+      std::lock_guard<std::mutex> lock(failures_mutex);
+      r.failed_runs.push_back(fmt::format("duration {:.6f} s: {}", d, e.what()));
+      return false;
+    }
+  };
+  auto run_two = [&](double a, double b) {
+    if (!parallel) return std::pair{probe(a), probe(b)};
+    auto fa = std::async(std::launch::async, [&] { return probe(a); });
+    const bool pb = probe(b);
+    return std::pair{fa.get(), pb};
+  };
+  (void)fi;
+  double lo = opt.tol_s, hi = opt.max_s;
+  const auto [lo_ok, hi_ok] = run_two(lo, hi);
+  r.simulations += 2;
+  report();
+  if (!lo_ok) {
+    r.lo_s = 0.0;
+    r.hi_s = lo;
+    r.message = fmt::format("no stable duration: even a {:.6g} s fault fails the criterion", lo);
+    if (!r.failed_runs.empty() && r.failed_runs.front().find(fmt::format("{:.6f}", lo)) != std::string::npos)
+      throw NumericalError(-1.0, r.failed_runs.front(),
+                           "the shortest CCT probe failed numerically: the scenario cannot be "
+                           "simulated");
+    return r;
+  }
+  if (hi_ok) {
+    r.lo_s = hi;
+    r.hi_s = hi;
+    r.message = fmt::format("no unstable duration below --max-s = {:.6g} s", hi);
+    return r;
+  }
+  // Trisection: two interior probes per round; the criterion is assumed monotone in the duration.
+  while (hi - lo > opt.tol_s) {
+    const double a = lo + (hi - lo) / 3.0, b = lo + 2.0 * (hi - lo) / 3.0;
+    const auto [pa, pb] = run_two(a, b);
+    r.simulations += 2;
+    if (!pa) {
+      hi = a;
+    } else if (!pb) {
+      lo = a;
+      hi = b;
+    } else {
+      lo = b;
+    }
+    report();
+  }
+  r.lo_s = lo;
+  r.hi_s = hi;
+  r.cct_s = lo;
+  return r;
+}
+
+}  // namespace ibrsim

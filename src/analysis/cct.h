@@ -1,0 +1,46 @@
+// `ibrsim cct`: the critical clearing time by bisection on fault.<name>.duration_s over full
+// simulations (SPEC.md §5). Two probes per round run in parallel (trisection), so both cores
+// work. The criterion is synchronism (SPEC.md §6) or a grid-code LVRT curve: from clearing on,
+// the PCC voltage must stay above the curve (times from the fault start), the paper's "recovery
+// processes meet the LVRT requirements" (Section V-C).
+#pragma once
+
+#include <functional>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "io/scenario.h"
+
+namespace ibrsim {
+
+struct CctOptions {
+  std::string engine = "rms";
+  std::string fault;                      // default: the first
+  std::string converter;                  // default: the first
+  std::string criterion = "synchronism";  // or "lvrt-curve:NAME"
+  double tol_s = 1e-4;
+  double max_s = 1.0;
+  int threads = 0;  // 0: every core (at most 2 probes per round are used)
+  std::function<void(int done, int total_estimate)> progress;
+};
+
+struct CctResult {
+  std::optional<double> cct_s;  // none when no stable or no unstable duration was found
+  std::string criterion, engine, strategy;
+  double lo_s = 0.0, hi_s = 0.0;  // lo passes, hi fails
+  int simulations = 0;
+  // Probes whose run ended in a numerical failure (e.g. an ideal converter whose algebraic
+  // equations lose their solution, the paper's "no solution, leading to a loss of
+  // synchronization"): counted as failing the criterion, and reported here.
+  std::vector<std::string> failed_runs;
+  std::string message;  // why there is no CCT
+};
+
+// Whether one run with fault duration d passes the criterion. Throws NumericalError when the run
+// fails.
+bool cct_probe(const Scenario& s, const CctOptions& opt, double duration_s);
+
+CctResult critical_clearing_time(const Scenario& s, const CctOptions& opt);
+
+}  // namespace ibrsim

@@ -1,0 +1,230 @@
+#include "analysis/domain.h"
+
+#include <atomic>
+#include <cmath>
+#include <thread>
+
+#include <fmt/format.h>
+
+#include "core/error.h"
+
+namespace ibrsim {
+
+PllPlane make_pll_plane(const Scenario& s, const GflConverterParams& conv) {
+  if (!s.motors.empty())
+    throw InputError({s.file, 0, {}}, "motor",
+                     "the stability domain is computed for impedance loads only (the paper's "
+                     "Section IV-B); remove the [motor] tables");
+  const IdealConverter c{thevenin_at(s.network, conv.bus), conv.s_mva / s.base.s_base_mva,
+                         conv.refs, conv.lvrt};
+  const auto aligned = aligned_points(c);
+  if (aligned.empty())
+    throw NumericalError(-1.0, fmt::format("converter '{}'", conv.name),
+                         "no pre-fault operating point (eqs. 2-3 have no solution)");
+  return PllPlane(c, conv.pll, aligned.front().delta_rad, aligned.front().u_pu);
+}
+
+namespace {
+
+// Reverse-time integration of the stable manifold branch from a saddle until it leaves the window.
+// A branch may start outside the window (the saddle next to it) and cross it; it stops when it
+// leaves the window by ω or is a full turn outside it in δ. The raster clips what lies outside.
+std::vector<DomainPoint> reverse_branch(const PllPlane& p, double d0, double x0, double dmin,
+                                        double dmax, double wmax) {
+  std::vector<DomainPoint> out;
+  double d = d0, x = x0;
+  const double dt = 5e-4;
+  bool entered = false;
+  for (int n = 0; n < 400000; ++n) {
+    const double w = p.omega(d, x);
+    out.push_back({rad_to_deg(d), w});
+    const bool inside = d >= dmin && d <= dmax;
+    if (inside) entered = true;
+    if (std::fabs(w) > wmax || !p.valid(d) || (entered && !inside) || d < dmin - 2.0 * kPi ||
+        d > dmax + 2.0 * kPi)
+      break;
+    double k1d, k1x, k2d, k2x, k3d, k3x, k4d, k4x;
+    p.rhs(d, x, k1d, k1x);
+    p.rhs(d - 0.5 * dt * k1d, x - 0.5 * dt * k1x, k2d, k2x);
+    p.rhs(d - 0.5 * dt * k2d, x - 0.5 * dt * k2x, k3d, k3x);
+    p.rhs(d - dt * k3d, x - dt * k3x, k4d, k4x);
+    d -= dt / 6.0 * (k1d + 2 * k2d + 2 * k3d + k4d);
+    x -= dt / 6.0 * (k1x + 2 * k2x + 2 * k3x + k4x);
+  }
+  return out;
+}
+
+// Raster of the window: 0 free, 1 boundary, 2 domain.
+struct Raster {
+  int n;
+  double dmin, dmax, wmin, wmax;
+  std::vector<char> cell;
+  int ix(double d) const { return static_cast<int>((d - dmin) / (dmax - dmin) * n); }
+  int iy(double w) const { return static_cast<int>((w - wmin) / (wmax - wmin) * n); }
+  bool in(int i, int j) const { return i >= 0 && j >= 0 && i < n && j < n; }
+  char& at(int i, int j) { return cell[static_cast<std::size_t>(j) * n + i]; }
+};
+
+// The raster spans kOmegaExtension times the window in ω: separatrices that leave the window
+// through the top or bottom still close the domain off there.
+constexpr double kOmegaExtension = 3.0;
+
+Raster rasterize(const DomainResult& r, int n) {
+  Raster g{n, r.delta_min_deg, r.delta_max_deg, kOmegaExtension * r.omega_min_rad_s,
+           kOmegaExtension * r.omega_max_rad_s,
+           std::vector<char>(static_cast<std::size_t>(n) * n, 0)};
+  const double cd = (g.dmax - g.dmin) / n, cw = (g.wmax - g.wmin) / n;
+  for (const auto& b : r.branches)
+    for (std::size_t k = 1; k < b.size(); ++k) {
+      const DomainPoint a = b[k - 1], c = b[k];
+      const int m = 1 + static_cast<int>(std::ceil(
+                            2.0 * std::max(std::fabs(c.delta_deg - a.delta_deg) / cd,
+                                           std::fabs(c.omega_rad_s - a.omega_rad_s) / cw)));
+      for (int s = 0; s <= m; ++s) {
+        const double t = static_cast<double>(s) / m;
+        const int i = g.ix(a.delta_deg + t * (c.delta_deg - a.delta_deg));
+        const int j = g.iy(a.omega_rad_s + t * (c.omega_rad_s - a.omega_rad_s));
+        if (g.in(i, j)) g.at(i, j) = 1;
+      }
+    }
+  return g;
+}
+
+// Flood fill from the stable equilibrium; the domain share of the window ω ∈ [w_lo, w_hi],
+// boundary cells next to the domain counted half.
+double flood_area(Raster& g, double d_s_deg, double w_lo, double w_hi) {
+  // Scanline-free flood fill on flat indices; a cell is marked when it is pushed.
+  const int n = g.n;
+  std::vector<int> stack;
+  stack.reserve(static_cast<std::size_t>(n) * 8);
+  auto push = [&](int i, int j) {
+    if (g.in(i, j) && g.at(i, j) == 0) {
+      g.at(i, j) = 2;
+      stack.push_back(j * n + i);
+    }
+  };
+  push(g.ix(d_s_deg), g.iy(0.0));
+  long filled = 0;
+  while (!stack.empty()) {
+    const int idx = stack.back();
+    stack.pop_back();
+    ++filled;
+    const int i = idx % n, j = idx / n;
+    push(i + 1, j);
+    push(i - 1, j);
+    push(i, j + 1);
+    push(i, j - 1);
+  }
+  (void)filled;
+  long domain = 0, edge = 0, cells = 0;
+  const int j0 = std::max(0, g.iy(w_lo)), j1 = std::min(g.n, g.iy(w_hi));
+  for (int j = j0; j < j1; ++j)
+    for (int i = 0; i < g.n; ++i) {
+      ++cells;
+      if (g.at(i, j) == 2)
+        ++domain;
+      else if (g.at(i, j) == 1 && ((g.in(i + 1, j) && g.at(i + 1, j) == 2) ||
+                                   (g.in(i - 1, j) && g.at(i - 1, j) == 2) ||
+                                   (g.in(i, j + 1) && g.at(i, j + 1) == 2) ||
+                                   (g.in(i, j - 1) && g.at(i, j - 1) == 2)))
+        ++edge;
+    }
+  return (static_cast<double>(domain) + 0.5 * static_cast<double>(edge)) /
+         static_cast<double>(std::max(1L, cells));
+}
+
+}  // namespace
+
+DomainResult stability_domain(const Scenario& s, const DomainOptions& opt) {
+  const GflConverterParams& conv = s.select_converter(opt.converter);
+  const PllPlane plane = make_pll_plane(s, conv);
+  const double ds = plane.delta_s(), half = deg_to_rad(opt.delta_half_width_deg);
+  DomainResult r;
+  r.strategy = to_string(conv.lvrt.strategy);
+  r.method = opt.method;
+  r.delta_min_deg = rad_to_deg(ds - half);
+  r.delta_max_deg = rad_to_deg(ds + half);
+  r.omega_min_rad_s = -opt.omega_max_rad_s;
+  r.omega_max_rad_s = opt.omega_max_rad_s;
+  // Equilibria of one period, repeated by 2π across the window.
+  for (const auto& e0 : plane.equilibria())
+    for (int k = -2; k <= 2; ++k) {
+      PlaneEquilibrium e = e0;
+      e.delta_rad += 2.0 * kPi * k;
+      if (e.delta_rad < ds - half - 1e-9 || e.delta_rad > ds + half + 1e-9) continue;
+      (e.stable ? r.stable : r.unstable).push_back(e);
+    }
+
+  if (opt.method != DomainMethod::kGrid) {
+    // The stable manifolds of the saddles in and next to the window bound the domain.
+    for (const auto& e0 : plane.equilibria()) {
+      if (e0.stable || e0.lambda1 <= 0.0 || e0.lambda2 >= 0.0) continue;
+      for (int k = -1; k <= 1; ++k) {
+        const double du = e0.delta_rad + 2.0 * kPi * k;
+        if (du < ds - half - kPi || du > ds + half + kPi) continue;
+        for (double sign : {1.0, -1.0}) {
+          const double eps = 1e-5;
+          auto b = reverse_branch(plane, du + sign * eps * e0.v_delta, sign * eps * e0.v_xi,
+                                  ds - half, ds + half, kOmegaExtension * opt.omega_max_rad_s * 1.02);
+          if (b.size() > 1) r.branches.push_back(std::move(b));
+        }
+      }
+    }
+    // ω is resolved as finely inside the window as δ is.
+    Raster g = rasterize(r, static_cast<int>(opt.raster * kOmegaExtension));
+    r.area_reverse = flood_area(g, rad_to_deg(ds), r.omega_min_rad_s, r.omega_max_rad_s);
+  }
+
+  if (opt.method != DomainMethod::kReverse) {
+    const int n = opt.grid_points;
+    r.grid.assign(static_cast<std::size_t>(n) * n, {});
+    std::atomic<long> next{0}, done{0};
+    const long total = static_cast<long>(n) * n;
+    auto classify = [&](long idx) {
+      const int i = static_cast<int>(idx % n), j = static_cast<int>(idx / n);
+      const double d = ds - half + 2.0 * half * i / (n - 1);
+      const double w = r.omega_min_rad_s + (r.omega_max_rad_s - r.omega_min_rad_s) * j / (n - 1);
+      const auto k = plane.valid(d) ? plane.settles_at(d, plane.xi(d, w), opt.t_max_s) : std::nullopt;
+      r.grid[static_cast<std::size_t>(idx)] = {rad_to_deg(d), w, k && *k == 0 ? 1.0 : 0.0};
+      done.fetch_add(1);
+    };
+    auto worker = [&] {
+      for (long idx; (idx = next.fetch_add(1)) < total;) classify(idx);
+    };
+    const unsigned hw = std::max(1u, std::thread::hardware_concurrency());
+    const unsigned nt = opt.threads > 0 ? static_cast<unsigned>(opt.threads) : hw;
+    std::vector<std::thread> pool;
+    for (unsigned t = 1; t < nt; ++t) pool.emplace_back(worker);
+    // The calling thread works too, and reports progress between its points.
+    for (long idx; (idx = next.fetch_add(1)) < total;) {
+      classify(idx);
+      if (opt.progress && idx % 256 == 0) opt.progress(done.load(), total);
+    }
+    for (auto& t : pool) t.join();
+    if (opt.progress) opt.progress(total, total);
+    long stable = 0;
+    for (const auto& g : r.grid) stable += g[2] > 0.5;
+    r.area_grid = static_cast<double>(stable) / static_cast<double>(total);
+  }
+  return r;
+}
+
+struct DomainMask::Impl {
+  Raster raster;
+};
+
+DomainMask::DomainMask(const DomainResult& d, int cells)
+    : impl_(std::make_unique<Impl>(Impl{rasterize(d, static_cast<int>(cells * kOmegaExtension))})) {
+  flood_area(impl_->raster, 0.5 * (d.delta_min_deg + d.delta_max_deg), d.omega_min_rad_s,
+             d.omega_max_rad_s);
+}
+
+DomainMask::~DomainMask() = default;
+
+bool DomainMask::contains(double delta_deg, double omega_rad_s) const {
+  Raster& g = impl_->raster;
+  const int i = g.ix(delta_deg), j = g.iy(omega_rad_s);
+  return g.in(i, j) && g.at(i, j) == 2;
+}
+
+}  // namespace ibrsim
