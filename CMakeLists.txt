@@ -5,6 +5,7 @@ option(IBRSIM_BUILD_TESTS "Build the tests" ON)
 option(IBRSIM_BUILD_BENCH "Build the benchmarks" OFF)
 option(IBRSIM_WERROR "Treat warnings as errors" OFF)
 option(IBRSIM_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+option(IBRSIM_BUILD_PYTHON "Build the Python package (pybind11)" ON)
 
 set(CMAKE_CXX_STANDARD 20)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
@@ -22,6 +23,14 @@ include(Dependencies)
 
 add_subdirectory(src)
 add_subdirectory(apps/ibrsim)
+# Debian's /usr/bin/python3 has numpy, matplotlib and pytest (the python3 first on PATH may not).
+if(EXISTS /usr/bin/python3)
+  set(Python_EXECUTABLE /usr/bin/python3 CACHE FILEPATH "Python for the package and its tests")
+endif()
+# The extension is loaded into an uninstrumented interpreter: not with the sanitizers.
+if(IBRSIM_BUILD_PYTHON AND NOT IBRSIM_SANITIZE)
+  add_subdirectory(python)
+endif()
 
 if(IBRSIM_BUILD_TESTS)
   enable_testing()

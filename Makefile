@@ -8,7 +8,7 @@ PYTHON ?= /usr/bin/python3
 IBRSIM := $(BUILD_DIR)/bin/ibrsim
 PAPER_CASES := $(wildcard cases/paper/*.toml)
 
-.PHONY: all deps configure build run validate test test-sanitize bench format clean
+.PHONY: all deps configure build run validate figures test test-sanitize bench format clean
 
 all: build
 
@@ -22,7 +22,8 @@ build: configure
 	@cmake --build $(BUILD_DIR) -j $(JOBS)
 
 # The main job: the paper's Case 1 with both LVRT strategies and a comparison table; then the
-# Section III analysis of every paper case, and docs/VALIDATION.md regenerated from the output.
+# Section III analysis of every paper case, docs/VALIDATION.md regenerated from the output, and
+# Case 1's figure.
 run: build
 	@$(PYTHON) scripts/run_case1.py $(IBRSIM) out
 	@echo
@@ -32,6 +33,11 @@ run: build
 	  cases/paper/case2.toml@converter.gfl.pll.kp=20
 	@echo
 	@$(PYTHON) scripts/validate.py $(IBRSIM)
+	@PYTHONPATH=$(BUILD_DIR)/python $(PYTHON) -m ibrsim.figures out/figures --only fig13 | sed 's/^wrote /Case 1 figure (Fig. 13): /'
+
+# The paper's figures (Figs. 3, 6, 7, 8, 12, 13, 14, 15) as PNG and SVG in out/figures.
+figures: build
+	@PYTHONPATH=$(BUILD_DIR)/python $(PYTHON) -m ibrsim.figures out/figures
 
 # docs/VALIDATION.md: the paper's numbers beside ours, from the simulator's own output.
 validate: build

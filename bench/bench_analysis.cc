@@ -28,10 +28,10 @@ void BM_Domain(benchmark::State& state, const char* strategy, DomainMethod metho
 }
 
 void BM_CctIdealCase2(benchmark::State& state, const char* strategy) {
-  const Scenario s = load("case2", {"converter.gfl.pll.kp=20", std::string("converter.gfl.lvrt.strategy=") + strategy,
-                                    "converter.gfl.dynamics.measurement_tau_s=0",
-                                    "converter.gfl.dynamics.current_tau_s=0",
-                                    "converter.gfl.dynamics.delay_s=0"});
+  const Scenario s = load(
+      "case2", {"converter.gfl.pll.kp=20", std::string("converter.gfl.lvrt.strategy=") + strategy,
+                "converter.gfl.dynamics.measurement_tau_s=0",
+                "converter.gfl.dynamics.current_tau_s=0", "converter.gfl.dynamics.delay_s=0"});
   CctOptions o;
   int sims = 0;
   double cct = 0;
@@ -51,6 +51,8 @@ BENCHMARK_CAPTURE(BM_Domain, reverse_decoupled, "decoupled", DomainMethod::kReve
 BENCHMARK_CAPTURE(BM_Domain, grid201_traditional, "traditional", DomainMethod::kGrid)
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime();
-BENCHMARK_CAPTURE(BM_CctIdealCase2, traditional, "traditional")->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK_CAPTURE(BM_CctIdealCase2, traditional, "traditional")
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
 
 }  // namespace

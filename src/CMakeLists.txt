@@ -14,6 +14,7 @@ add_library(ibrsim_lib
   io/overrides.cc
   io/scenario.cc
   io/csv.cc
+  api/reports.cc
   analysis/ideal_converter.cc
   analysis/coupling.cc
   analysis/analyze.cc
@@ -28,6 +29,8 @@ add_library(ibrsim_lib
   rms/rms_engine.cc
 )
 target_include_directories(ibrsim_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+# Linked into the Python extension as well.
+set_target_properties(ibrsim_lib PROPERTIES POSITION_INDEPENDENT_CODE ON)
 target_link_libraries(ibrsim_lib PUBLIC Eigen3::Eigen tomlplusplus::tomlplusplus fmt::fmt
                                         nlohmann_json::nlohmann_json Threads::Threads
                                  PRIVATE SUNDIALS::ida_shared SUNDIALS::nvecserial_shared

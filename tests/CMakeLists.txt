@@ -36,3 +36,12 @@ target_compile_definitions(ibrsim_cli_tests PRIVATE
 add_dependencies(ibrsim_cli_tests ibrsim)
 ibrsim_set_warnings(ibrsim_cli_tests)
 gtest_discover_tests(ibrsim_cli_tests TEST_PREFIX "cli." PROPERTIES LABELS "cli;quick")
+
+# The Python package (pytest from Debian's python3-pytest, for /usr/bin/python3).
+if(TARGET _ibrsim)
+  add_test(NAME python.pytest
+           COMMAND ${Python_EXECUTABLE} -m pytest -q -p no:cacheprovider ${CMAKE_SOURCE_DIR}/tests/python)
+  set_tests_properties(python.pytest PROPERTIES
+    LABELS "python"
+    ENVIRONMENT "PYTHONPATH=${CMAKE_BINARY_DIR}/python;IBRSIM_BINARY=$<TARGET_FILE:ibrsim>;IBRSIM_SOURCE_DIR=${CMAKE_SOURCE_DIR};MPLBACKEND=Agg")
+endif()

@@ -14,6 +14,7 @@
 #include "analysis/analyze.h"
 #include "analysis/cct.h"
 #include "analysis/domain.h"
+#include "api/reports.h"
 #include "core/error.h"
 #include "io/csv.h"
 #include "io/scenario.h"
@@ -76,11 +77,7 @@ int run_simulate(const CommonArgs& common, const SimulateArgs& a) {
   o.converter = a.converter;
   SimulationResult r = simulate_rms(s, o);
   const std::string dir = a.out_dir.empty() ? "out/" + s.name : a.out_dir;
-  nlohmann::json summary = r.summary;
-  summary["scenario"] = s.name;
-  summary["converter"] = r.converter;
-  summary["strategy"] = to_string(s.find_converter(r.converter)->lvrt.strategy);
-  summary["events"] = r.events;
+  const nlohmann::json summary = simulation_summary(s, r);
   write_csv(dir + "/timeseries.csv", r.series.columns, r.series.rows);
   write_text_file(dir + "/summary.json", summary.dump(2) + "\n");
   const auto& m = r.summary;
@@ -139,48 +136,15 @@ struct DomainArgs {
 
 int run_domain(const CommonArgs& common, DomainArgs& a) {
   const Scenario s = load_scenario(common.scenario, common.overrides);
-  a.opt.method = a.method == "grid"   ? DomainMethod::kGrid
-                 : a.method == "both" ? DomainMethod::kBoth
-                                      : DomainMethod::kReverse;
+  a.opt.method = parse_domain_method(a.method);
   Progress progress("domain grid");
   a.opt.progress = [&](long done, long total) { progress(done, total); };
   const DomainResult r = stability_domain(s, a.opt);
-  auto eq_json = [](const std::vector<PlaneEquilibrium>& v) {
-    nlohmann::json out = nlohmann::json::array();
-    for (const auto& e : v)
-      out.push_back(
-          {{"delta_deg", rad_to_deg(e.delta_rad)},
-           {"omega_rad_s", 0.0},
-           {"eigenvalues", e.complex_pair ? nlohmann::json("complex pair, real part " +
-                                                           fmt::format("{:.6g}", e.lambda1))
-                                          : nlohmann::json::array({e.lambda1, e.lambda2})}});
-    return out;
-  };
-  nlohmann::json j;
-  j["scenario"] = s.name;
-  j["strategy"] = r.strategy;
-  j["method"] = a.method;
-  j["window"] = {{"delta_deg", {r.delta_min_deg, r.delta_max_deg}},
-                 {"omega_rad_s", {r.omega_min_rad_s, r.omega_max_rad_s}}};
-  j["equilibria"] = {{"stable", eq_json(r.stable)}, {"unstable", eq_json(r.unstable)}};
-  long boundary_points = 0;
-  std::vector<std::vector<double>> rows;
-  for (std::size_t b = 0; b < r.branches.size(); ++b)
-    for (const auto& p : r.branches[b])
-      if (p.delta_deg >= r.delta_min_deg && p.delta_deg <= r.delta_max_deg &&
-          p.omega_rad_s >= r.omega_min_rad_s && p.omega_rad_s <= r.omega_max_rad_s) {
-        rows.push_back({p.delta_deg, p.omega_rad_s, static_cast<double>(b)});
-        ++boundary_points;
-      }
-  if (r.area_reverse && r.area_grid) {
-    j["area_fraction"] = {{"reverse", *r.area_reverse}, {"grid", *r.area_grid}};
-  } else {
-    j["area_fraction"] = r.area_reverse ? *r.area_reverse : *r.area_grid;
-  }
-  j["boundary_points"] = boundary_points;
+  nlohmann::json j = domain_report(s, r, a.method);
   const std::string dir = a.out_dir.empty() ? "out/" + s.name + "-domain" : a.out_dir;
   if (r.area_reverse)
-    write_csv(dir + "/boundary.csv", {"delta_deg", "omega_rad_s", "branch"}, rows);
+    write_csv(dir + "/boundary.csv", {"delta_deg", "omega_rad_s", "branch"},
+              domain_boundary_rows(r));
   if (r.area_grid) write_csv(dir + "/grid.csv", {"delta_deg", "omega_rad_s", "stable"}, r.grid);
   j["out"] = dir;
   std::cout << j.dump(2) << std::endl;
@@ -191,17 +155,7 @@ int run_cct(const CommonArgs& common, CctOptions opt) {
   const Scenario s = load_scenario(common.scenario, common.overrides);
   Progress progress("cct probes");
   opt.progress = [&](int done, int total) { progress(done, total); };
-  const CctResult r = critical_clearing_time(s, opt);
-  nlohmann::json j;
-  j["cct_s"] = r.cct_s ? nlohmann::json(*r.cct_s) : nlohmann::json(nullptr);
-  j["criterion"] = r.criterion;
-  j["engine"] = r.engine;
-  j["strategy"] = r.strategy;
-  j["bracket_s"] = {r.lo_s, r.hi_s};
-  j["simulations"] = r.simulations;
-  if (!r.message.empty()) j["message"] = r.message;
-  if (!r.failed_runs.empty()) j["failed_runs"] = r.failed_runs;
-  std::cout << j.dump(2) << std::endl;
+  std::cout << cct_report(critical_clearing_time(s, opt)).dump(2) << std::endl;
   return kExitOk;
 }
 
@@ -230,6 +184,9 @@ int main(int argc, char** argv) {
                           "Write the Fig. 3 power-injection surface to this CSV file");
   analyze_cmd->add_option("--phase-diagram", phase_path,
                           "Write the Figs. 6-8 phase-diagram geometry to this JSON file");
+  analyze_cmd->add_option("--phase-delta-deg", analyze_opt.phase_delta_deg,
+                          "Draw the phase diagram's post-fault vectors at this PLL angle "
+                          "(default: the computed clearing angle)");
 
   CommonArgs simulate_args;
   SimulateArgs sim_opt;

@@ -254,7 +254,16 @@ AnalysisResult analyze(const Scenario& s, const AnalyzeOptions& opt) {
   if (fc && post_at_clearing) {
     out["tendency"] = to_string(predict_tendency(*fc, *post_at_clearing, u_ref, post));
     if (opt.phase_diagram) {
-      const PhaseDiagram d = phase_diagram(post, op, *post_at_clearing, u_ref);
+      EquilibriumPoint at = *post_at_clearing;
+      if (opt.phase_delta_deg) {
+        const auto p = track_equilibrium(post, deg_to_rad(*opt.phase_delta_deg), at.u_pu);
+        if (!p)
+          throw InputError(
+              {}, "--phase-delta-deg",
+              fmt::format("no post-fault equilibrium at delta_c = {} deg", *opt.phase_delta_deg));
+        at = *p;
+      }
+      const PhaseDiagram d = phase_diagram(post, op, at, u_ref);
       result.phase_diagram = {
           {"scenario", s.name},
           {"u_g_th_pu", complex_json(d.u_g_th)},

@@ -1,6 +1,7 @@
 // `ibrsim analyze`: the Section II–III analysis of one converter in a scenario, as JSON.
 #pragma once
 
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -24,6 +25,9 @@ struct AnalyzeOptions {
   bool surface = false;            // fill AnalysisResult::surface (Fig. 3)
   SurfaceGrid grid;
   bool phase_diagram = false;  // fill AnalysisResult::phase_diagram (Figs. 6–8)
+  // Draw the post-fault vectors at this PLL angle instead of the computed clearing angle (the
+  // paper's figures are drawn at stated angles: 130°, −80°, −156.01°).
+  std::optional<double> phase_delta_deg;
 };
 
 struct AnalysisResult {

@@ -49,7 +49,8 @@ bool cct_probe(const Scenario& base, const CctOptions& opt, double d) {
   s.simulation.t_end_s = std::max({s.simulation.t_end_s, f.clearing_s() + 1.0,
                                    curve ? f.start_s + curve->last_time_s() + 0.1 : 0.0});
   if (opt.engine != "rms")
-    throw InputError({}, "--engine", fmt::format("engine \"{}\" is not available; available: rms", opt.engine));
+    throw InputError({}, "--engine",
+                     fmt::format("engine \"{}\" is not available; available: rms", opt.engine));
   // Stop a probe as soon as its outcome is known: a pole slip after clearing (SPEC.md §6), or the
   // voltage below the curve. An ideal converter spinning after a slip can also defeat the solver,
   // which must not count as a numerical failure of the bisection.
@@ -77,7 +78,8 @@ CctResult critical_clearing_time(const Scenario& s, const CctOptions& opt) {
   curve_of(opt.criterion);  // validate before any run
   const std::size_t fi = fault_index(s, opt.fault);
   if (!(opt.tol_s > 0.0)) throw InputError({}, "--tol-s", "expected a positive tolerance");
-  if (!(opt.max_s > opt.tol_s)) throw InputError({}, "--max-s", "expected --max-s larger than --tol-s");
+  if (!(opt.max_s > opt.tol_s))
+    throw InputError({}, "--max-s", "expected --max-s larger than --tol-s");
   CctResult r;
   r.criterion = opt.criterion;
   r.engine = opt.engine;
@@ -114,7 +116,8 @@ CctResult critical_clearing_time(const Scenario& s, const CctOptions& opt) {
     r.lo_s = 0.0;
     r.hi_s = lo;
     r.message = fmt::format("no stable duration: even a {:.6g} s fault fails the criterion", lo);
-    if (!r.failed_runs.empty() && r.failed_runs.front().find(fmt::format("{:.6f}", lo)) != std::string::npos)
+    if (!r.failed_runs.empty() &&
+        r.failed_runs.front().find(fmt::format("{:.6f}", lo)) != std::string::npos)
       throw NumericalError(-1.0, r.failed_runs.front(),
                            "the shortest CCT probe failed numerically: the scenario cannot be "
                            "simulated");

@@ -70,7 +70,10 @@ struct Raster {
 constexpr double kOmegaExtension = 3.0;
 
 Raster rasterize(const DomainResult& r, int n) {
-  Raster g{n, r.delta_min_deg, r.delta_max_deg, kOmegaExtension * r.omega_min_rad_s,
+  Raster g{n,
+           r.delta_min_deg,
+           r.delta_max_deg,
+           kOmegaExtension * r.omega_min_rad_s,
            kOmegaExtension * r.omega_max_rad_s,
            std::vector<char>(static_cast<std::size_t>(n) * n, 0)};
   const double cd = (g.dmax - g.dmin) / n, cw = (g.wmax - g.wmin) / n;
@@ -123,10 +126,10 @@ double flood_area(Raster& g, double d_s_deg, double w_lo, double w_hi) {
       ++cells;
       if (g.at(i, j) == 2)
         ++domain;
-      else if (g.at(i, j) == 1 && ((g.in(i + 1, j) && g.at(i + 1, j) == 2) ||
-                                   (g.in(i - 1, j) && g.at(i - 1, j) == 2) ||
-                                   (g.in(i, j + 1) && g.at(i, j + 1) == 2) ||
-                                   (g.in(i, j - 1) && g.at(i, j - 1) == 2)))
+      else if (g.at(i, j) == 1 &&
+               ((g.in(i + 1, j) && g.at(i + 1, j) == 2) ||
+                (g.in(i - 1, j) && g.at(i - 1, j) == 2) ||
+                (g.in(i, j + 1) && g.at(i, j + 1) == 2) || (g.in(i, j - 1) && g.at(i, j - 1) == 2)))
         ++edge;
     }
   return (static_cast<double>(domain) + 0.5 * static_cast<double>(edge)) /
@@ -164,8 +167,9 @@ DomainResult stability_domain(const Scenario& s, const DomainOptions& opt) {
         if (du < ds - half - kPi || du > ds + half + kPi) continue;
         for (double sign : {1.0, -1.0}) {
           const double eps = 1e-5;
-          auto b = reverse_branch(plane, du + sign * eps * e0.v_delta, sign * eps * e0.v_xi,
-                                  ds - half, ds + half, kOmegaExtension * opt.omega_max_rad_s * 1.02);
+          auto b =
+              reverse_branch(plane, du + sign * eps * e0.v_delta, sign * eps * e0.v_xi, ds - half,
+                             ds + half, kOmegaExtension * opt.omega_max_rad_s * 1.02);
           if (b.size() > 1) r.branches.push_back(std::move(b));
         }
       }
@@ -184,7 +188,8 @@ DomainResult stability_domain(const Scenario& s, const DomainOptions& opt) {
       const int i = static_cast<int>(idx % n), j = static_cast<int>(idx / n);
       const double d = ds - half + 2.0 * half * i / (n - 1);
       const double w = r.omega_min_rad_s + (r.omega_max_rad_s - r.omega_min_rad_s) * j / (n - 1);
-      const auto k = plane.valid(d) ? plane.settles_at(d, plane.xi(d, w), opt.t_max_s) : std::nullopt;
+      const auto k =
+          plane.valid(d) ? plane.settles_at(d, plane.xi(d, w), opt.t_max_s) : std::nullopt;
       r.grid[static_cast<std::size_t>(idx)] = {rad_to_deg(d), w, k && *k == 0 ? 1.0 : 0.0};
       done.fetch_add(1);
     };

@@ -16,7 +16,7 @@ namespace ibrsim {
 enum class DomainMethod { kReverse, kGrid, kBoth };
 
 struct DomainOptions {
-  std::string converter;              // default: the first
+  std::string converter;  // default: the first
   DomainMethod method = DomainMethod::kReverse;
   double delta_half_width_deg = 180;  // window: δ_c0 ± this
   double omega_max_rad_s = 60;        // window: ω ∈ [−this, this]

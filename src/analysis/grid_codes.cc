@@ -13,11 +13,23 @@ const std::vector<LvrtCurve>& curves() {
       {"gbt19963", "GB/T 19963.1-2021", {{0.0, 0.20}, {0.625, 0.20}, {2.0, 0.90}}},
       {"prc024",
        "NERC PRC-024-2",
-       {{0.0, 0.0}, {0.15, 0.0}, {0.15, 0.45}, {0.30, 0.45}, {0.30, 0.65}, {2.0, 0.65},
-        {2.0, 0.75}, {3.0, 0.75}, {3.0, 0.90}}},
+       {{0.0, 0.0},
+        {0.15, 0.0},
+        {0.15, 0.45},
+        {0.30, 0.45},
+        {0.30, 0.65},
+        {2.0, 0.65},
+        {2.0, 0.75},
+        {3.0, 0.75},
+        {3.0, 0.90}}},
       {"ieee1547-cat2",
        "IEEE 1547-2018 Category II",
-       {{0.0, 0.30}, {0.16, 0.30}, {0.16, 0.45}, {0.32, 0.45}, {0.32, 0.65}, {3.0, 0.65},
+       {{0.0, 0.30},
+        {0.16, 0.30},
+        {0.16, 0.45},
+        {0.32, 0.45},
+        {0.32, 0.65},
+        {3.0, 0.65},
         {5.0, 0.88}}},
   };
   return k;
@@ -45,10 +57,10 @@ const LvrtCurve& lvrt_curve(const std::string& name) {
     if (c.name == name) return c;
   const auto names = lvrt_curve_names();
   const std::string hint = closest_match(name, names);
-  throw InputError({}, "--criterion",
-                   fmt::format("unknown LVRT curve \"{}\"{}; known curves: {}", name,
-                               hint.empty() ? "" : fmt::format(" (did you mean \"{}\"?)", hint),
-                               join(names)));
+  throw InputError(
+      {}, "--criterion",
+      fmt::format("unknown LVRT curve \"{}\"{}; known curves: {}", name,
+                  hint.empty() ? "" : fmt::format(" (did you mean \"{}\"?)", hint), join(names)));
 }
 
 }  // namespace ibrsim

@@ -31,8 +31,10 @@ TEST(Domain, ReverseAndGridAgreeAndTheDecoupledDomainIsLarger) {
   EXPECT_NEAR(*d.area_reverse, *d.area_grid, 0.02);
   EXPECT_GT(*d.area_reverse, *t.area_reverse);
   EXPECT_GT(*d.area_grid, *t.area_grid);
-  RecordProperty("area_traditional", std::to_string(*t.area_reverse) + " / " + std::to_string(*t.area_grid));
-  RecordProperty("area_decoupled", std::to_string(*d.area_reverse) + " / " + std::to_string(*d.area_grid));
+  RecordProperty("area_traditional",
+                 std::to_string(*t.area_reverse) + " / " + std::to_string(*t.area_grid));
+  RecordProperty("area_decoupled",
+                 std::to_string(*d.area_reverse) + " / " + std::to_string(*d.area_grid));
 }
 
 TEST(Domain, DecoupledPlaneIsThePendulumOfEquation12) {
@@ -68,7 +70,8 @@ Crossing crossing(const Scenario& s) {
   DomainOptions o;
   const DomainResult dom = stability_domain(s, o);
   const DomainMask mask(dom);
-  IdealConverter on{thevenin_at(s.network, conv.bus, {s.faults[0].as_shunt()}), 1.0, conv.refs, conv.lvrt};
+  IdealConverter on{thevenin_at(s.network, conv.bus, {s.faults[0].as_shunt()}), 1.0, conv.refs,
+                    conv.lvrt};
   on.lvrt.strategy = LvrtStrategy::kTraditional;  // the on-fault law for both strategies
   const IdealTrajectory tr = integrate_ideal(on, conv.pll, {post.delta_s(), 0.0}, 0.24, 0.6, 1e-5);
   Crossing c{-1, -1};
@@ -76,7 +79,8 @@ Crossing crossing(const Scenario& s) {
     const double d = tr.delta_rad[k];
     const double xi = tr.omega_rad_s[k] - conv.pll.kp * tr.u_pu[k] * std::sin(tr.theta_v_rad[k]);
     if (c.forward_s < 0 && post.settles_at(d, xi) != std::optional<int>(0)) c.forward_s = tr.t_s[k];
-    if (c.reverse_s < 0 && !mask.contains(rad_to_deg(d), post.omega(d, xi))) c.reverse_s = tr.t_s[k];
+    if (c.reverse_s < 0 && !mask.contains(rad_to_deg(d), post.omega(d, xi)))
+      c.reverse_s = tr.t_s[k];
     if (c.forward_s >= 0 && c.reverse_s >= 0) break;
   }
   return c;

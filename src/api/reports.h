@@ -1,0 +1,32 @@
+// The front of the library. The JSON documents the command line prints and the Python package returns, built in one place
+// so that both always carry the same data.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "analysis/cct.h"
+#include "analysis/domain.h"
+#include "core/simulation_result.h"
+#include "io/scenario.h"
+
+namespace ibrsim {
+
+// summary.json: the §6 metrics, engine, steps, wall_time_s, plus scenario, converter, strategy
+// and the located events.
+nlohmann::json simulation_summary(const Scenario& s, const SimulationResult& r);
+
+// `ibrsim domain`'s stdout (without "out").
+nlohmann::json domain_report(const Scenario& s, const DomainResult& r, const std::string& method);
+// The boundary points inside the window, rows of (delta_deg, omega_rad_s, branch).
+std::vector<std::vector<double>> domain_boundary_rows(const DomainResult& r);
+
+// `ibrsim cct`'s stdout.
+nlohmann::json cct_report(const CctResult& r);
+
+// "reverse" | "grid" | "both" -> the method; throws InputError (key `option`) otherwise.
+DomainMethod parse_domain_method(const std::string& name, const std::string& option = "--method");
+
+}  // namespace ibrsim

@@ -1,0 +1,114 @@
+"""The Python package returns what the command line prints, and raises what it refuses."""
+import json
+import math
+import os
+
+import numpy as np
+import pytest
+
+import ibrsim
+from conftest import BINARY, case, cli_json
+
+
+def close(a, b, rel=1e-9):
+    """Recursive equality of JSON-like data, numbers to a relative tolerance."""
+    if isinstance(a, dict):
+        assert set(a) == set(b), (set(a) ^ set(b))
+        for k in a:
+            close(a[k], b[k], rel)
+    elif isinstance(a, list):
+        assert len(a) == len(b)
+        for x, y in zip(a, b):
+            close(x, y, rel)
+    elif isinstance(a, float) or isinstance(b, float):
+        assert math.isclose(a, b, rel_tol=rel, abs_tol=1e-12), (a, b)
+    else:
+        assert a == b
+
+
+def test_analyze_equals_the_cli_json():
+    s = ibrsim.load(case("case1"))
+    close(s.analyze(delta_deg=[0.0, -30.0]), cli_json("analyze", case("case1"), "--delta-deg", "0",
+                                                     "--delta-deg", "-30"))
+
+
+def test_set_equals_the_cli_set():
+    s = ibrsim.load(case("case2")).set("converter.gfl.pll.kp", 20).set("converter.gfl.lvrt.strategy", "decoupled")
+    close(s.analyze(), cli_json("analyze", case("case2"), "--set", "converter.gfl.pll.kp=20", "--set",
+                                "converter.gfl.lvrt.strategy=decoupled"))
+
+
+def test_simulate_equals_the_cli_summary_and_series(tmp_out):
+    s = ibrsim.load(case("case1"))
+    r = s.simulate()
+    cli_json_dir = os.path.join(tmp_out, "c1")
+    import subprocess
+    p = subprocess.run([BINARY, "simulate", case("case1"), "--out", cli_json_dir], capture_output=True, text=True)
+    assert p.returncode == 0, p.stderr
+    with open(os.path.join(cli_json_dir, "summary.json")) as f:
+        summary = json.load(f)
+    for k in ("wall_time_s",):
+        summary.pop(k)
+    got = dict(r.summary)
+    got.pop("wall_time_s")
+    close(got, summary)
+    data = np.genfromtxt(os.path.join(cli_json_dir, "timeseries.csv"), delimiter=",", names=True)
+    assert list(r.columns) == list(data.dtype.names)
+    for name in data.dtype.names:
+        np.testing.assert_allclose(r[name], data[name], rtol=1e-8, atol=1e-9)
+    assert isinstance(r["u_pu"], np.ndarray) and r["u_pu"].shape == (1001,)
+    assert any("fault f1 applied" in e for e in r.events)
+
+
+def test_cct_and_domain_equal_the_cli():
+    s = ibrsim.load(case("fig12"))
+    close(s.cct(tol_s=1e-3), cli_json("cct", case("fig12"), "--tol-s", "1e-3"))
+    d = s.domain(method="both", grid_points=41)
+    cli = cli_json("domain", case("fig12"), "--method", "both", "--grid-points", "41", "--out",
+                   os.path.join(os.environ.get("TMPDIR", "/tmp"), "ibrsim-pytest-domain"))
+    cli.pop("out")
+    boundary, grid = d.pop("boundary"), d.pop("grid")
+    close(d, cli)
+    assert grid["stable"].shape == (41 * 41,)
+    assert boundary["delta_deg"].shape[0] == cli["boundary_points"]
+
+
+def test_surface_and_phase_diagram_arrays():
+    a = ibrsim.load(case("fig3")).analyze(surface=True)
+    assert a["surface"]["u_pu"].shape == (121 * 73,)
+    p = ibrsim.load(case("fig6")).analyze(phase_diagram=True, phase_delta_deg=130.0)
+    assert p["phase_diagram"]["post_fault"]["delta_deg"] == pytest.approx(130.0)
+
+
+def test_input_errors_are_exceptions_with_the_cli_message():
+    with pytest.raises(ibrsim.InputError, match="cannot open the scenario file"):
+        ibrsim.load("/nonexistent/case.toml")
+    s = ibrsim.load(case("case1"))
+    with pytest.raises(ibrsim.InputError, match=r"converter\.gfl\.pll\.ki: expected a number"):
+        s.set("converter.gfl.pll.ki", "abc")
+    assert s.overrides == []  # a refused value leaves the scenario as it was
+    with pytest.raises(ibrsim.InputError, match=r'unknown value "fast"'):
+        s.set("converter.gfl.lvrt.strategy", "fast")
+    with pytest.raises(ibrsim.InputError, match="did you mean 'kp'"):
+        s.set("converter.gfl.pll.kpp", 3)
+    with pytest.raises(ibrsim.InputError):
+        s.set("converter.gfl.pll.ki", object())
+    with pytest.raises(ibrsim.InputError, match="not available"):
+        s.simulate(engine="pscad")
+    with pytest.raises(ValueError):  # InputError is a ValueError
+        s.domain(method="fast")
+
+
+def test_numerical_failure_is_an_exception():
+    s = ibrsim.load(case("case1"))
+    for k in ("measurement_tau_s", "current_tau_s", "delay_s"):
+        s.set("converter.gfl.dynamics." + k, 0.0)
+    s.set("converter.gfl.lvrt.strategy", "decoupled")
+    with pytest.raises(ibrsim.NumericalError, match="eq. 11"):
+        s.simulate()
+
+
+def test_every_public_function_has_a_docstring():
+    for obj in (ibrsim.load, ibrsim.Scenario.set, ibrsim.Scenario.simulate, ibrsim.Scenario.analyze,
+                ibrsim.Scenario.cct, ibrsim.Scenario.domain, ibrsim.SimulationResult):
+        assert obj.__doc__ and len(obj.__doc__.strip()) > 20, obj
