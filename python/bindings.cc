@@ -62,8 +62,10 @@ std::string toml_literal(const py::handle& v) {
     }
     return out + "]";
   }
-  throw InputError({}, "", "set(): the value must be a number, a string, a boolean or a list of them, not " +
-                               py::str(py::type::of(v)).cast<std::string>());
+  throw InputError(
+      {}, "",
+      "set(): the value must be a number, a string, a boolean or a list of them, not " +
+          py::str(py::type::of(v)).cast<std::string>());
 }
 
 // A columns-of-numpy view of a time series.
@@ -78,7 +80,8 @@ py::dict columns(const TimeSeries& ts) {
   return d;
 }
 
-py::dict table(const std::vector<std::string>& names, const std::vector<std::vector<double>>& rows) {
+py::dict table(const std::vector<std::string>& names,
+               const std::vector<std::vector<double>>& rows) {
   TimeSeries ts{names, rows};
   return columns(ts);
 }
@@ -139,8 +142,10 @@ PYBIND11_MODULE(_ibrsim, m) {
       .def_readonly("events", &PyResult::events, "list of str: every located event")
       .def_readonly("engine", &PyResult::engine)
       .def_readonly("converter", &PyResult::converter)
-      .def("__getitem__", [](const PyResult& r, const std::string& k) { return r.columns[py::str(k)]; },
-           "result['u_pu']: one column as a numpy array")
+      .def(
+          "__getitem__",
+          [](const PyResult& r, const std::string& k) { return r.columns[py::str(k)]; },
+          "result['u_pu']: one column as a numpy array")
       .def("__repr__", [](const PyResult& r) {
         return "<ibrsim.SimulationResult " + r.engine + ", converter " + r.converter + ">";
       });
@@ -162,7 +167,8 @@ PYBIND11_MODULE(_ibrsim, m) {
           [](const PyScenario& ps, const std::string& engine, const std::string& converter) {
             const Scenario s = ps.load();
             if (engine != "rms")
-              throw InputError({}, "engine", "engine \"" + engine + "\" is not available; available: rms");
+              throw InputError({}, "engine",
+                               "engine \"" + engine + "\" is not available; available: rms");
             RmsOptions o;
             o.converter = converter;
             SimulationResult r;
@@ -245,7 +251,8 @@ PYBIND11_MODULE(_ibrsim, m) {
             }
             py::dict d = to_python(domain_report(s, r, method));
             if (r.area_reverse)
-              d["boundary"] = table({"delta_deg", "omega_rad_s", "branch"}, domain_boundary_rows(r));
+              d["boundary"] =
+                  table({"delta_deg", "omega_rad_s", "branch"}, domain_boundary_rows(r));
             if (r.area_grid) d["grid"] = table({"delta_deg", "omega_rad_s", "stable"}, r.grid);
             return d;
           },
@@ -255,7 +262,8 @@ PYBIND11_MODULE(_ibrsim, m) {
           "'boundary' and 'grid' as dicts of arrays.")
       .def("__repr__", [](const PyScenario& s) {
         std::ostringstream os;
-        os << "<ibrsim.Scenario " << s.path() << " with " << s.overrides().size() << " override(s)>";
+        os << "<ibrsim.Scenario " << s.path() << " with " << s.overrides().size()
+           << " override(s)>";
         return os.str();
       });
 

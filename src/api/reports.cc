@@ -32,7 +32,8 @@ nlohmann::json domain_report(const Scenario& s, const DomainResult& r, const std
       nlohmann::json eig = e.complex_pair
                                ? nlohmann::json({{"real", e.lambda1}, {"complex_pair", true}})
                                : nlohmann::json::array({e.lambda1, e.lambda2});
-      out.push_back({{"delta_deg", rad_to_deg(e.delta_rad)}, {"omega_rad_s", 0.0}, {"eigenvalues", eig}});
+      out.push_back(
+          {{"delta_deg", rad_to_deg(e.delta_rad)}, {"omega_rad_s", 0.0}, {"eigenvalues", eig}});
     }
     return out;
   };

@@ -1,5 +1,5 @@
-// The front of the library. The JSON documents the command line prints and the Python package returns, built in one place
-// so that both always carry the same data.
+// The front of the library. The JSON documents the command line prints and the Python package
+// returns, built in one place so that both always carry the same data.
 #pragma once
 
 #include <string>

@@ -54,8 +54,17 @@ struct GflConverterParams {
   DcLinkParams dc_link;
 };
 
+// The DC-voltage PI before its clamp: I_cd,ref0 + K_p·(u_dc − 1) + x.
+double dc_pi_unclamped(const GflConverterParams& c, double u_dc_pu, double x_dc);
+
 // I_cd,ref: the fixed reference, or the DC-voltage PI output when a DC link is modelled.
 double gfl_d_reference(const GflConverterParams& c, double u_dc_pu, double x_dc);
+
+// dx/dt of the DC-voltage PI, with anti-windup: the integrator holds while LVRT is active (the PI
+// sets I_cd,ref in normal operation; during LVRT the law limits I_cd), and beyond its clamp it is
+// pulled back (back-calculation, 0.05 s).
+double dc_pi_integrator_rate(const GflConverterParams& c, double u_dc_pu, double x_dc,
+                             bool lvrt_active);
 
 // The current command (PLL frame, converter base) for measured U, θ_v, the LVRT mode and the
 // d-axis reference in force — the control law every engine uses.

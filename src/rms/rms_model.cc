@@ -131,7 +131,9 @@ void RmsModel::residual(double /*t*/, const double* y, const double* yp, double*
       const double p_c = v.p_pu / k;
       r[o + kUdc] =
           2.0 * h * v.u_dc * yp[o + kUdc] - (p_in_[c] - p_c - dc_chopper_power(cp.dc_link, v.u_dc));
-      r[o + kDcIntegrator] = yp[o + kDcIntegrator] - cp.dc_link.ki * (v.u_dc - 1.0);
+      r[o + kDcIntegrator] =
+          yp[o + kDcIntegrator] -
+          dc_pi_integrator_rate(cp, v.u_dc, y[o + kDcIntegrator], logic_[c].mode.lvrt_active);
     } else {
       r[o + kUdc] = y[o + kUdc] - 1.0;
       r[o + kDcIntegrator] = y[o + kDcIntegrator];
@@ -170,6 +172,13 @@ void RmsModel::roots(double t, const double* y, double* g) const {
     const ConverterView v = converter(c, y);
     double* gc = g + c * kConverterRoots;
     for (int k = 0; k < kConverterRoots; ++k) gc[k] = 1.0;
+    if (cp.dc_link.enabled && cp.dc_link.chopper)
+      gc[kRootChopper] = v.u_dc - cp.dc_link.chopper_u_on_pu;
+    if (cp.dc_link.enabled) {
+      // The DC PI's clamp: a kink in I_cd,ref and in the back-calculation.
+      const double raw = dc_pi_unclamped(cp, v.u_dc, y[converter_offset(c) + kDcIntegrator]);
+      gc[kRootDcClamp] = raw < 0.5 * cp.refs.i_max_pu ? raw : raw - cp.refs.i_max_pu;
+    }
     if (lp.strategy == LvrtStrategy::kNone) continue;
     gc[kRootLvrtLevel] = v.u_meas - (lg.mode.lvrt_active ? lvrt_exit_level_pu(lp) : lp.u_low_pu);
     if (lp.strategy == LvrtStrategy::kDecoupled && lp.activation == DecoupledActivation::kTimer &&
@@ -186,8 +195,6 @@ void RmsModel::roots(double t, const double* y, double* g) const {
       if (!std::isnan(lg.above_since_s))
         gc[kRootExitHold] = t - (lg.above_since_s + lp.exit_hold_s);
     }
-    if (cp.dc_link.enabled && cp.dc_link.chopper)
-      gc[kRootChopper] = v.u_dc - cp.dc_link.chopper_u_on_pu;
   }
 }
 

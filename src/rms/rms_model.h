@@ -42,6 +42,7 @@ enum ConverterRoot : int {
   kRootDLimit,         // √(I_max² − I_cq²) crosses I_cd,ref (limiter kink)
   kRootExitHold,       // t crosses the end of the exit-hold time
   kRootChopper,        // u_dc crosses the chopper level
+  kRootDcClamp,        // the DC-voltage PI reaches or leaves its clamp
   kConverterRoots
 };
 
