@@ -19,10 +19,10 @@ namespace ibrsim {
 struct SimulationParams {
   double t_end_s = 1.0;
   double output_step_s = 1e-3;  // one output row per step
-  double max_step_s = 1e-3;     // RMS engine: largest internal step
+  double max_step_s = 0.01;     // RMS engine: largest internal step
   double step_s = 20e-6;        // EMT engine: fixed step
-  double rtol = 1e-6;           // RMS engine: relative tolerance
-  double atol = 1e-8;           // RMS engine: absolute tolerance
+  double rtol = 1e-4;           // RMS engine: relative tolerance
+  double atol = 1e-6;           // RMS engine: absolute tolerance
 };
 
 // Inner-dynamics values used when a converter has no `dynamics` table: typical published

@@ -134,6 +134,9 @@ SimulationResult simulate_rms(const Scenario& s, const RmsOptions& options) {
   ida.y = N_VNew_Serial(n, ida.ctx);
   ida.yp = N_VNew_Serial(n, ida.ctx);
   ida.id = N_VNew_Serial(n, ida.ctx);
+  // Fused vector kernels: IDA's many operations on these short vectors in single loops.
+  N_VEnableFusedOps_Serial(ida.y, SUNTRUE);
+  N_VEnableFusedOps_Serial(ida.yp, SUNTRUE);
   std::copy(y.begin(), y.end(), N_VGetArrayPointer(ida.y));
   std::copy(yp.begin(), yp.end(), N_VGetArrayPointer(ida.yp));
   std::copy(model.differential().begin(), model.differential().end(), N_VGetArrayPointer(ida.id));

@@ -35,7 +35,11 @@ TEST(RmsReference, IdealCase2MatchesAnIndependentIntegrationOfEquation13) {
   const Scenario s =
       paper("case2", {"converter.gfl.pll.kp=20", "converter.gfl.dynamics.measurement_tau_s=0",
                       "converter.gfl.dynamics.current_tau_s=0", "converter.gfl.dynamics.delay_s=0",
-                      "simulation.t_end_s=0.4"});
+                      "simulation.t_end_s=0.4",
+                      // Just past its CCT the trajectory slips after clearing and amplifies any
+                      // error: a reference-grade tolerance here (the default's accuracy is what
+                      // the convergence test checks).
+                      "simulation.rtol=1e-7", "simulation.atol=1e-9"});
   const SimulationResult r = simulate_rms(s);
   const Complex zg{0, 0.1}, zl{0.495, 0.0495}, zc{0, 0.4};
   const Complex ug_pre = 1.03 * zl / (zg + zl), z_pre = zg * zl / (zg + zl) + zc;
