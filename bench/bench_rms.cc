@@ -4,6 +4,7 @@
 #include <benchmark/benchmark.h>
 
 #include "analysis/analyze.h"
+#include "emt/emt_engine.h"
 #include "io/scenario.h"
 #include "rms/rms_engine.h"
 
@@ -36,6 +37,23 @@ void BM_Analyze(benchmark::State& state, const char* name) {
   const Scenario s = paper(name, "traditional");
   for (auto _ : state) benchmark::DoNotOptimize(analyze(s, {}).report);
 }
+
+// EMT: 1 s of Case 1 at 20 µs (50 000 steps). Goal (issue 5): under 50 ms, under 1 µs per step.
+void BM_SimulateEmt(benchmark::State& state, const char* strategy) {
+  const Scenario s = paper("case1", strategy);
+  long steps = 0;
+  for (auto _ : state) {
+    const SimulationResult r = simulate_emt(s);
+    steps = r.steps;
+    benchmark::DoNotOptimize(r.summary);
+  }
+  state.counters["steps"] = static_cast<double>(steps);
+  state.counters["us_per_step"] = benchmark::Counter(
+      static_cast<double>(steps) * 1e-6,
+      benchmark::Counter::kIsIterationInvariantRate | benchmark::Counter::kInvert);
+}
+BENCHMARK_CAPTURE(BM_SimulateEmt, case1_traditional, "traditional")->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_SimulateEmt, case1_decoupled, "decoupled")->Unit(benchmark::kMillisecond);
 
 BENCHMARK_CAPTURE(BM_Simulate, case1_traditional, "case1", "traditional")
     ->Unit(benchmark::kMillisecond);

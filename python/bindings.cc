@@ -12,6 +12,7 @@
 #include "analysis/domain.h"
 #include "api/reports.h"
 #include "core/error.h"
+#include "emt/emt_engine.h"
 #include "io/scenario.h"
 #include "rms/rms_engine.h"
 
@@ -166,15 +167,21 @@ PYBIND11_MODULE(_ibrsim, m) {
           "simulate",
           [](const PyScenario& ps, const std::string& engine, const std::string& converter) {
             const Scenario s = ps.load();
-            if (engine != "rms")
+            if (engine != "rms" && engine != "emt")
               throw InputError({}, "engine",
-                               "engine \"" + engine + "\" is not available; available: rms");
-            RmsOptions o;
-            o.converter = converter;
+                               "engine \"" + engine + "\" is not available; available: rms, emt");
             SimulationResult r;
             {
               py::gil_scoped_release release;
-              r = simulate_rms(s, o);
+              if (engine == "rms") {
+                RmsOptions o;
+                o.converter = converter;
+                r = simulate_rms(s, o);
+              } else {
+                EmtOptions o;
+                o.converter = converter;
+                r = simulate_emt(s, o);
+              }
             }
             PyResult out;
             out.columns = columns(r.series);
@@ -185,7 +192,8 @@ PYBIND11_MODULE(_ibrsim, m) {
             return out;
           },
           py::arg("engine") = "rms", py::arg("converter") = "",
-          "Time-domain simulation (as `ibrsim simulate`). Returns a SimulationResult.")
+          "Time-domain simulation (as `ibrsim simulate`), engine 'rms' or 'emt'. Returns a "
+          "SimulationResult.")
       .def(
           "analyze",
           [](const PyScenario& ps, const std::vector<double>& delta_deg, bool surface,

@@ -27,13 +27,16 @@ add_library(ibrsim_lib
   rms/steady_state.cc
   rms/rms_model.cc
   rms/rms_engine.cc
+  emt/circuit.cc
+  emt/emt_engine.cc
 )
 target_include_directories(ibrsim_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_include_directories(ibrsim_lib SYSTEM PRIVATE ${KLU_INCLUDE_DIR})
 # Linked into the Python extension as well.
 set_target_properties(ibrsim_lib PROPERTIES POSITION_INDEPENDENT_CODE ON)
 target_link_libraries(ibrsim_lib PUBLIC Eigen3::Eigen tomlplusplus::tomlplusplus fmt::fmt
                                         nlohmann_json::nlohmann_json Threads::Threads
                                  PRIVATE SUNDIALS::ida_shared SUNDIALS::nvecserial_shared
                                          SUNDIALS::sunmatrixdense_shared
-                                         SUNDIALS::sunlinsoldense_shared)
+                                         SUNDIALS::sunlinsoldense_shared ${KLU_LIBRARY})
 ibrsim_set_warnings(ibrsim_lib)

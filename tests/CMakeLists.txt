@@ -15,13 +15,14 @@ ibrsim_set_warnings(ibrsim_unit_tests)
 gtest_discover_tests(ibrsim_unit_tests TEST_PREFIX "unit." PROPERTIES LABELS "unit;quick")
 
 # Analytic reference problems and the paper's cases (RMS engine).
-add_executable(ibrsim_reference_tests reference/test_rms_reference.cc reference/test_domain_cct.cc)
+add_executable(ibrsim_reference_tests reference/test_rms_reference.cc reference/test_domain_cct.cc
+                                      reference/test_emt_reference.cc)
 target_link_libraries(ibrsim_reference_tests PRIVATE ibrsim_lib GTest::gtest_main)
 target_compile_definitions(ibrsim_reference_tests PRIVATE IBRSIM_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 ibrsim_set_warnings(ibrsim_reference_tests)
 gtest_discover_tests(ibrsim_reference_tests TEST_PREFIX "reference." PROPERTIES LABELS "reference;quick")
 
-add_executable(ibrsim_regression_tests regression/test_paper_cases.cc)
+add_executable(ibrsim_regression_tests regression/test_paper_cases.cc regression/test_cross_engine.cc)
 target_link_libraries(ibrsim_regression_tests PRIVATE ibrsim_lib GTest::gtest_main)
 target_compile_definitions(ibrsim_regression_tests PRIVATE IBRSIM_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 ibrsim_set_warnings(ibrsim_regression_tests)

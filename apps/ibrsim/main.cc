@@ -16,6 +16,7 @@
 #include "analysis/domain.h"
 #include "api/reports.h"
 #include "core/error.h"
+#include "emt/emt_engine.h"
 #include "io/csv.h"
 #include "io/scenario.h"
 #include "rms/rms_engine.h"
@@ -58,6 +59,7 @@ int run_analyze(const CommonArgs& common, const AnalyzeOptions& opt, const std::
 
 struct SimulateArgs {
   std::string engine = "rms";
+  bool waveforms = false;
   std::string out_dir;
   std::string converter;
 };
@@ -70,15 +72,28 @@ std::string fmt_metric(const nlohmann::json& v, const char* spec) {
 
 int run_simulate(const CommonArgs& common, const SimulateArgs& a) {
   const Scenario s = load_scenario(common.scenario, common.overrides);
-  if (a.engine != "rms")
+  SimulationResult r;
+  if (a.engine == "rms") {
+    RmsOptions o;
+    o.converter = a.converter;
+    r = simulate_rms(s, o);
+  } else if (a.engine == "emt") {
+    EmtOptions o;
+    o.converter = a.converter;
+    o.waveforms = a.waveforms;
+    r = simulate_emt(s, o);
+  } else {
     throw InputError({}, "--engine",
-                     fmt::format("engine \"{}\" is not available; available: rms", a.engine));
-  RmsOptions o;
-  o.converter = a.converter;
-  SimulationResult r = simulate_rms(s, o);
+                     fmt::format("engine \"{}\" is not available; available: rms, emt", a.engine));
+  }
   const std::string dir = a.out_dir.empty() ? "out/" + s.name : a.out_dir;
   const nlohmann::json summary = simulation_summary(s, r);
   write_csv(dir + "/timeseries.csv", r.series.columns, r.series.rows);
+  if (a.waveforms) {
+    if (r.engine != "emt")
+      throw InputError({}, "--waveforms", "instantaneous waveforms need --engine emt");
+    write_csv(dir + "/waveforms.csv", r.waveforms.columns, r.waveforms.rows);
+  }
   write_text_file(dir + "/summary.json", summary.dump(2) + "\n");
   const auto& m = r.summary;
   std::cout << fmt::format(
@@ -193,8 +208,10 @@ int main(int argc, char** argv) {
   CLI::App* simulate_cmd = app.add_subcommand(
       "simulate", "Time-domain simulation: writes DIR/timeseries.csv and DIR/summary.json");
   add_common(simulate_cmd, simulate_args);
-  simulate_cmd->add_option("--engine", sim_opt.engine, "Engine: rms (phasor)")
+  simulate_cmd->add_option("--engine", sim_opt.engine, "Engine: rms (phasor) or emt (three-phase)")
       ->capture_default_str();
+  simulate_cmd->add_flag("--waveforms", sim_opt.waveforms,
+                         "EMT: also write DIR/waveforms.csv (PCC v_abc, i_abc at every step)");
   simulate_cmd->add_option("--out", sim_opt.out_dir,
                            "Output folder (default: out/<scenario name>)");
   simulate_cmd->add_option("--converter", sim_opt.converter,

@@ -17,6 +17,7 @@ struct SimulationResult {
   TimeSeries series;
   nlohmann::json summary;           // SPEC.md §6 metrics + engine, steps, wall_time_s
   std::vector<std::string> events;  // "t = 0.100000 s: fault f1 applied", ...
+  TimeSeries waveforms;  // EMT only, on request: t_s, PCC v_a..v_c, i_a..i_c (instantaneous pu)
   long steps = 0;
   double wall_time_s = 0.0;
 };

@@ -290,6 +290,22 @@ INSTANTIATE_TEST_SUITE_P(
         BadInput{"cct_no_fault", "cct " + paper("fig12") + " --fault f9", "no fault named \"f9\""}),
     [](const auto& param_info) { return std::string(param_info.param.name); });
 
+TEST(Cli, SimulateEmtWritesTheSameColumnsAndTheWaveforms) {
+  const fs::path out = temp_dir() / "sim_emt";
+  const CliRun r = ibrsim("simulate " + paper("case1") + " --engine emt --waveforms --out '" +
+                          out.string() + "'");
+  ASSERT_EQ(r.code, 0) << r.err;
+  const std::string csv = slurp(out / "timeseries.csv"), w = slurp(out / "waveforms.csv");
+  EXPECT_EQ(csv.substr(0, csv.find('\n')),
+            "t_s,delta_deg,omega_rad_s,theta_v_deg,u_pu,p_mw,q_mvar,i_d_pu,i_q_pu,lvrt_active,"
+            "decoupled_active");
+  EXPECT_EQ(w.substr(0, w.find('\n')), "t_s,v_a_pu,v_b_pu,v_c_pu,i_a_pu,i_b_pu,i_c_pu");
+  EXPECT_EQ(nlohmann::json::parse(slurp(out / "summary.json"))["engine"], "emt");
+  // --waveforms needs the EMT engine.
+  EXPECT_EQ(ibrsim("simulate " + paper("case1") + " --waveforms --out '" + out.string() + "'").code,
+            2);
+}
+
 TEST(Cli, NoOperatingPointIsANumericalFailureWithExitCode3) {
   // A weak grid that cannot take the reference current: |U − Z·k·I| = |U'_g| has no root.
   const CliRun r = ibrsim("analyze " + paper("case1") +

@@ -73,6 +73,12 @@ def test_cct_and_domain_equal_the_cli():
     assert boundary["delta_deg"].shape[0] == cli["boundary_points"]
 
 
+def test_emt_engine_from_python():
+    r = ibrsim.load(case("case1")).simulate(engine="emt")
+    assert r.engine == "emt" and r.summary["engine"] == "emt"
+    assert r["u_pu"].shape == (1001,)
+
+
 def test_surface_and_phase_diagram_arrays():
     a = ibrsim.load(case("fig3")).analyze(surface=True)
     assert a["surface"]["u_pu"].shape == (121 * 73,)

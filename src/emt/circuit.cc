@@ -1,0 +1,190 @@
+#include "emt/circuit.h"
+
+#include <cmath>
+#include <tuple>
+
+#include <Eigen/KLUSupport>
+
+#include "core/error.h"
+
+namespace ibrsim {
+
+struct EmtCircuit::Factor {
+  Eigen::SparseMatrix<double> g;
+  Eigen::KLU<Eigen::SparseMatrix<double>> lu;
+};
+
+EmtCircuit::EmtCircuit(int nodes) : n_(nodes), v_(nodes, 0.0), injection_(nodes, 0.0) {}
+EmtCircuit::~EmtCircuit() = default;
+
+int EmtCircuit::add_resistor(int a, int b, double r) {
+  IBRSIM_CHECK(r > 0.0, "resistance must be positive");
+  el_.push_back({Kind::kR, a, b, r, 0.0, 0.0, {}, true});
+  return static_cast<int>(el_.size()) - 1;
+}
+int EmtCircuit::add_series_rl(int a, int b, double r, double l) {
+  IBRSIM_CHECK(l > 0.0 && r >= 0.0, "series RL needs L > 0, R >= 0");
+  el_.push_back({Kind::kRL, a, b, r, l, 0.0, {}, true});
+  return static_cast<int>(el_.size()) - 1;
+}
+int EmtCircuit::add_series_rc(int a, int b, double r, double c) {
+  IBRSIM_CHECK(c > 0.0 && r >= 0.0, "series RC needs C > 0, R >= 0");
+  el_.push_back({Kind::kRC, a, b, r, 0.0, c, {}, true});
+  return static_cast<int>(el_.size()) - 1;
+}
+int EmtCircuit::add_capacitor(int a, int b, double c) {
+  IBRSIM_CHECK(c > 0.0, "capacitance must be positive");
+  el_.push_back({Kind::kC, a, b, 0.0, 0.0, c, {}, true});
+  return static_cast<int>(el_.size()) - 1;
+}
+int EmtCircuit::add_source(int a, double r, double l, std::function<double(double)> e) {
+  IBRSIM_CHECK(l > 0.0 || r > 0.0, "a source needs an impedance");
+  el_.push_back({Kind::kSource, -1, a, r, l, 0.0, std::move(e), true});
+  return static_cast<int>(el_.size()) - 1;
+}
+int EmtCircuit::add_switch(int a, int b, double r_on, bool closed) {
+  IBRSIM_CHECK(r_on > 0.0, "switch on-resistance must be positive");
+  el_.push_back({Kind::kSwitch, a, b, r_on, 0.0, 0.0, {}, closed});
+  return static_cast<int>(el_.size()) - 1;
+}
+
+void EmtCircuit::set_switch(int k, bool closed) {
+  el_[k].closed = closed;
+  if (!closed) el_[k].i = 0.0;
+}
+bool EmtCircuit::switch_closed(int k) const { return el_[k].closed; }
+
+void EmtCircuit::initialize(double t0, const std::vector<double>& v, const std::vector<double>& i) {
+  t_ = t0;
+  v_ = v;
+  for (std::size_t k = 0; k < el_.size(); ++k) {
+    el_[k].i = i[k];
+    if (el_[k].kind == Kind::kRC) {
+      // v_ab = R·i + v_c.
+      const double vab = voltage(el_[k].a) - voltage(el_[k].b);
+      el_[k].vc = vab - el_[k].r * i[k];
+    }
+  }
+}
+
+double EmtCircuit::power(int k) const {
+  const Element& e = el_[k];
+  return (voltage(e.a) - voltage(e.b)) * e.i;
+}
+
+// i_n = g·v_ab,n + hist, from the state at the previous step.
+EmtCircuit::Companion EmtCircuit::companion(const Element& e, double h, Integration rule,
+                                            double t_next) const {
+  const bool trap = rule == Integration::kTrapezoidal;
+  const double vab = voltage(e.a) - voltage(e.b);
+  switch (e.kind) {
+    case Kind::kR:
+      return {1.0 / e.r, 0.0};
+    case Kind::kSwitch:
+      return {e.closed ? 1.0 / e.r : 0.0, 0.0};
+    case Kind::kRL: {
+      // L di/dt + R i = v.  Trapezoidal: g = 1/(R + 2L/h), hist = g·(v_{n−1} + (2L/h − R)·i_{n−1}).
+      // Backward Euler: g = 1/(R + L/h), hist = g·(L/h)·i_{n−1}.
+      if (trap) {
+        const double g = 1.0 / (e.r + 2.0 * e.l / h);
+        return {g, g * (vab + (2.0 * e.l / h - e.r) * e.i)};
+      }
+      const double g = 1.0 / (e.r + e.l / h);
+      return {g, g * (e.l / h) * e.i};
+    }
+    case Kind::kSource: {
+      // The branch ground→a holds e(t) in series with R-L: v_ab = v_ground − v_a = −v_a, and
+      // the branch voltage seen by the R-L is e − v_a. Current a-ward is i.
+      const double e_prev = e.e(t_), e_next = e.e(t_next);
+      const double vrl_prev = e_prev - voltage(e.b);
+      if (e.l == 0.0) return {1.0 / e.r, e_next / e.r};
+      if (trap) {
+        const double g = 1.0 / (e.r + 2.0 * e.l / h);
+        // i_n = g·(e_n − v_n) + g·(vrl_{n−1} + (2L/h − R)·i_{n−1}); the stamp uses v_ab = −v_n.
+        return {g, g * e_next + g * (vrl_prev + (2.0 * e.l / h - e.r) * e.i)};
+      }
+      const double g = 1.0 / (e.r + e.l / h);
+      return {g, g * e_next + g * (e.l / h) * e.i};
+    }
+    case Kind::kC: {
+      // i = C dv/dt. Trapezoidal: g = 2C/h, hist = −(g·v_{n−1} + i_{n−1}); BE: g = C/h, hist = −g·v_{n−1}.
+      const double g = (trap ? 2.0 : 1.0) * e.c / h;
+      return {g, trap ? -(g * vab + e.i) : -g * vab};
+    }
+    case Kind::kRC: {
+      // v = R i + v_c, C dv_c/dt = i. Trapezoidal: v_c,n = v_c,n−1 + h/(2C)(i_n + i_{n−1}) ->
+      // i_n = (v_n − v_c,n−1 − h/(2C)·i_{n−1}) / (R + h/(2C)).
+      if (trap) {
+        const double rr = e.r + h / (2.0 * e.c);
+        return {1.0 / rr, -(e.vc + h / (2.0 * e.c) * e.i) / rr};
+      }
+      const double rr = e.r + h / e.c;
+      return {1.0 / rr, -e.vc / rr};
+    }
+  }
+  return {0.0, 0.0};
+}
+
+const EmtCircuit::Factor& EmtCircuit::factor(double h, Integration rule) {
+  std::vector<bool> sw;
+  for (const auto& e : el_)
+    if (e.kind == Kind::kSwitch) sw.push_back(e.closed);
+  const auto key = std::make_tuple(sw, std::llround(h * 1e12), static_cast<int>(rule));
+  auto it = lu_.find(key);
+  if (it != lu_.end()) return *it->second;
+  std::vector<Eigen::Triplet<double>> trip;
+  for (const auto& e : el_) {
+    const double g = companion(e, h, rule, t_ + h).g;
+    if (g == 0.0) continue;
+    // A source stamps like a branch from ground.
+    if (e.a >= 0) trip.emplace_back(e.a, e.a, g);
+    if (e.b >= 0) trip.emplace_back(e.b, e.b, g);
+    if (e.a >= 0 && e.b >= 0) {
+      trip.emplace_back(e.a, e.b, -g);
+      trip.emplace_back(e.b, e.a, -g);
+    }
+  }
+  auto f = std::make_unique<Factor>();
+  f->g.resize(n_, n_);
+  f->g.setFromTriplets(trip.begin(), trip.end());
+  f->lu.compute(f->g);
+  IBRSIM_CHECK(f->lu.info() == Eigen::Success,
+               "the EMT conductance matrix is singular (a node without a path to ground)");
+  return *lu_.emplace(key, std::move(f)).first->second;
+}
+
+void EmtCircuit::step(double h, Integration rule) {
+  const double t_next = t_ + h;
+  const Factor& f = factor(h, rule);
+  Eigen::VectorXd rhs = Eigen::Map<Eigen::VectorXd>(injection_.data(), n_);
+  std::vector<Companion> comp(el_.size());
+  for (std::size_t k = 0; k < el_.size(); ++k) {
+    const Element& e = el_[k];
+    comp[k] = companion(e, h, rule, t_next);
+    if (e.kind == Kind::kSource) {
+      rhs(e.b) += comp[k].hist;  // injection into node a (= e.b) from the source branch
+      continue;
+    }
+    // i_ab = g·v_ab + hist flows out of a into b: −hist at a, +hist at b.
+    if (e.a >= 0) rhs(e.a) -= comp[k].hist;
+    if (e.b >= 0) rhs(e.b) += comp[k].hist;
+  }
+  const Eigen::VectorXd v = f.lu.solve(rhs);
+  for (int i = 0; i < n_; ++i) v_[i] = v(i);
+  for (std::size_t k = 0; k < el_.size(); ++k) {
+    Element& e = el_[k];
+    if (e.kind == Kind::kSource) {
+      e.i = comp[k].hist - comp[k].g * voltage(e.b);  // into node b
+      continue;
+    }
+    const double vab = voltage(e.a) - voltage(e.b);
+    const double i_prev = e.i;
+    e.i = comp[k].g * vab + comp[k].hist;
+    if (e.kind == Kind::kRC)
+      e.vc += (rule == Integration::kTrapezoidal ? 0.5 * h * (e.i + i_prev) : h * e.i) / e.c;
+  }
+  std::fill(injection_.begin(), injection_.end(), 0.0);
+  t_ = t_next;
+}
+
+}  // namespace ibrsim

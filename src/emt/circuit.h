@@ -1,0 +1,82 @@
+// EMT nodal solver (Dommel): every element a trapezoidal companion model, a conductance G and a
+// history current source; the conductance matrix is factorised once per topology (switch state
+// and step) with SuiteSparse KLU and cached. Nodes are 0..n−1; −1 is ground. Quantities are
+// instantaneous, per unit of the peak phase base (a phasor of rms magnitude 1 pu is a sinusoid
+// of amplitude 1 pu), conductances in pu.
+#pragma once
+
+#include <functional>
+#include <map>
+#include <memory>
+#include <vector>
+
+#include <Eigen/Sparse>
+
+namespace ibrsim {
+
+enum class Integration { kTrapezoidal, kBackwardEuler };
+
+class EmtCircuit {
+ public:
+  explicit EmtCircuit(int nodes);
+  ~EmtCircuit();
+  EmtCircuit(const EmtCircuit&) = delete;
+  EmtCircuit& operator=(const EmtCircuit&) = delete;
+
+  int nodes() const { return n_; }
+  // Elements; each returns its index. R in pu, L and C in pu·s (X/ω0 and B/ω0).
+  int add_resistor(int a, int b, double r);
+  int add_series_rl(int a, int b, double r, double l);  // l > 0
+  int add_series_rc(int a, int b, double r, double c);  // c > 0
+  int add_capacitor(int a, int b, double c);
+  // An ideal voltage e(t) behind a series R-L from ground to node a (e on the ground side).
+  int add_source(int a, double r, double l, std::function<double(double)> e);
+  // A resistor that exists only while closed.
+  int add_switch(int a, int b, double r_on, bool closed);
+
+  void set_switch(int element, bool closed);
+  bool switch_closed(int element) const;
+  // Current injected into a node this step (controlled current sources); cleared by step().
+  void add_injection(int node, double i) { injection_[node] += i; }
+
+  // The state at t0: node voltages and the current of every element (from a to b).
+  void initialize(double t0, const std::vector<double>& v, const std::vector<double>& element_i);
+
+  // Advances to t + h with the given integration rule (backward Euler damps the numerical
+  // oscillation after a switching, see docs/MODEL.md).
+  void step(double h, Integration rule = Integration::kTrapezoidal);
+
+  double t() const { return t_; }
+  double voltage(int node) const { return node < 0 ? 0.0 : v_[node]; }
+  double current(int element) const { return el_[element].i; }  // from a to b
+  // Instantaneous power absorbed by an element (v_a − v_b)·i.
+  double power(int element) const;
+  // Number of distinct factorisations made so far (topology × step × rule).
+  int factorisations() const { return static_cast<int>(lu_.size()); }
+
+ private:
+  enum class Kind { kR, kRL, kRC, kC, kSource, kSwitch };
+  struct Element {
+    Kind kind;
+    int a, b;
+    double r, l, c;
+    std::function<double(double)> e;
+    bool closed = true;
+    double i = 0.0;   // current a -> b at the last step
+    double vc = 0.0;  // RC: capacitor voltage
+  };
+  struct Companion {
+    double g, hist;  // i = g·v_ab + hist
+  };
+  Companion companion(const Element& el, double h, Integration rule, double t_next) const;
+  struct Factor;
+  const Factor& factor(double h, Integration rule);
+
+  int n_;
+  double t_ = 0.0;
+  std::vector<Element> el_;
+  std::vector<double> v_, injection_;
+  std::map<std::tuple<std::vector<bool>, long long, int>, std::unique_ptr<Factor>> lu_;
+};
+
+}  // namespace ibrsim

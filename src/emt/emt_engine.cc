@@ -1,0 +1,391 @@
+#include "emt/emt_engine.h"
+
+#include <chrono>
+#include <cmath>
+#include <deque>
+
+#include <fmt/format.h>
+
+#include "analysis/metrics.h"
+#include "core/error.h"
+#include "emt/circuit.h"
+#include "network/thevenin.h"
+#include "rms/ports.h"
+#include "rms/steady_state.h"
+
+namespace ibrsim {
+
+namespace {
+
+constexpr double kTwoPiThird = 2.0 * kPi / 3.0;
+constexpr double kSmallR = 1e-6;  // stands for an ideal source or a bolted switch
+
+// Instantaneous value of phase k of a balanced phasor set (amplitude-invariant pu).
+double phase_value(Complex x, double wt, int k) { return std::real(x * unit_phasor(wt - k * kTwoPiThird)); }
+
+// Amplitude-invariant Park transform to a frame at angle th: x_d + j·x_q.
+Complex park(const double abc[3], double th) {
+  Complex s = 0.0;
+  for (int k = 0; k < 3; ++k) s += abc[k] * unit_phasor(-(th - k * kTwoPiThird));
+  return s * (2.0 / 3.0);
+}
+
+// A three-phase element: one EmtCircuit element per phase, and its phasor current for the start.
+struct Phased {
+  int el[3];
+  Complex i0;  // phasor current a -> b at t = 0
+};
+
+// The converter's control state, integrated by the engine at the EMT step.
+struct ConverterState {
+  double delta, xi, ud_m, uq_m, id, iq, udc = 1.0, xdc = 0.0;
+  std::deque<DqCurrent> delay;  // exact transport delay of the command
+  LvrtLogic logic;
+  double p_in = 0.0;
+};
+
+}  // namespace
+
+SimulationResult simulate_emt(const Scenario& s, const EmtOptions& options) {
+  const auto wall_start = std::chrono::steady_clock::now();
+  if (!s.motors.empty())
+    throw InputError({s.file, 0, {}}, "motor",
+                     "the EMT engine has no induction-motor model yet; use --engine rms for "
+                     "scenarios with [motor] tables");
+  const GflConverterParams& conv = s.select_converter(options.converter);
+  const std::size_t sel = static_cast<std::size_t>(&conv - s.converters.data());
+  const SimulationParams& sim = s.simulation;
+  const double w0 = s.base.omega0_rad_s(), h = sim.step_s;
+  const Network& net = s.network;
+  const std::size_t nb = net.buses.size();
+
+  // Steady state (shared with the RMS engine) and the full phasor solution for the start.
+  PortNetwork ports(s);
+  const SteadyState ss = solve_steady_state(s, ports);
+  // An ideal source (z = 0) stands behind kSmallR here.
+  auto source_z = [](const Source& src) {
+    return std::abs(src.z_pu) > kZeroImpedancePu ? src.z_pu : Complex(kSmallR, 0.0);
+  };
+  Eigen::MatrixXcd y_full = admittance_matrix(net);
+  Eigen::VectorXcd inj = Eigen::VectorXcd::Zero(static_cast<Eigen::Index>(nb));
+  for (const auto& src : net.sources) {
+    const auto b = static_cast<Eigen::Index>(src.bus);
+    inj(b) += src.u_pu / source_z(src);
+    if (std::abs(src.z_pu) <= kZeroImpedancePu) y_full(b, b) += 1.0 / kSmallR;  // not in Y
+  }
+  for (std::size_t c = 0; c < s.converters.size(); ++c) {
+    const auto& cp = s.converters[c];
+    const DqCurrent i = ss.converter_i[c];
+    inj(static_cast<Eigen::Index>(cp.bus)) +=
+        cp.s_mva / s.base.s_base_mva * Complex(i.d, i.q) * unit_phasor(ss.converter_delta[c]);
+  }
+  const Eigen::VectorXcd v0 = y_full.fullPivLu().solve(inj);
+
+  // The circuit: three nodes per bus, plus three per fault with a reactance.
+  int nodes = static_cast<int>(3 * nb);
+  for (const auto& f : s.faults)
+    if (std::fabs(f.z_pu.imag()) > 0.0) nodes += 3;
+  EmtCircuit circuit(nodes);
+  auto node = [](std::size_t bus, int k) { return static_cast<int>(3 * bus) + k; };
+  std::vector<Phased> elements;
+  auto add_impedance = [&](int a_base, int b_base, Complex z, Complex i0) {
+    // Series R-L (X > 0), R-C (X < 0) or R (X = 0), one per phase; b_base < 0: to ground.
+    Phased p{{0, 0, 0}, i0};
+    for (int k = 0; k < 3; ++k) {
+      const int a = a_base + k, b = b_base < 0 ? -1 : b_base + k;
+      if (z.imag() > 0.0)
+        p.el[k] = circuit.add_series_rl(a, b, z.real(), z.imag() / w0);
+      else if (z.imag() < 0.0)
+        p.el[k] = circuit.add_series_rc(a, b, z.real(), -1.0 / (w0 * z.imag()));
+      else
+        p.el[k] = circuit.add_resistor(a, b, std::max(z.real(), kSmallR));
+    }
+    elements.push_back(p);
+  };
+  auto vbus = [&](std::size_t b) { return v0(static_cast<Eigen::Index>(b)); };
+  for (const auto& br : net.branches) {
+    const Complex i0 = (vbus(br.from) - vbus(br.to)) / br.z_pu;
+    add_impedance(node(br.from, 0), node(br.to, 0), br.z_pu, i0);
+    if (br.b_pu > 0.0)
+      for (std::size_t end : {br.from, br.to}) {
+        Phased p{{0, 0, 0}, Complex(0.0, br.b_pu / 2.0) * vbus(end)};
+        for (int k = 0; k < 3; ++k) p.el[k] = circuit.add_capacitor(node(end, k), -1, br.b_pu / 2.0 / w0);
+        elements.push_back(p);
+      }
+  }
+  for (const auto& sh : net.shunts) add_impedance(node(sh.bus, 0), -1, sh.z_pu, vbus(sh.bus) / sh.z_pu);
+  for (const auto& src : net.sources) {
+    const Complex z = source_z(src);
+    Phased p{{0, 0, 0}, (src.u_pu - vbus(src.bus)) / z};
+    const Complex u = src.u_pu;
+    for (int k = 0; k < 3; ++k)
+      p.el[k] = circuit.add_source(node(src.bus, k), std::max(z.real(), 0.0), std::max(z.imag(), 0.0) / w0,
+                                   [u, w0, k](double t) { return phase_value(u, w0 * t, k); });
+    elements.push_back(p);
+  }
+  // Faults: a switch per phase (on-resistance R_f, or a small one with a series R-L for X_f).
+  std::vector<std::array<int, 3>> fault_switch;
+  int extra = static_cast<int>(3 * nb);
+  for (const auto& f : s.faults) {
+    std::array<int, 3> sw{};
+    const bool reactive = std::fabs(f.z_pu.imag()) > 0.0;
+    for (int k = 0; k < 3; ++k) {
+      const int a = node(f.bus, k);
+      if (reactive) {
+        sw[k] = circuit.add_switch(a, extra + k, kSmallR, false);
+      } else {
+        sw[k] = circuit.add_switch(a, -1, std::max(f.z_pu.real(), kSmallR), false);
+      }
+    }
+    elements.push_back({{sw[0], sw[1], sw[2]}, 0.0});
+    if (reactive) {
+      Phased p{{0, 0, 0}, 0.0};
+      for (int k = 0; k < 3; ++k) p.el[k] = circuit.add_series_rl(extra + k, -1, f.z_pu.real(), f.z_pu.imag() / w0);
+      elements.push_back(p);
+      extra += 3;
+    }
+    fault_switch.push_back(sw);
+  }
+  // A current source feeding an inductive network under the trapezoidal rule rings at half the
+  // step frequency without damping, and the PLL, which sees the instantaneous voltage, feeds the
+  // ringing back. A damping resistor at each converter terminal, whose fundamental current the
+  // converter adds to its injection (from the previous step's voltage), damps it; it leaves the
+  // fundamental injection unchanged to O(ω·h).
+  const double r_damp = std::getenv("IBRSIM_RDAMP") ? std::atof(std::getenv("IBRSIM_RDAMP")) : 20.0;
+  for (const auto& cp : s.converters) {
+    Phased p{{0, 0, 0}, vbus(cp.bus) / r_damp};
+    for (int k = 0; k < 3; ++k) p.el[k] = circuit.add_resistor(node(cp.bus, k), -1, r_damp);
+    elements.push_back(p);
+  }
+  // Initial instantaneous state.
+  std::vector<double> vinit(nodes, 0.0);
+  for (std::size_t b = 0; b < nb; ++b)
+    for (int k = 0; k < 3; ++k) vinit[node(b, k)] = phase_value(vbus(b), 0.0, k);
+  // Element currents in element order.
+  std::vector<double> elem_i;
+  {
+    int max_el = 0;
+    for (const auto& p : elements)
+      for (int k = 0; k < 3; ++k) max_el = std::max(max_el, p.el[k]);
+    elem_i.assign(static_cast<std::size_t>(max_el) + 1, 0.0);
+    for (const auto& p : elements)
+      for (int k = 0; k < 3; ++k) elem_i[p.el[k]] = phase_value(p.i0, 0.0, k);
+  }
+  circuit.initialize(0.0, vinit, elem_i);
+
+  // Converter control states from the steady state.
+  std::vector<ConverterState> cs(s.converters.size());
+  for (std::size_t c = 0; c < s.converters.size(); ++c) {
+    const auto& cp = s.converters[c];
+    ConverterState& x = cs[c];
+    x.delta = ss.converter_delta[c];
+    x.xi = 0.0;
+    const Complex u_pll = ss.v_port[ports.converter_port(c)] * unit_phasor(-x.delta);
+    x.ud_m = u_pll.real();
+    x.uq_m = u_pll.imag();
+    x.id = ss.converter_i[c].d;
+    x.iq = ss.converter_i[c].q;
+    const std::size_t n_delay = static_cast<std::size_t>(std::lround(cp.dynamics.delay_s / h));
+    x.delay.assign(n_delay, ss.converter_i[c]);
+    if (ss.converter_lvrt[c]) enter_lvrt(x.logic, 0.0);
+    const double k = cp.s_mva / s.base.s_base_mva;
+    const Complex i_sys = k * Complex(x.id, x.iq) * unit_phasor(x.delta);
+    x.p_in = (ss.v_port[ports.converter_port(c)] * std::conj(i_sys)).real() / k;
+  }
+  const std::optional<double> clearing =
+      s.faults.empty() ? std::nullopt : std::optional<double>(s.faults.front().clearing_s());
+
+  SimulationResult res;
+  res.engine = "emt";
+  res.converter = conv.name;
+  TimeSeries& ts = res.series;
+  ts.columns = {"t_s",    "delta_deg", "omega_rad_s", "theta_v_deg",  "u_pu",           "p_mw",
+                "q_mvar", "i_d_pu",    "i_q_pu",      "lvrt_active", "decoupled_active"};
+  if (conv.dc_link.enabled) ts.columns.push_back("u_dc_pu");
+  if (options.waveforms) res.waveforms.columns = {"t_s", "v_a_pu", "v_b_pu", "v_c_pu", "i_a_pu", "i_b_pu", "i_c_pu"};
+  const double sb = s.base.s_base_mva;
+
+  // One control update from the measured PCC voltage at the circuit's time, over dt; returns the
+  // quantities of the output row.
+  std::vector<double> row_now, row_prev;
+  // The output's U_c, P_c, Q_c: one-cycle moving averages of the PLL-frame quantities, so that
+  // the fundamental-frequency ripple of DC offsets after a switching does not count as a peak
+  // (what a PSCAD rms or PQ meter with a one-cycle window shows).
+  struct Window {
+    std::deque<std::pair<double, double>> samples;  // (dt, value)
+    double sum = 0.0, span = 0.0;
+    double add(double dt, double v, double period) {
+      samples.emplace_back(dt, v);
+      sum += dt * v;
+      span += dt;
+      while (span - samples.front().first >= period - 1e-12 && samples.size() > 1) {
+        sum -= samples.front().first * samples.front().second;
+        span -= samples.front().first;
+        samples.pop_front();
+      }
+      return span > 0.0 ? sum / span : v;
+    }
+  } win_u, win_p, win_q;
+  const double period = 1.0 / s.base.f_hz;
+  auto pcc_voltage = [&](std::size_t c, double out[3]) {
+    for (int k = 0; k < 3; ++k) out[k] = circuit.voltage(node(s.converters[c].bus, k));
+  };
+  auto control = [&](double dt) {
+    const double t = circuit.t();
+    for (std::size_t c = 0; c < s.converters.size(); ++c) {
+      const auto& cp = s.converters[c];
+      ConverterState& x = cs[c];
+      double vabc[3];
+      pcc_voltage(c, vabc);
+      const Complex u = park(vabc, w0 * t + x.delta);
+      const double omega = cp.pll.kp * u.imag() + x.xi;
+      const ConverterDynamics& d = cp.dynamics;
+      // Measurement lags (exact first-order update over dt).
+      const double am = d.measurement_tau_s > 0.0 ? 1.0 - std::exp(-dt / d.measurement_tau_s) : 1.0;
+      x.ud_m += am * (u.real() - x.ud_m);
+      x.uq_m += am * (u.imag() - x.uq_m);
+      const double u_meas = std::hypot(x.ud_m, x.uq_m), th_meas = std::atan2(x.uq_m, x.ud_m);
+      update_lvrt_logic(x.logic, cp.lvrt, t, u_meas, th_meas, clearing);
+      const double id_ref = gfl_d_reference(cp, x.udc, x.xdc);
+      DqCurrent cmd = gfl_current_command(cp, u_meas, th_meas, x.logic.mode, id_ref);
+      if (!x.delay.empty()) {
+        x.delay.push_back(cmd);
+        cmd = x.delay.front();
+        x.delay.pop_front();
+      }
+      const double ai = d.current_tau_s > 0.0 ? 1.0 - std::exp(-dt / d.current_tau_s) : 1.0;
+      x.id += ai * (cmd.d - x.id);
+      x.iq += ai * (cmd.q - x.iq);
+      const double k = cp.s_mva / sb;
+      const double p_c = u.real() * x.id + u.imag() * x.iq;  // converter pu, eq. (5)
+      if (cp.dc_link.enabled) {
+        const double hdc = cp.dc_link.energy_time_s(cp.s_mva);
+        x.udc += dt * (x.p_in - p_c - dc_chopper_power(cp.dc_link, x.udc)) / (2.0 * hdc * x.udc);
+        x.xdc += dt * dc_pi_integrator_rate(cp, x.udc, x.xdc, x.logic.mode.lvrt_active);
+      }
+      // PLL, eq. (1), forward Euler at the EMT step.
+      x.delta += dt * omega;
+      x.xi += dt * cp.pll.ki * u.imag();
+      if (c == sel) {
+        const double p = k * p_c, q = k * (u.imag() * x.id - u.real() * x.iq);
+        const double u_avg = win_u.add(dt, std::abs(u), period);
+        const double p_avg = win_p.add(dt, p, period), q_avg = win_q.add(dt, q, period);
+        row_now = {t,
+                   rad_to_deg(x.delta),
+                   omega,
+                   rad_to_deg(std::atan2(u.imag(), u.real())),
+                   u_avg,
+                   p_avg * sb,
+                   q_avg * sb,
+                   x.id,
+                   x.iq,
+                   x.logic.mode.lvrt_active ? 1.0 : 0.0,
+                   x.logic.mode.decoupled_active ? 1.0 : 0.0};
+        if (cp.dc_link.enabled) row_now.push_back(x.udc);
+        if (options.waveforms) {
+          std::vector<double> w{t, vabc[0], vabc[1], vabc[2]};
+          for (int kk = 0; kk < 3; ++kk)
+            w.push_back(k * std::real(Complex(x.id, x.iq) * unit_phasor(w0 * t + x.delta - kk * kTwoPiThird)));
+          res.waveforms.rows.push_back(std::move(w));
+        }
+      }
+    }
+  };
+  // The converter currents for the step to t_next, from the control state.
+  auto inject = [&](double t_next) {
+    for (std::size_t c = 0; c < s.converters.size(); ++c) {
+      const auto& cp = s.converters[c];
+      const ConverterState& x = cs[c];
+      const double k = cp.s_mva / sb;
+      for (int kk = 0; kk < 3; ++kk)
+        circuit.add_injection(node(cp.bus, kk),
+                              k * std::real(Complex(x.id, x.iq) *
+                                            unit_phasor(w0 * t_next + x.delta - kk * kTwoPiThird)) +
+                                  circuit.voltage(node(cp.bus, kk)) / r_damp);
+    }
+  };
+
+  // Switching instants, in order.
+  struct Switching {
+    double t;
+    std::size_t fault;
+    bool close;
+  };
+  std::vector<Switching> sw;
+  for (std::size_t f = 0; f < s.faults.size(); ++f) {
+    sw.push_back({s.faults[f].start_s, f, true});
+    if (s.faults[f].clearing_s() < sim.t_end_s) sw.push_back({s.faults[f].clearing_s(), f, false});
+  }
+  std::stable_sort(sw.begin(), sw.end(), [](const auto& a, const auto& b) { return a.t < b.t; });
+
+  long steps = 0;
+  std::size_t next_sw = 0;
+  long k_out = 0;
+  const double eps = 1e-12;
+  auto emit = [&] {
+    // Output rows at the multiples of output_step_s passed by this step, interpolated linearly.
+    while (true) {
+      const double t_out = static_cast<double>(k_out) * sim.output_step_s;
+      if (t_out > row_now[0] + eps || t_out > sim.t_end_s + eps) break;
+      std::vector<double> r = row_now;
+      if (!row_prev.empty() && row_now[0] > row_prev[0]) {
+        const double a = (t_out - row_prev[0]) / (row_now[0] - row_prev[0]);
+        for (std::size_t i = 0; i < r.size(); ++i) r[i] = row_prev[i] + a * (row_now[i] - row_prev[i]);
+        r[9] = row_now[9];  // mode flags are not interpolated
+        r[10] = row_now[10];
+      }
+      r[0] = t_out;
+      ts.rows.push_back(std::move(r));
+      ++k_out;
+    }
+    row_prev = row_now;
+  };
+  control(0.0);
+  emit();
+  while (circuit.t() < sim.t_end_s - eps) {
+    double dt = std::min(h, sim.t_end_s - circuit.t());
+    const bool at_switching = next_sw < sw.size() && sw[next_sw].t <= circuit.t() + dt + eps;
+    if (at_switching) dt = std::max(0.0, sw[next_sw].t - circuit.t());
+    if (dt > eps) {
+      inject(circuit.t() + dt);
+      circuit.step(dt);
+      ++steps;
+      control(dt);
+      emit();
+    }
+    if (at_switching) {
+      while (next_sw < sw.size() && sw[next_sw].t <= circuit.t() + eps) {
+        const Switching& e = sw[next_sw++];
+        for (int k = 0; k < 3; ++k) circuit.set_switch(fault_switch[e.fault][k], e.close);
+        res.events.push_back(fmt::format("t = {:.6f} s: fault {} {}", circuit.t(),
+                                         s.faults[e.fault].name, e.close ? "applied" : "cleared"));
+      }
+      // Critical damping adjustment: two backward-Euler half steps after the switching.
+      for (int half = 0; half < 2 && circuit.t() < sim.t_end_s - eps; ++half) {
+        inject(circuit.t() + h / 2);
+        circuit.step(h / 2, Integration::kBackwardEuler);
+        ++steps;
+        control(h / 2);
+        emit();
+      }
+    }
+  }
+  res.steps = steps;
+  MetricContext mc;
+  if (!s.faults.empty()) {
+    mc.fault_start_s = s.faults.front().start_s;
+    mc.clearing_s = s.faults.front().clearing_s();
+  }
+  mc.delta0_deg = rad_to_deg(ss.converter_delta[sel]);
+  res.summary = compute_metrics(ts, mc);
+  res.wall_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
+  res.summary["engine"] = "emt";
+  res.summary["emt_fundamental"] =
+      "u_pu, p_mw, q_mvar: one-cycle moving averages of the PLL-frame dq quantities; the other "
+      "columns: instantaneous PLL-frame values";
+  res.summary["steps"] = res.steps;
+  res.summary["wall_time_s"] = res.wall_time_s;
+  return res;
+}
+
+}  // namespace ibrsim

@@ -1,0 +1,24 @@
+// The EMT engine: three-phase instantaneous simulation on the EmtCircuit nodal solver, fixed
+// step (simulation.step_s, default 20 µs), with the grid-following converter as an averaged
+// controlled current source driven by the same control code as the RMS engine (SRF-PLL on the
+// measured PCC voltage, LVRT laws and switching logic, measurement lags, exact transport delay,
+// current lag, DC link). Fundamental quantities in the output are the PLL-frame dq values.
+#pragma once
+
+#include <string>
+
+#include "core/simulation_result.h"
+#include "io/scenario.h"
+
+namespace ibrsim {
+
+struct EmtOptions {
+  std::string converter;  // whose quantities go into the series (default: the first)
+  bool waveforms = false; // also fill SimulationResult::waveforms (PCC v_abc, i_abc)
+};
+
+// Throws InputError for what the EMT engine cannot represent (induction motors, for now),
+// NumericalError when the steady state does not exist.
+SimulationResult simulate_emt(const Scenario& s, const EmtOptions& options = {});
+
+}  // namespace ibrsim

@@ -1,0 +1,69 @@
+// The same scenario through both engines (with the case files' inner dynamics): the EMT engine
+// agrees with the RMS engine on the on-fault PLL excursion within 3° and on the post-clearing
+// peak voltage within 5 %, and shows the paper's Case 1 claims. Cases 2 and 3 in EMT are open
+// (docs/VALIDATION.md).
+#include <cmath>
+
+#include <gtest/gtest.h>
+
+#include "core/error.h"
+#include "emt/emt_engine.h"
+#include "io/scenario.h"
+#include "rms/rms_engine.h"
+
+namespace ibrsim {
+namespace {
+
+Scenario paper(const std::string& name, const std::vector<std::string>& sets = {}) {
+  return load_scenario(std::string(IBRSIM_SOURCE_DIR) + "/cases/paper/" + name + ".toml", sets);
+}
+double m(const SimulationResult& r, const char* k) { return r.summary[k].get<double>(); }
+
+TEST(CrossEngine, Case1RmsAndEmtAgree) {
+  for (const char* st : {"traditional", "decoupled"}) {
+    const Scenario s = paper("case1", {std::string("converter.gfl.lvrt.strategy=") + st});
+    const SimulationResult rms = simulate_rms(s), emt = simulate_emt(s);
+    EXPECT_NEAR(m(emt, "delta_change_on_fault_deg"), m(rms, "delta_change_on_fault_deg"), 3.0) << st;
+    EXPECT_NEAR(m(emt, "max_voltage_pu_post"), m(rms, "max_voltage_pu_post"),
+                0.05 * m(rms, "max_voltage_pu_post"))
+        << st;
+    EXPECT_EQ(emt.summary["synchronism"], "kept") << st;
+  }
+}
+
+TEST(CrossEngine, Case1ClaimsHoldInEmt) {
+  const SimulationResult t = simulate_emt(paper("case1"));
+  const SimulationResult d = simulate_emt(paper("case1", {"converter.gfl.lvrt.strategy=decoupled"}));
+  EXPECT_LT(m(t, "delta_change_on_fault_deg"), -10.0);
+  EXPECT_GT(m(t, "max_voltage_pu_post"), m(d, "max_voltage_pu_post"));
+  EXPECT_GT(m(t, "max_q_mvar_post"), m(d, "max_q_mvar_post"));
+}
+
+TEST(CrossEngine, EmtFlatStartStaysFlat) {
+  // Initialised from the steady state: no start-up transient before the fault (within 0.1 %).
+  for (const char* name : {"case1", "case2"}) {
+    const SimulationResult r = simulate_emt(paper(name));
+    const std::size_t t = r.series.col("t_s"), u = r.series.col("u_pu"), p = r.series.col("p_mw");
+    const auto& first = r.series.rows.front();
+    for (const auto& row : r.series.rows) {
+      if (row[t] >= 0.1) break;
+      EXPECT_NEAR(row[u], first[u], 1e-3 * first[u]) << name << " t = " << row[t];
+      EXPECT_NEAR(row[p], first[p], 1e-3 * std::fabs(first[p])) << name << " t = " << row[t];
+    }
+  }
+}
+
+TEST(CrossEngine, EmtSwitchingLandsOnTheEvent) {
+  // A fault at an instant off the step grid is applied at that instant, not a step later.
+  const Scenario s = paper("case1", {"fault.f1.start_s=0.10001", "simulation.t_end_s=0.3"});
+  const SimulationResult r = simulate_emt(s);
+  ASSERT_FALSE(r.events.empty());
+  EXPECT_EQ(r.events.front(), "t = 0.100010 s: fault f1 applied");
+}
+
+TEST(CrossEngine, EmtRefusesMotorsClearly) {
+  EXPECT_THROW(simulate_emt(paper("case3")), InputError);
+}
+
+}  // namespace
+}  // namespace ibrsim
