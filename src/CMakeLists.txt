@@ -14,6 +14,7 @@ add_library(ibrsim_lib
   io/overrides.cc
   io/scenario.cc
   io/csv.cc
+  io/comtrade.cc
   api/reports.cc
   analysis/ideal_converter.cc
   analysis/coupling.cc

@@ -2,7 +2,9 @@
 // Exit codes: 0 success (loss of synchronism included), 2 bad input, 3 numerical failure.
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <iostream>
 #include <string>
@@ -17,6 +19,7 @@
 #include "api/reports.h"
 #include "core/error.h"
 #include "emt/emt_engine.h"
+#include "io/comtrade.h"
 #include "io/csv.h"
 #include "io/scenario.h"
 #include "rms/rms_engine.h"
@@ -60,6 +63,7 @@ int run_analyze(const CommonArgs& common, const AnalyzeOptions& opt, const std::
 struct SimulateArgs {
   std::string engine = "rms";
   bool waveforms = false;
+  bool comtrade = false;
   std::string out_dir;
   std::string converter;
 };
@@ -72,6 +76,9 @@ std::string fmt_metric(const nlohmann::json& v, const char* spec) {
 
 int run_simulate(const CommonArgs& common, const SimulateArgs& a) {
   const Scenario s = load_scenario(common.scenario, common.overrides);
+  if ((a.waveforms || a.comtrade) && a.engine != "emt")
+    throw InputError({}, a.comtrade ? "--comtrade" : "--waveforms",
+                     "instantaneous waveforms need --engine emt");
   SimulationResult r;
   if (a.engine == "rms") {
     RmsOptions o;
@@ -80,7 +87,7 @@ int run_simulate(const CommonArgs& common, const SimulateArgs& a) {
   } else if (a.engine == "emt") {
     EmtOptions o;
     o.converter = a.converter;
-    o.waveforms = a.waveforms;
+    o.waveforms = a.waveforms || a.comtrade;
     r = simulate_emt(s, o);
   } else {
     throw InputError({}, "--engine",
@@ -89,10 +96,40 @@ int run_simulate(const CommonArgs& common, const SimulateArgs& a) {
   const std::string dir = a.out_dir.empty() ? "out/" + s.name : a.out_dir;
   const nlohmann::json summary = simulation_summary(s, r);
   write_csv(dir + "/timeseries.csv", r.series.columns, r.series.rows);
-  if (a.waveforms) {
-    if (r.engine != "emt")
-      throw InputError({}, "--waveforms", "instantaneous waveforms need --engine emt");
-    write_csv(dir + "/waveforms.csv", r.waveforms.columns, r.waveforms.rows);
+  if (a.waveforms) write_csv(dir + "/waveforms.csv", r.waveforms.columns, r.waveforms.rows);
+  if (a.comtrade) {
+    // PCC voltages (kV) and converter currents (kA), primary values: the pu are of the peak
+    // phase quantities, U_peak = U_b·√2/√3 and I_peak = S_b/(√3·U_b)·√2.
+    const double u_peak_kv = s.base.u_base_kv * std::sqrt(2.0 / 3.0);
+    const double i_peak_ka =
+        s.base.s_base_mva / (std::sqrt(3.0) * s.base.u_base_kv) * std::sqrt(2.0);
+    ComtradeRecord rec;
+    rec.station = s.name;
+    rec.device = "ibrsim " + r.converter;
+    rec.line_frequency_hz = s.base.f_hz;
+    const char* names[] = {"Va", "Vb", "Vc", "Ia", "Ib", "Ic"};
+    const char* phases[] = {"A", "B", "C", "A", "B", "C"};
+    for (int c = 0; c < 6; ++c)
+      rec.analog.push_back(
+          {std::string("PCC ") + names[c], phases[c], "PCC", c < 3 ? "kV" : "kA", {}});
+    // One sample rate: the waveforms (which include the shortened steps at switching instants)
+    // resampled on the uniform step grid by linear interpolation.
+    const auto& w = r.waveforms.rows;
+    const double h = s.simulation.step_s;
+    std::size_t j = 0;
+    for (long k = 0;; ++k) {
+      const double t = static_cast<double>(k) * h;
+      if (t > w.back()[0] + 1e-12) break;
+      while (j + 1 < w.size() && w[j + 1][0] < t - 1e-12) ++j;
+      const auto& w0 = w[j];
+      const auto& w1 = w[std::min(j + 1, w.size() - 1)];
+      const double f = w1[0] > w0[0] ? std::clamp((t - w0[0]) / (w1[0] - w0[0]), 0.0, 1.0) : 0.0;
+      rec.t_s.push_back(t);
+      for (int c = 0; c < 6; ++c)
+        rec.analog[c].values.push_back((w0[1 + c] + f * (w1[1 + c] - w0[1 + c])) *
+                                       (c < 3 ? u_peak_kv : i_peak_ka));
+    }
+    write_comtrade(dir + "/" + s.name, rec);
   }
   write_text_file(dir + "/summary.json", summary.dump(2) + "\n");
   const auto& m = r.summary;
@@ -210,6 +247,9 @@ int main(int argc, char** argv) {
   add_common(simulate_cmd, simulate_args);
   simulate_cmd->add_option("--engine", sim_opt.engine, "Engine: rms (phasor) or emt (three-phase)")
       ->capture_default_str();
+  simulate_cmd->add_flag("--comtrade", sim_opt.comtrade,
+                         "EMT: also write DIR/<scenario>.cfg and .dat (IEEE C37.111-1999, ASCII) "
+                         "with the PCC voltages and currents");
   simulate_cmd->add_flag("--waveforms", sim_opt.waveforms,
                          "EMT: also write DIR/waveforms.csv (PCC v_abc, i_abc at every step)");
   simulate_cmd->add_option("--out", sim_opt.out_dir,

@@ -52,7 +52,9 @@ void EmtCircuit::set_switch(int k, bool closed) {
   el_[k].closed = closed;
   if (!closed) el_[k].i = 0.0;
 }
-bool EmtCircuit::switch_closed(int k) const { return el_[k].closed; }
+bool EmtCircuit::switch_closed(int k) const {
+  return el_[k].closed;
+}
 
 void EmtCircuit::initialize(double t0, const std::vector<double>& v, const std::vector<double>& i) {
   t_ = t0;
@@ -107,7 +109,8 @@ EmtCircuit::Companion EmtCircuit::companion(const Element& e, double h, Integrat
       return {g, g * e_next + g * (e.l / h) * e.i};
     }
     case Kind::kC: {
-      // i = C dv/dt. Trapezoidal: g = 2C/h, hist = −(g·v_{n−1} + i_{n−1}); BE: g = C/h, hist = −g·v_{n−1}.
+      // i = C dv/dt. Trapezoidal: g = 2C/h, hist = −(g·v_{n−1} + i_{n−1}); BE: g = C/h, hist =
+      // −g·v_{n−1}.
       const double g = (trap ? 2.0 : 1.0) * e.c / h;
       return {g, trap ? -(g * vab + e.i) : -g * vab};
     }

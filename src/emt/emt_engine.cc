@@ -21,7 +21,9 @@ constexpr double kTwoPiThird = 2.0 * kPi / 3.0;
 constexpr double kSmallR = 1e-6;  // stands for an ideal source or a bolted switch
 
 // Instantaneous value of phase k of a balanced phasor set (amplitude-invariant pu).
-double phase_value(Complex x, double wt, int k) { return std::real(x * unit_phasor(wt - k * kTwoPiThird)); }
+double phase_value(Complex x, double wt, int k) {
+  return std::real(x * unit_phasor(wt - k * kTwoPiThird));
+}
 
 // Amplitude-invariant Park transform to a frame at angle th: x_d + j·x_q.
 Complex park(const double abc[3], double th) {
@@ -109,17 +111,20 @@ SimulationResult simulate_emt(const Scenario& s, const EmtOptions& options) {
     if (br.b_pu > 0.0)
       for (std::size_t end : {br.from, br.to}) {
         Phased p{{0, 0, 0}, Complex(0.0, br.b_pu / 2.0) * vbus(end)};
-        for (int k = 0; k < 3; ++k) p.el[k] = circuit.add_capacitor(node(end, k), -1, br.b_pu / 2.0 / w0);
+        for (int k = 0; k < 3; ++k)
+          p.el[k] = circuit.add_capacitor(node(end, k), -1, br.b_pu / 2.0 / w0);
         elements.push_back(p);
       }
   }
-  for (const auto& sh : net.shunts) add_impedance(node(sh.bus, 0), -1, sh.z_pu, vbus(sh.bus) / sh.z_pu);
+  for (const auto& sh : net.shunts)
+    add_impedance(node(sh.bus, 0), -1, sh.z_pu, vbus(sh.bus) / sh.z_pu);
   for (const auto& src : net.sources) {
     const Complex z = source_z(src);
     Phased p{{0, 0, 0}, (src.u_pu - vbus(src.bus)) / z};
     const Complex u = src.u_pu;
     for (int k = 0; k < 3; ++k)
-      p.el[k] = circuit.add_source(node(src.bus, k), std::max(z.real(), 0.0), std::max(z.imag(), 0.0) / w0,
+      p.el[k] = circuit.add_source(node(src.bus, k), std::max(z.real(), 0.0),
+                                   std::max(z.imag(), 0.0) / w0,
                                    [u, w0, k](double t) { return phase_value(u, w0 * t, k); });
     elements.push_back(p);
   }
@@ -140,7 +145,8 @@ SimulationResult simulate_emt(const Scenario& s, const EmtOptions& options) {
     elements.push_back({{sw[0], sw[1], sw[2]}, 0.0});
     if (reactive) {
       Phased p{{0, 0, 0}, 0.0};
-      for (int k = 0; k < 3; ++k) p.el[k] = circuit.add_series_rl(extra + k, -1, f.z_pu.real(), f.z_pu.imag() / w0);
+      for (int k = 0; k < 3; ++k)
+        p.el[k] = circuit.add_series_rl(extra + k, -1, f.z_pu.real(), f.z_pu.imag() / w0);
       elements.push_back(p);
       extra += 3;
     }
@@ -199,10 +205,11 @@ SimulationResult simulate_emt(const Scenario& s, const EmtOptions& options) {
   res.engine = "emt";
   res.converter = conv.name;
   TimeSeries& ts = res.series;
-  ts.columns = {"t_s",    "delta_deg", "omega_rad_s", "theta_v_deg",  "u_pu",           "p_mw",
-                "q_mvar", "i_d_pu",    "i_q_pu",      "lvrt_active", "decoupled_active"};
+  ts.columns = {"t_s",    "delta_deg", "omega_rad_s", "theta_v_deg",     "u_pu", "p_mw", "q_mvar",
+                "i_d_pu", "i_q_pu",    "lvrt_active", "decoupled_active"};
   if (conv.dc_link.enabled) ts.columns.push_back("u_dc_pu");
-  if (options.waveforms) res.waveforms.columns = {"t_s", "v_a_pu", "v_b_pu", "v_c_pu", "i_a_pu", "i_b_pu", "i_c_pu"};
+  if (options.waveforms)
+    res.waveforms.columns = {"t_s", "v_a_pu", "v_b_pu", "v_c_pu", "i_a_pu", "i_b_pu", "i_c_pu"};
   const double sb = s.base.s_base_mva;
 
   // One control update from the measured PCC voltage at the circuit's time, over dt; returns the
@@ -285,7 +292,8 @@ SimulationResult simulate_emt(const Scenario& s, const EmtOptions& options) {
         if (options.waveforms) {
           std::vector<double> w{t, vabc[0], vabc[1], vabc[2]};
           for (int kk = 0; kk < 3; ++kk)
-            w.push_back(k * std::real(Complex(x.id, x.iq) * unit_phasor(w0 * t + x.delta - kk * kTwoPiThird)));
+            w.push_back(k * std::real(Complex(x.id, x.iq) *
+                                      unit_phasor(w0 * t + x.delta - kk * kTwoPiThird)));
           res.waveforms.rows.push_back(std::move(w));
         }
       }
@@ -330,7 +338,8 @@ SimulationResult simulate_emt(const Scenario& s, const EmtOptions& options) {
       std::vector<double> r = row_now;
       if (!row_prev.empty() && row_now[0] > row_prev[0]) {
         const double a = (t_out - row_prev[0]) / (row_now[0] - row_prev[0]);
-        for (std::size_t i = 0; i < r.size(); ++i) r[i] = row_prev[i] + a * (row_now[i] - row_prev[i]);
+        for (std::size_t i = 0; i < r.size(); ++i)
+          r[i] = row_prev[i] + a * (row_now[i] - row_prev[i]);
         r[9] = row_now[9];  // mode flags are not interpolated
         r[10] = row_now[10];
       }
@@ -378,7 +387,8 @@ SimulationResult simulate_emt(const Scenario& s, const EmtOptions& options) {
   }
   mc.delta0_deg = rad_to_deg(ss.converter_delta[sel]);
   res.summary = compute_metrics(ts, mc);
-  res.wall_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
+  res.wall_time_s =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
   res.summary["engine"] = "emt";
   res.summary["emt_fundamental"] =
       "u_pu, p_mw, q_mvar: one-cycle moving averages of the PLL-frame dq quantities; the other "

@@ -13,8 +13,8 @@
 namespace ibrsim {
 
 struct EmtOptions {
-  std::string converter;  // whose quantities go into the series (default: the first)
-  bool waveforms = false; // also fill SimulationResult::waveforms (PCC v_abc, i_abc)
+  std::string converter;   // whose quantities go into the series (default: the first)
+  bool waveforms = false;  // also fill SimulationResult::waveforms (PCC v_abc, i_abc)
 };
 
 // Throws InputError for what the EMT engine cannot represent (induction motors, for now),

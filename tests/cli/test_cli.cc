@@ -231,6 +231,8 @@ INSTANTIATE_TEST_SUITE_P(
                  "fault.f1.start_s: expected a fault start before simulation.t_end_s = 1 s"},
         BadInput{"unknown_engine", "simulate " + paper("case1") + " --engine pscad",
                  "engine \"pscad\" is not available"},
+        BadInput{"comtrade_needs_emt", "simulate " + paper("case1") + " --comtrade",
+                 "--comtrade: instantaneous waveforms need --engine emt"},
         BadInput{"motor_missing_rating",
                  "simulate " +
                      case1_with("[fault.f1]", "[motor.m]\nbus = \"load\"\np_mw = 50\n[fault.f1]"),

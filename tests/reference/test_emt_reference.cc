@@ -25,7 +25,8 @@ double rl_error(double h) {
   for (int n = 0; n < steps; ++n) {
     c.step(h);
     const double t = c.t();
-    const double exact = v / z * (std::cos(kW * t + phi - th) - std::exp(-t * r / l) * std::cos(phi - th));
+    const double exact =
+        v / z * (std::cos(kW * t + phi - th) - std::exp(-t * r / l) * std::cos(phi - th));
     err = std::max(err, std::fabs(c.current(rl) - exact));
   }
   return err;
@@ -74,8 +75,8 @@ TEST(EmtReference, PiLineSteadyStateMatchesThePhasorSolution) {
   const double b = 0.3;
   // Phasors.
   const Complex ysh{0.0, b / 2};
-  const Complex z2 = 1.0 / (1.0 / zload + ysh);              // far end: load ∥ B/2
-  const Complex z1 = 1.0 / (1.0 / (zl + z2) + ysh);          // near end
+  const Complex z2 = 1.0 / (1.0 / zload + ysh);      // far end: load ∥ B/2
+  const Complex z1 = 1.0 / (1.0 / (zl + z2) + ysh);  // near end
   const Complex v1 = 1.0 * z1 / (zs + z1), v2 = v1 * z2 / (zl + z2);
   EmtCircuit c(2);
   c.add_source(0, 1e-9, zs.imag() / kW, [](double t) { return std::cos(kW * t); });
@@ -109,9 +110,10 @@ TEST(EmtReference, PowerBalanceAtEveryStep) {
   c.initialize(0.0, {0.0, 0.0}, {0.0, 0.0, 0.0, 0.0, 0.0});
   double worst = 0.0;
   for (int n = 0; n < 20000; ++n) {
-    if (n == 5000) c.set_switch(sw, true);   // a fault
+    if (n == 5000) c.set_switch(sw, true);  // a fault
     if (n == 10000) c.set_switch(sw, false);
-    c.step(20e-6, n == 5000 || n == 10000 ? Integration::kBackwardEuler : Integration::kTrapezoidal);
+    c.step(20e-6,
+           n == 5000 || n == 10000 ? Integration::kBackwardEuler : Integration::kTrapezoidal);
     // Power delivered by the source branch into node 0 equals v0·i_source.
     const double delivered = c.voltage(0) * c.current(s);
     const double absorbed = c.power(l) + c.power(cap) + c.power(load) + c.power(sw);

@@ -17,13 +17,16 @@ namespace {
 Scenario paper(const std::string& name, const std::vector<std::string>& sets = {}) {
   return load_scenario(std::string(IBRSIM_SOURCE_DIR) + "/cases/paper/" + name + ".toml", sets);
 }
-double m(const SimulationResult& r, const char* k) { return r.summary[k].get<double>(); }
+double m(const SimulationResult& r, const char* k) {
+  return r.summary[k].get<double>();
+}
 
 TEST(CrossEngine, Case1RmsAndEmtAgree) {
   for (const char* st : {"traditional", "decoupled"}) {
     const Scenario s = paper("case1", {std::string("converter.gfl.lvrt.strategy=") + st});
     const SimulationResult rms = simulate_rms(s), emt = simulate_emt(s);
-    EXPECT_NEAR(m(emt, "delta_change_on_fault_deg"), m(rms, "delta_change_on_fault_deg"), 3.0) << st;
+    EXPECT_NEAR(m(emt, "delta_change_on_fault_deg"), m(rms, "delta_change_on_fault_deg"), 3.0)
+        << st;
     EXPECT_NEAR(m(emt, "max_voltage_pu_post"), m(rms, "max_voltage_pu_post"),
                 0.05 * m(rms, "max_voltage_pu_post"))
         << st;
@@ -33,7 +36,8 @@ TEST(CrossEngine, Case1RmsAndEmtAgree) {
 
 TEST(CrossEngine, Case1ClaimsHoldInEmt) {
   const SimulationResult t = simulate_emt(paper("case1"));
-  const SimulationResult d = simulate_emt(paper("case1", {"converter.gfl.lvrt.strategy=decoupled"}));
+  const SimulationResult d =
+      simulate_emt(paper("case1", {"converter.gfl.lvrt.strategy=decoupled"}));
   EXPECT_LT(m(t, "delta_change_on_fault_deg"), -10.0);
   EXPECT_GT(m(t, "max_voltage_pu_post"), m(d, "max_voltage_pu_post"));
   EXPECT_GT(m(t, "max_q_mvar_post"), m(d, "max_q_mvar_post"));
