@@ -7,6 +7,7 @@
 
 #include "control/lvrt.h"
 #include "control/pll.h"
+#include "core/complex.h"
 
 namespace ibrsim {
 
@@ -52,6 +53,12 @@ struct GflConverterParams {
   LvrtParams lvrt;
   ConverterDynamics dynamics;
   DcLinkParams dc_link;
+  // EMT engine: the averaged converter is a voltage source behind filter_z_pu (converter base)
+  // with dq current PIs tuned so the closed loop is the current lag T_i; or, with
+  // emt_ideal_current_source, the current command injected directly (the analytic model).
+  Complex filter_z_pu{0.003, 0.15};
+  bool emt_ideal_current_source = false;
+  double modulation_max_pu = 1.25;  // |e| <= this · u_dc (converter voltage, pu)
 };
 
 // The DC-voltage PI before its clamp: I_cd,ref0 + K_p·(u_dc − 1) + x.

@@ -42,6 +42,14 @@ int EmtCircuit::add_source(int a, double r, double l, std::function<double(doubl
   el_.push_back({Kind::kSource, -1, a, r, l, 0.0, std::move(e), true});
   return static_cast<int>(el_.size()) - 1;
 }
+int EmtCircuit::add_controlled_source(int a, double r, double l, double e0) {
+  IBRSIM_CHECK(l > 0.0 || r > 0.0, "a source needs an impedance");
+  Element el{Kind::kControlled, -1, a, r, l, 0.0, {}, true};
+  el.e_prev = el.e_next = e0;
+  el_.push_back(el);
+  return static_cast<int>(el_.size()) - 1;
+}
+
 int EmtCircuit::add_switch(int a, int b, double r_on, bool closed) {
   IBRSIM_CHECK(r_on > 0.0, "switch on-resistance must be positive");
   el_.push_back({Kind::kSwitch, a, b, r_on, 0.0, 0.0, {}, closed});
@@ -94,10 +102,12 @@ EmtCircuit::Companion EmtCircuit::companion(const Element& e, double h, Integrat
       const double g = 1.0 / (e.r + e.l / h);
       return {g, g * (e.l / h) * e.i};
     }
-    case Kind::kSource: {
+    case Kind::kSource:
+    case Kind::kControlled: {
       // The branch ground→a holds e(t) in series with R-L: v_ab = v_ground − v_a = −v_a, and
       // the branch voltage seen by the R-L is e − v_a. Current a-ward is i.
-      const double e_prev = e.e(t_), e_next = e.e(t_next);
+      const bool fixed = e.kind == Kind::kSource;
+      const double e_prev = fixed ? e.e(t_) : e.e_prev, e_next = fixed ? e.e(t_next) : e.e_next;
       const double vrl_prev = e_prev - voltage(e.b);
       if (e.l == 0.0) return {1.0 / e.r, e_next / e.r};
       if (trap) {
@@ -164,7 +174,7 @@ void EmtCircuit::step(double h, Integration rule) {
   for (std::size_t k = 0; k < el_.size(); ++k) {
     const Element& e = el_[k];
     comp[k] = companion(e, h, rule, t_next);
-    if (e.kind == Kind::kSource) {
+    if (e.kind == Kind::kSource || e.kind == Kind::kControlled) {
       rhs(e.b) += comp[k].hist;  // injection into node a (= e.b) from the source branch
       continue;
     }
@@ -176,8 +186,9 @@ void EmtCircuit::step(double h, Integration rule) {
   for (int i = 0; i < n_; ++i) v_[i] = v(i);
   for (std::size_t k = 0; k < el_.size(); ++k) {
     Element& e = el_[k];
-    if (e.kind == Kind::kSource) {
+    if (e.kind == Kind::kSource || e.kind == Kind::kControlled) {
       e.i = comp[k].hist - comp[k].g * voltage(e.b);  // into node b
+      e.e_prev = e.e_next;
       continue;
     }
     const double vab = voltage(e.a) - voltage(e.b);

@@ -31,6 +31,10 @@ class EmtCircuit {
   int add_capacitor(int a, int b, double c);
   // An ideal voltage e(t) behind a series R-L from ground to node a (e on the ground side).
   int add_source(int a, double r, double l, std::function<double(double)> e);
+  // A voltage source set by a controller, behind a series R-L from ground to node a: the
+  // voltage for the coming step is set with set_source_voltage() before each step.
+  int add_controlled_source(int a, double r, double l, double e0);
+  void set_source_voltage(int element, double e_next) { el_[element].e_next = e_next; }
   // A resistor that exists only while closed.
   int add_switch(int a, int b, double r_on, bool closed);
 
@@ -55,15 +59,16 @@ class EmtCircuit {
   int factorisations() const { return static_cast<int>(lu_.size()); }
 
  private:
-  enum class Kind { kR, kRL, kRC, kC, kSource, kSwitch };
+  enum class Kind { kR, kRL, kRC, kC, kSource, kControlled, kSwitch };
   struct Element {
     Kind kind;
     int a, b;
     double r, l, c;
     std::function<double(double)> e;
     bool closed = true;
-    double i = 0.0;   // current a -> b at the last step
-    double vc = 0.0;  // RC: capacitor voltage
+    double i = 0.0;                     // current a -> b at the last step
+    double vc = 0.0;                    // RC: capacitor voltage
+    double e_prev = 0.0, e_next = 0.0;  // controlled source: voltage at t and at t + h
   };
   struct Companion {
     double g, hist;  // i = g·v_ab + hist

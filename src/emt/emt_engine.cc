@@ -41,6 +41,10 @@ struct Phased {
 // The converter's control state, integrated by the engine at the EMT step.
 struct ConverterState {
   double delta, xi, ud_m, uq_m, id, iq, udc = 1.0, xdc = 0.0;
+  // Averaged model: the filter's source elements, the current PIs' integrators, the voltage.
+  int source[3] = {-1, -1, -1};
+  double x_d = 0.0, x_q = 0.0;
+  Complex e_dq;
   std::deque<DqCurrent> delay;  // exact transport delay of the command
   LvrtLogic logic;
   double p_in = 0.0;
@@ -152,15 +156,32 @@ SimulationResult simulate_emt(const Scenario& s, const EmtOptions& options) {
     }
     fault_switch.push_back(sw);
   }
-  // A current source feeding an inductive network under the trapezoidal rule rings at half the
-  // step frequency without damping, and the PLL, which sees the instantaneous voltage, feeds the
-  // ringing back. A damping resistor at each converter terminal, whose fundamental current the
-  // converter adds to its injection (from the previous step's voltage), damps it; it leaves the
-  // fundamental injection unchanged to O(ω·h).
-  const double r_damp = std::getenv("IBRSIM_RDAMP") ? std::atof(std::getenv("IBRSIM_RDAMP")) : 20.0;
-  for (const auto& cp : s.converters) {
-    Phased p{{0, 0, 0}, vbus(cp.bus) / r_damp};
-    for (int k = 0; k < 3; ++k) p.el[k] = circuit.add_resistor(node(cp.bus, k), -1, r_damp);
+  // The converters. Averaged: a voltage source behind the filter (system base: Z_f·S_b/S_c).
+  // Ideal current source: the command injected directly; a current source feeding an inductive
+  // network under the trapezoidal rule rings at half the step frequency without damping, and the
+  // PLL, which sees the instantaneous voltage, feeds the ringing back, so a resistor at the
+  // terminal, whose current the converter adds to its injection from the previous step's
+  // voltage, damps it (O(ω·h) on the fundamental).
+  constexpr double kDampingR = 20.0;
+  std::vector<std::array<int, 3>> conv_source(s.converters.size(), {-1, -1, -1});
+  for (std::size_t c = 0; c < s.converters.size(); ++c) {
+    const auto& cp = s.converters[c];
+    const double k = cp.s_mva / s.base.s_base_mva;
+    if (cp.emt_ideal_current_source) {
+      Phased p{{0, 0, 0}, vbus(cp.bus) / kDampingR};
+      for (int ph = 0; ph < 3; ++ph)
+        p.el[ph] = circuit.add_resistor(node(cp.bus, ph), -1, kDampingR);
+      elements.push_back(p);
+      continue;
+    }
+    const Complex zf = cp.filter_z_pu / k;
+    const Complex i_sys =
+        k * Complex(ss.converter_i[c].d, ss.converter_i[c].q) * unit_phasor(ss.converter_delta[c]);
+    const Complex e0 = vbus(cp.bus) + zf * i_sys;
+    Phased p{{0, 0, 0}, i_sys};
+    for (int ph = 0; ph < 3; ++ph)
+      conv_source[c][ph] = p.el[ph] = circuit.add_controlled_source(
+          node(cp.bus, ph), zf.real(), zf.imag() / w0, phase_value(e0, 0.0, ph));
     elements.push_back(p);
   }
   // Initial instantaneous state.
@@ -197,6 +218,13 @@ SimulationResult simulate_emt(const Scenario& s, const EmtOptions& options) {
     const double k = cp.s_mva / s.base.s_base_mva;
     const Complex i_sys = k * Complex(x.id, x.iq) * unit_phasor(x.delta);
     x.p_in = (ss.v_port[ports.converter_port(c)] * std::conj(i_sys)).real() / k;
+    if (!cp.emt_ideal_current_source) {
+      for (int ph = 0; ph < 3; ++ph) x.source[ph] = conv_source[c][ph];
+      // Steady state: L di/dt = 0, so the PI outputs are R·i (converter base).
+      x.x_d = cp.filter_z_pu.real() * x.id;
+      x.x_q = cp.filter_z_pu.real() * x.iq;
+      x.e_dq = u_pll + cp.filter_z_pu * Complex(x.id, x.iq);
+    }
   }
   const std::optional<double> clearing =
       s.faults.empty() ? std::nullopt : std::optional<double>(s.faults.front().clearing_s());
@@ -260,11 +288,41 @@ SimulationResult simulate_emt(const Scenario& s, const EmtOptions& options) {
         cmd = x.delay.front();
         x.delay.pop_front();
       }
-      const double ai = d.current_tau_s > 0.0 ? 1.0 - std::exp(-dt / d.current_tau_s) : 1.0;
-      x.id += ai * (cmd.d - x.id);
-      x.iq += ai * (cmd.q - x.iq);
       const double k = cp.s_mva / sb;
-      const double p_c = u.real() * x.id + u.imag() * x.iq;  // converter pu, eq. (5)
+      double p_c;
+      if (cp.emt_ideal_current_source) {
+        const double ai = d.current_tau_s > 0.0 ? 1.0 - std::exp(-dt / d.current_tau_s) : 1.0;
+        x.id += ai * (cmd.d - x.id);
+        x.iq += ai * (cmd.q - x.iq);
+        p_c = u.real() * x.id + u.imag() * x.iq;  // converter pu, eq. (5)
+      } else {
+        // Measured filter current (converter base) in the PLL frame.
+        double iabc[3];
+        for (int ph = 0; ph < 3; ++ph) iabc[ph] = circuit.current(x.source[ph]) / k;
+        const Complex i = park(iabc, w0 * t + x.delta);
+        x.id = i.real();
+        x.iq = i.imag();
+        // dq current PIs with feed-forward of U_c and cross-decoupling, tuned by internal-model
+        // control so that the closed loop is the first-order lag T_i of the RMS engine:
+        // K_p = L/T_i, K_i = R/T_i (L = X_f/ω0).
+        const double l = cp.filter_z_pu.imag() / w0, r = cp.filter_z_pu.real();
+        const double ti = std::max(d.current_tau_s, 20.0 * h);
+        const double kp = l / ti, ki = r / ti;
+        const double wl = (w0 + omega) * l;
+        const Complex err{cmd.d - x.id, cmd.q - x.iq};
+        Complex e{u.real() + kp * err.real() + x.x_d - wl * x.iq,
+                  u.imag() + kp * err.imag() + x.x_q + wl * x.id};
+        const double e_max = cp.modulation_max_pu * (cp.dc_link.enabled ? x.udc : 1.0);
+        const bool saturated = std::abs(e) > e_max;
+        if (saturated)
+          e *= e_max / std::abs(e);  // modulation limit; the integrators hold
+        else {
+          x.x_d += dt * ki * err.real();
+          x.x_q += dt * ki * err.imag();
+        }
+        x.e_dq = e;
+        p_c = e.real() * x.id + e.imag() * x.iq;  // at the converter terminal (lossless)
+      }
       if (cp.dc_link.enabled) {
         const double hdc = cp.dc_link.energy_time_s(cp.s_mva);
         x.udc += dt * (x.p_in - p_c - dc_chopper_power(cp.dc_link, x.udc)) / (2.0 * hdc * x.udc);
@@ -305,11 +363,16 @@ SimulationResult simulate_emt(const Scenario& s, const EmtOptions& options) {
       const auto& cp = s.converters[c];
       const ConverterState& x = cs[c];
       const double k = cp.s_mva / sb;
+      if (!cp.emt_ideal_current_source) {
+        for (int ph = 0; ph < 3; ++ph)
+          circuit.set_source_voltage(x.source[ph], phase_value(x.e_dq, w0 * t_next + x.delta, ph));
+        continue;
+      }
       for (int kk = 0; kk < 3; ++kk)
         circuit.add_injection(node(cp.bus, kk),
                               k * std::real(Complex(x.id, x.iq) *
                                             unit_phasor(w0 * t_next + x.delta - kk * kTwoPiThird)) +
-                                  circuit.voltage(node(cp.bus, kk)) / r_damp);
+                                  circuit.voltage(node(cp.bus, kk)) / kDampingR);
     }
   };
 

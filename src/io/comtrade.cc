@@ -29,8 +29,10 @@ std::string clean(std::string s) {
 
 void write_comtrade(const std::string& stem, const ComtradeRecord& r) {
   const std::size_t n = r.t_s.size();
-  for (const auto& a : r.analog) IBRSIM_CHECK(a.values.size() == n, "COMTRADE analog channel length");
-  for (const auto& d : r.digital) IBRSIM_CHECK(d.values.size() == n, "COMTRADE digital channel length");
+  for (const auto& a : r.analog)
+    IBRSIM_CHECK(a.values.size() == n, "COMTRADE analog channel length");
+  for (const auto& d : r.digital)
+    IBRSIM_CHECK(d.values.size() == n, "COMTRADE digital channel length");
   IBRSIM_CHECK(n >= 2, "a COMTRADE record needs at least two samples");
   const double dt = (r.t_s.back() - r.t_s.front()) / static_cast<double>(n - 1);
   constexpr double kMax = 99999.0;

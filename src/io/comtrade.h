@@ -9,10 +9,10 @@
 namespace ibrsim {
 
 struct ComtradeAnalog {
-  std::string id;       // "PCC Va"
-  std::string phase;    // "A", "B", "C" or ""
-  std::string circuit;  // "PCC"
-  std::string unit;     // "kV", "kA"
+  std::string id;              // "PCC Va"
+  std::string phase;           // "A", "B", "C" or ""
+  std::string circuit;         // "PCC"
+  std::string unit;            // "kV", "kA"
   std::vector<double> values;  // primary values
 };
 

@@ -272,6 +272,16 @@ class ScenarioReader {
       } else {
         t.accept("dynamics");
       }
+      if (t.has("filter_z_pu")) {
+        c.filter_z_pu = t.complex("filter_z_pu");
+        if (c.filter_z_pu.real() < 0.0 || c.filter_z_pu.imag() <= 0.0)
+          t.fail("filter_z_pu", "expected [r >= 0, x > 0] (the filter's inductive impedance)");
+      } else {
+        t.accept("filter_z_pu");
+      }
+      c.emt_ideal_current_source = t.choice("emt_model", {"averaged", "ideal_current_source"},
+                                            "averaged") == "ideal_current_source";
+      c.modulation_max_pu = t.positive_or("modulation_max_pu", c.modulation_max_pu);
       if (t.has("dc_link")) {
         TableReader d = t.table("dc_link");
         DcLinkParams& dc = c.dc_link;

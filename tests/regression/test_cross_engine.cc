@@ -1,7 +1,8 @@
-// The same scenario through both engines (with the case files' inner dynamics): the EMT engine
-// agrees with the RMS engine on the on-fault PLL excursion within 3° and on the post-clearing
-// peak voltage within 5 %, and shows the paper's Case 1 claims. Cases 2 and 3 in EMT are open
-// (docs/VALIDATION.md).
+// The same scenario through both engines (with the case files' inner dynamics): the EMT engine,
+// with the averaged converter (voltage source behind its filter, dq current PIs) and with the
+// ideal current source, agrees with the RMS engine on the on-fault PLL excursion within 3° and on
+// the post-clearing peak voltage within 5 %, and shows the paper's Case 1 claims. Cases 2 and 3
+// in EMT are open (docs/VALIDATION.md).
 #include <cmath>
 
 #include <gtest/gtest.h>
@@ -31,6 +32,19 @@ TEST(CrossEngine, Case1RmsAndEmtAgree) {
                 0.05 * m(rms, "max_voltage_pu_post"))
         << st;
     EXPECT_EQ(emt.summary["synchronism"], "kept") << st;
+  }
+}
+
+TEST(CrossEngine, Case1IdealCurrentSourceModelAgreesToo) {
+  for (const char* st : {"traditional", "decoupled"}) {
+    const Scenario s = paper("case1", {std::string("converter.gfl.lvrt.strategy=") + st,
+                                       "converter.gfl.emt_model=ideal_current_source"});
+    const SimulationResult rms = simulate_rms(s), emt = simulate_emt(s);
+    EXPECT_NEAR(m(emt, "delta_change_on_fault_deg"), m(rms, "delta_change_on_fault_deg"), 3.0)
+        << st;
+    EXPECT_NEAR(m(emt, "max_voltage_pu_post"), m(rms, "max_voltage_pu_post"),
+                0.05 * m(rms, "max_voltage_pu_post"))
+        << st;
   }
 }
 
