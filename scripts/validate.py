@@ -155,7 +155,8 @@ def main(argv):
         w("| `%s` | %s | %s | %s | %s |" % (k, v(c1t[k]), v(e1t[k]), v(c1d[k]), v(e1d[k])))
     w("")
     w("Case 2 in EMT (K_p = 20, 0.144 s): traditional δ_c change %s°, synchronism %s; decoupled δ_c change %s°, "
-      "synchronism %s. The EMT engine has no induction-motor model yet, so Case 3 runs in RMS only."
+      "synchronism %s. Case 3 in EMT: the fifth-order motor stalls after the 0.180 s fault where the RMS "
+      "engine's first-order motor re-accelerates (docs/MODEL.md §7), so Case 3 is reported from RMS."
       % (fmt(e2["traditional"]["delta_change_on_fault_deg"], "{:.1f}"), e2["traditional"]["synchronism"],
          fmt(e2["decoupled"]["delta_change_on_fault_deg"], "{:.1f}"), e2["decoupled"]["synchronism"]))
     w("")

@@ -54,10 +54,6 @@ struct ConverterState {
 
 SimulationResult simulate_emt(const Scenario& s, const EmtOptions& options) {
   const auto wall_start = std::chrono::steady_clock::now();
-  if (!s.motors.empty())
-    throw InputError({s.file, 0, {}}, "motor",
-                     "the EMT engine has no induction-motor model yet; use --engine rms for "
-                     "scenarios with [motor] tables");
   const GflConverterParams& conv = s.select_converter(options.converter);
   const std::size_t sel = static_cast<std::size_t>(&conv - s.converters.data());
   const SimulationParams& sim = s.simulation;
@@ -84,6 +80,10 @@ SimulationResult simulate_emt(const Scenario& s, const EmtOptions& options) {
     const DqCurrent i = ss.converter_i[c];
     inj(static_cast<Eigen::Index>(cp.bus)) +=
         cp.s_mva / s.base.s_base_mva * Complex(i.d, i.q) * unit_phasor(ss.converter_delta[c]);
+  }
+  for (std::size_t m = 0; m < s.motors.size(); ++m) {
+    const auto b = static_cast<Eigen::Index>(s.motors[m].bus);
+    y_full(b, b) += motor_admittance_system_pu(s.motors[m], ss.motor_slip[m], s.base.s_base_mva);
   }
   const Eigen::VectorXcd v0 = y_full.fullPivLu().solve(inj);
 
@@ -184,6 +184,39 @@ SimulationResult simulate_emt(const Scenario& s, const EmtOptions& options) {
           node(cp.bus, ph), zf.real(), zf.imag() / w0, phase_value(e0, 0.0, ph));
     elements.push_back(p);
   }
+  // Induction motors: the fifth-order model (stator and rotor flux, slip) in the stationary
+  // frame, injected as a current like the ideal converter, with the same compensated terminal
+  // resistor against the trapezoidal ringing.
+  struct MotorState {
+    Complex psi_s, psi_r;  // flux linkages (pu·s, motor base), stationary frame
+    double slip, t0;
+    double lss, lrr, lm, det;
+  };
+  std::vector<MotorState> ms;
+  for (std::size_t m = 0; m < s.motors.size(); ++m) {
+    const auto& mp = s.motors[m];
+    Phased p{{0, 0, 0}, vbus(mp.bus) / kDampingR};
+    for (int ph = 0; ph < 3; ++ph) p.el[ph] = circuit.add_resistor(node(mp.bus, ph), -1, kDampingR);
+    elements.push_back(p);
+    MotorState x;
+    x.slip = ss.motor_slip[m];
+    x.t0 = ss.motor_t0[m];
+    x.lm = mp.x_m_pu / w0;
+    x.lss = (mp.z_s_pu.imag() + mp.x_m_pu) / w0;
+    x.lrr = (mp.x_r_pu + mp.x_m_pu) / w0;
+    x.det = x.lss * x.lrr - x.lm * x.lm;
+    // Steady state at slip s0: I_s = V/Z_m, E = V − Z_s·I_s, I_r = −E/(R_r/s + jX_r).
+    const Complex v = vbus(mp.bus), is = v / motor_impedance_pu(mp, x.slip);
+    const Complex e = v - mp.z_s_pu * is, ir = -e / Complex(mp.r_r_pu / x.slip, mp.x_r_pu);
+    x.psi_s = x.lss * is + x.lm * ir;
+    x.psi_r = x.lm * is + x.lrr * ir;
+    ms.push_back(x);
+  }
+  // Stator and rotor currents from the fluxes.
+  auto motor_currents = [](const MotorState& x, Complex& is, Complex& ir) {
+    is = (x.lrr * x.psi_s - x.lm * x.psi_r) / x.det;
+    ir = (x.lss * x.psi_r - x.lm * x.psi_s) / x.det;
+  };
   // Initial instantaneous state.
   std::vector<double> vinit(nodes, 0.0);
   for (std::size_t b = 0; b < nb; ++b)
@@ -236,6 +269,10 @@ SimulationResult simulate_emt(const Scenario& s, const EmtOptions& options) {
   ts.columns = {"t_s",    "delta_deg", "omega_rad_s", "theta_v_deg",     "u_pu", "p_mw", "q_mvar",
                 "i_d_pu", "i_q_pu",    "lvrt_active", "decoupled_active"};
   if (conv.dc_link.enabled) ts.columns.push_back("u_dc_pu");
+  for (const auto& m : s.motors) {
+    ts.columns.push_back("motor_" + m.name + "_slip");
+    ts.columns.push_back("motor_" + m.name + "_speed_pu");
+  }
   if (options.waveforms)
     res.waveforms.columns = {"t_s", "v_a_pu", "v_b_pu", "v_c_pu", "i_a_pu", "i_b_pu", "i_c_pu"};
   const double sb = s.base.s_base_mva;
@@ -267,6 +304,49 @@ SimulationResult simulate_emt(const Scenario& s, const EmtOptions& options) {
   };
   auto control = [&](double dt) {
     const double t = circuit.t();
+    for (std::size_t m = 0; m < s.motors.size(); ++m) {
+      const auto& mp = s.motors[m];
+      MotorState& x = ms[m];
+      double vabc[3];
+      for (int ph = 0; ph < 3; ++ph) vabc[ph] = circuit.voltage(node(mp.bus, ph));
+      const Complex vs = park(vabc, 0.0);  // the stationary-frame space vector
+      // dψ_s/dt = v_s − R_s·i_s; dψ_r/dt = −R_r·i_r + j·ω_r·ψ_r; 2H·ds/dt = T_m − T_e with
+      // T_e = ω0·Im(conj(ψ_s)·i_s) (the air-gap power) and ω_r = ω0·(1 − s). RK4 over dt.
+      auto f = [&](const MotorState& y, Complex& dps, Complex& dpr, double& ds) {
+        Complex is, ir;
+        motor_currents(y, is, ir);
+        dps = vs - mp.z_s_pu.real() * is;
+        dpr = -mp.r_r_pu * ir + Complex(0.0, w0 * (1.0 - y.slip)) * y.psi_r;
+        const double te = w0 * std::imag(std::conj(y.psi_s) * is);
+        double net_torque = motor_mechanical_torque_pu(mp, y.t0, y.slip) - te;
+        if (y.slip >= 1.0) net_torque = std::min(net_torque, 0.0);  // a stalled rotor is held
+        ds = net_torque / (2.0 * mp.h_s);
+      };
+      if (dt > 0.0) {
+        MotorState k = x;
+        Complex a1, b1, a2, b2, a3, b3, a4, b4;
+        double c1, c2, c3, c4;
+        f(x, a1, b1, c1);
+        k = x;
+        k.psi_s += 0.5 * dt * a1;
+        k.psi_r += 0.5 * dt * b1;
+        k.slip += 0.5 * dt * c1;
+        f(k, a2, b2, c2);
+        k = x;
+        k.psi_s += 0.5 * dt * a2;
+        k.psi_r += 0.5 * dt * b2;
+        k.slip += 0.5 * dt * c2;
+        f(k, a3, b3, c3);
+        k = x;
+        k.psi_s += dt * a3;
+        k.psi_r += dt * b3;
+        k.slip += dt * c3;
+        f(k, a4, b4, c4);
+        x.psi_s += dt / 6.0 * (a1 + 2.0 * a2 + 2.0 * a3 + a4);
+        x.psi_r += dt / 6.0 * (b1 + 2.0 * b2 + 2.0 * b3 + b4);
+        x.slip += dt / 6.0 * (c1 + 2.0 * c2 + 2.0 * c3 + c4);
+      }
+    }
     for (std::size_t c = 0; c < s.converters.size(); ++c) {
       const auto& cp = s.converters[c];
       ConverterState& x = cs[c];
@@ -347,6 +427,10 @@ SimulationResult simulate_emt(const Scenario& s, const EmtOptions& options) {
                    x.logic.mode.lvrt_active ? 1.0 : 0.0,
                    x.logic.mode.decoupled_active ? 1.0 : 0.0};
         if (cp.dc_link.enabled) row_now.push_back(x.udc);
+        for (const auto& mx : ms) {
+          row_now.push_back(mx.slip);
+          row_now.push_back(1.0 - mx.slip);
+        }
         if (options.waveforms) {
           std::vector<double> w{t, vabc[0], vabc[1], vabc[2]};
           for (int kk = 0; kk < 3; ++kk)
@@ -359,6 +443,18 @@ SimulationResult simulate_emt(const Scenario& s, const EmtOptions& options) {
   };
   // The converter currents for the step to t_next, from the control state.
   auto inject = [&](double t_next) {
+    for (std::size_t m = 0; m < s.motors.size(); ++m) {
+      const auto& mp = s.motors[m];
+      Complex is, ir;
+      motor_currents(ms[m], is, ir);
+      // The states are at the circuit's time; the space vector turns at ω0 until t_next.
+      is *= unit_phasor(w0 * (t_next - circuit.t()));
+      const double km = mp.s_mva / sb;
+      for (int ph = 0; ph < 3; ++ph)
+        circuit.add_injection(node(mp.bus, ph),
+                              -km * std::real(is * unit_phasor(-ph * kTwoPiThird)) +
+                                  circuit.voltage(node(mp.bus, ph)) / kDampingR);
+    }
     for (std::size_t c = 0; c < s.converters.size(); ++c) {
       const auto& cp = s.converters[c];
       const ConverterState& x = cs[c];

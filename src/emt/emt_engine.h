@@ -2,7 +2,8 @@
 // step (simulation.step_s, default 20 µs), with the grid-following converter as an averaged
 // controlled current source driven by the same control code as the RMS engine (SRF-PLL on the
 // measured PCC voltage, LVRT laws and switching logic, measurement lags, exact transport delay,
-// current lag, DC link). Fundamental quantities in the output are the PLL-frame dq values.
+// current lag, DC link), and induction motors as fifth-order flux models. Fundamental quantities
+// in the output are the PLL-frame dq values.
 #pragma once
 
 #include <string>
@@ -17,8 +18,8 @@ struct EmtOptions {
   bool waveforms = false;  // also fill SimulationResult::waveforms (PCC v_abc, i_abc)
 };
 
-// Throws InputError for what the EMT engine cannot represent (induction motors, for now),
-// NumericalError when the steady state does not exist.
+// Throws InputError for an unusable scenario, NumericalError when the steady state does not
+// exist. Induction motors are the fifth-order model (docs/MODEL.md §7).
 SimulationResult simulate_emt(const Scenario& s, const EmtOptions& options = {});
 
 }  // namespace ibrsim

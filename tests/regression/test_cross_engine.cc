@@ -2,7 +2,7 @@
 // with the averaged converter (voltage source behind its filter, dq current PIs) and with the
 // ideal current source, agrees with the RMS engine on the on-fault PLL excursion within 3° and on
 // the post-clearing peak voltage within 5 %, and shows the paper's Case 1 claims. Cases 2 and 3
-// in EMT are open (docs/VALIDATION.md).
+// do not agree yet (docs/VALIDATION.md, docs/MODEL.md §7).
 #include <cmath>
 
 #include <gtest/gtest.h>
@@ -79,8 +79,21 @@ TEST(CrossEngine, EmtSwitchingLandsOnTheEvent) {
   EXPECT_EQ(r.events.front(), "t = 0.100010 s: fault f1 applied");
 }
 
-TEST(CrossEngine, EmtRefusesMotorsClearly) {
-  EXPECT_THROW(simulate_emt(paper("case3")), InputError);
+TEST(CrossEngine, EmtMotorStartsInItsSteadyState) {
+  // Case 3 (100 % induction motor, DC link): the fifth-order motor initialised at the RMS
+  // steady-state slip stays there until the fault (voltage within 0.1 %, slip within 1 %).
+  Scenario s = paper("case3");
+  s.simulation.t_end_s = 0.3;
+  const SimulationResult r = simulate_emt(s);
+  const std::size_t t = r.series.col("t_s"), u = r.series.col("u_pu"),
+                    sl = r.series.col("motor_im_slip");
+  const auto& first = r.series.rows.front();
+  for (const auto& row : r.series.rows) {
+    if (row[t] >= 0.1) break;
+    EXPECT_NEAR(row[u], first[u], 1e-3 * first[u]) << row[t];
+    EXPECT_NEAR(row[sl], first[sl], 1e-2 * first[sl]) << row[t];
+  }
+  EXPECT_TRUE(r.series.has("u_dc_pu"));
 }
 
 }  // namespace
