@@ -57,6 +57,26 @@ TEST(CrossEngine, Case1ClaimsHoldInEmt) {
   EXPECT_GT(m(t, "max_q_mvar_post"), m(d, "max_q_mvar_post"));
 }
 
+TEST(CrossEngine, Case2And3ClaimsHoldInEmt) {
+  // Case 2 (K_p = 20): δ_c rises during the remote fault.
+  EXPECT_GT(
+      m(simulate_emt(paper("case2", {"converter.gfl.pll.kp=20"})), "delta_change_on_fault_deg"),
+      10.0);
+  // Case 3 (equal 0.180 s faults): P_c negative at the start of the recovery and a higher DC-link
+  // peak under the traditional law, and the recovery starting from a higher voltage under the
+  // decoupled one — although the fifth-order motor stalls under both (docs/MODEL.md §7).
+  const SimulationResult t = simulate_emt(paper("case3"));
+  const SimulationResult d =
+      simulate_emt(paper("case3", {"converter.gfl.lvrt.strategy=decoupled"}));
+  const std::size_t tc = t.series.col("t_s"), pc = t.series.col("p_mw");
+  double p_min = 1e300;
+  for (const auto& row : t.series.rows)
+    if (row[tc] > 0.28 && row[tc] <= 0.33) p_min = std::min(p_min, row[pc]);
+  EXPECT_LT(p_min, 0.0);
+  EXPECT_GT(m(t, "max_udc_pu"), m(d, "max_udc_pu"));
+  EXPECT_GT(m(d, "min_voltage_pu_post"), m(t, "min_voltage_pu_post"));
+}
+
 TEST(CrossEngine, EmtFlatStartStaysFlat) {
   // Initialised from the steady state: no start-up transient before the fault (within 0.1 %).
   for (const char* name : {"case1", "case2"}) {
