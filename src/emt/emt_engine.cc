@@ -392,8 +392,10 @@ SimulationResult simulate_emt(const Scenario& s, const EmtOptions& options) {
         const Complex err{cmd.d - x.id, cmd.q - x.iq};
         Complex e{u.real() + kp * err.real() + x.x_d - wl * x.iq,
                   u.imag() + kp * err.imag() + x.x_q + wl * x.id};
-        const double e_max = cp.modulation_max_pu * (cp.dc_link.enabled ? x.udc : 1.0);
-        const bool saturated = std::abs(e) > e_max;
+        // The modulation limit comes from the DC-link voltage; without a DC model the DC source
+        // is ideal and the converter voltage unlimited, as in the RMS engine.
+        const bool saturated = cp.dc_link.enabled && std::abs(e) > cp.modulation_max_pu * x.udc;
+        const double e_max = cp.modulation_max_pu * x.udc;
         if (saturated)
           e *= e_max / std::abs(e);  // modulation limit; the integrators hold
         else {

@@ -35,6 +35,19 @@ TEST(CrossEngine, Case1RmsAndEmtAgree) {
   }
 }
 
+TEST(CrossEngine, Case2TraditionalRmsAndEmtAgree) {
+  // The Fig. 12 reading K_p = 20, 0.144 s: just past the traditional CCT in both engines. (The
+  // decoupled law is not compared: with Case 2's pre-fault voltage below U_low it acts during
+  // the fault, where it has no equilibrium (eq. 11) and the outcome depends on the converter's
+  // inner structure; docs/VALIDATION.md.)
+  const Scenario s = paper("case2", {"converter.gfl.pll.kp=20"});
+  const SimulationResult rms = simulate_rms(s), emt = simulate_emt(s);
+  EXPECT_NEAR(m(emt, "delta_change_on_fault_deg"), m(rms, "delta_change_on_fault_deg"), 3.0);
+  EXPECT_NEAR(m(emt, "max_voltage_pu_post"), m(rms, "max_voltage_pu_post"),
+              0.05 * m(rms, "max_voltage_pu_post"));
+  EXPECT_EQ(emt.summary["synchronism"], rms.summary["synchronism"]);
+}
+
 TEST(CrossEngine, Case1IdealCurrentSourceModelAgreesToo) {
   for (const char* st : {"traditional", "decoupled"}) {
     const Scenario s = paper("case1", {std::string("converter.gfl.lvrt.strategy=") + st,
