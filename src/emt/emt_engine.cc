@@ -266,13 +266,7 @@ SimulationResult simulate_emt(const Scenario& s, const EmtOptions& options) {
   res.engine = "emt";
   res.converter = conv.name;
   TimeSeries& ts = res.series;
-  ts.columns = {"t_s",    "delta_deg", "omega_rad_s", "theta_v_deg",     "u_pu", "p_mw", "q_mvar",
-                "i_d_pu", "i_q_pu",    "lvrt_active", "decoupled_active"};
-  if (conv.dc_link.enabled) ts.columns.push_back("u_dc_pu");
-  for (const auto& m : s.motors) {
-    ts.columns.push_back("motor_" + m.name + "_slip");
-    ts.columns.push_back("motor_" + m.name + "_speed_pu");
-  }
+  ts.columns = simulation_columns(s, conv);
   if (options.waveforms)
     res.waveforms.columns = {"t_s", "v_a_pu", "v_b_pu", "v_c_pu", "i_a_pu", "i_b_pu", "i_c_pu"};
   const double sb = s.base.s_base_mva;

@@ -8,18 +8,11 @@
 #include <fmt/format.h>
 
 #include "core/error.h"
+#include "io/csv.h"
 
 namespace ibrsim {
 
 namespace {
-std::ofstream open(const std::string& path) {
-  std::error_code ec;
-  const auto parent = std::filesystem::path(path).parent_path();
-  if (!parent.empty()) std::filesystem::create_directories(parent, ec);
-  std::ofstream out(path);
-  if (!out) throw InputError({path, 0, {}}, "", "cannot open the COMTRADE file for writing");
-  return out;
-}
 // Channel names may not contain commas.
 std::string clean(std::string s) {
   std::replace(s.begin(), s.end(), ',', ' ');
@@ -38,7 +31,7 @@ void write_comtrade(const std::string& stem, const ComtradeRecord& r) {
   constexpr double kMax = 99999.0;
 
   std::vector<double> scale(r.analog.size());
-  std::ofstream cfg = open(stem + ".cfg");
+  std::ofstream cfg = open_output_file(stem + ".cfg");
   cfg << clean(r.station) << "," << clean(r.device) << ",1999\r\n";
   cfg << r.analog.size() + r.digital.size() << "," << r.analog.size() << "A," << r.digital.size()
       << "D\r\n";
@@ -62,7 +55,7 @@ void write_comtrade(const std::string& stem, const ComtradeRecord& r) {
   cfg << "1\r\n";  // time multiplier: timestamps in µs
   if (!cfg) throw InputError({stem + ".cfg", 0, {}}, "", "failed while writing the COMTRADE file");
 
-  std::ofstream dat = open(stem + ".dat");
+  std::ofstream dat = open_output_file(stem + ".dat");
   for (std::size_t k = 0; k < n; ++k) {
     dat << k + 1 << "," << std::llround((r.t_s[k] - r.t_s.front()) * 1e6);
     for (std::size_t i = 0; i < r.analog.size(); ++i)

@@ -9,8 +9,7 @@
 
 namespace ibrsim {
 
-namespace {
-std::ofstream open_for_writing(const std::string& path) {
+std::ofstream open_output_file(const std::string& path) {
   std::error_code ec;
   const auto parent = std::filesystem::path(path).parent_path();
   if (!parent.empty()) std::filesystem::create_directories(parent, ec);
@@ -18,11 +17,10 @@ std::ofstream open_for_writing(const std::string& path) {
   if (!out) throw InputError({path, 0, {}}, "", "cannot open the output file for writing");
   return out;
 }
-}  // namespace
 
 void write_csv(const std::string& path, const std::vector<std::string>& header,
                const std::vector<std::vector<double>>& rows) {
-  std::ofstream out = open_for_writing(path);
+  std::ofstream out = open_output_file(path);
   for (std::size_t i = 0; i < header.size(); ++i) out << (i ? "," : "") << header[i];
   out << '\n';
   for (const auto& row : rows) {
@@ -34,7 +32,7 @@ void write_csv(const std::string& path, const std::vector<std::string>& header,
 }
 
 void write_text_file(const std::string& path, const std::string& text) {
-  std::ofstream out = open_for_writing(path);
+  std::ofstream out = open_output_file(path);
   out << text;
   if (!out) throw InputError({path, 0, {}}, "", "failed while writing the output file");
 }

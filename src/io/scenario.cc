@@ -35,6 +35,18 @@ const GflConverterParams& Scenario::select_converter(const std::string& wanted,
       fmt::format("no converter named \"{}\"; the scenario has: {}", wanted, join(names)));
 }
 
+std::vector<std::string> simulation_columns(const Scenario& s, const GflConverterParams& conv) {
+  std::vector<std::string> c{"t_s",    "delta_deg",   "omega_rad_s",     "theta_v_deg",
+                             "u_pu",   "p_mw",        "q_mvar",          "i_d_pu",
+                             "i_q_pu", "lvrt_active", "decoupled_active"};
+  if (conv.dc_link.enabled) c.push_back("u_dc_pu");
+  for (const auto& m : s.motors) {
+    c.push_back("motor_" + m.name + "_slip");
+    c.push_back("motor_" + m.name + "_speed_pu");
+  }
+  return c;
+}
+
 const FaultParams* Scenario::find_fault(std::string_view wanted) const {
   for (const auto& f : faults)
     if (f.name == wanted) return &f;

@@ -49,6 +49,11 @@ struct Scenario {
   const FaultParams* find_fault(std::string_view wanted) const;
 };
 
+// The columns every engine writes to timeseries.csv for converter `conv` (docs/CLI.md):
+// t_s, delta_deg, omega_rad_s, theta_v_deg, u_pu, p_mw, q_mvar, i_d_pu, i_q_pu, lvrt_active,
+// decoupled_active, then u_dc_pu with a DC link, then motor_<name>_slip, _speed_pu per motor.
+std::vector<std::string> simulation_columns(const Scenario& s, const GflConverterParams& conv);
+
 // Reads and validates a scenario file, applying `overrides` ("key=value") first. Throws
 // InputError naming the file, line and key for anything it refuses.
 Scenario load_scenario(const std::string& path, const std::vector<std::string>& overrides = {});

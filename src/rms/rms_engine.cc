@@ -92,13 +92,7 @@ SimulationResult simulate_rms(const Scenario& s, const RmsOptions& options) {
   res.engine = "rms";
   res.converter = conv.name;
   TimeSeries& ts = res.series;
-  ts.columns = {"t_s",    "delta_deg", "omega_rad_s", "theta_v_deg",     "u_pu", "p_mw", "q_mvar",
-                "i_d_pu", "i_q_pu",    "lvrt_active", "decoupled_active"};
-  if (conv.dc_link.enabled) ts.columns.push_back("u_dc_pu");
-  for (const auto& m : s.motors) {
-    ts.columns.push_back("motor_" + m.name + "_slip");
-    ts.columns.push_back("motor_" + m.name + "_speed_pu");
-  }
+  ts.columns = simulation_columns(s, conv);
   const double sb = s.base.s_base_mva;
   // States right after each event: not part of the uniform output, but the metrics see them, so
   // that a peak at a jump (e.g. right after clearing) does not depend on the output step.
