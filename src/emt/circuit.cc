@@ -57,6 +57,7 @@ int EmtCircuit::add_switch(int a, int b, double r_on, bool closed) {
 }
 
 void EmtCircuit::set_switch(int k, bool closed) {
+  if (el_[k].closed != closed) last_ = nullptr;  // another topology
   el_[k].closed = closed;
   if (!closed) el_[k].i = 0.0;
 }
@@ -139,12 +140,15 @@ EmtCircuit::Companion EmtCircuit::companion(const Element& e, double h, Integrat
 }
 
 const EmtCircuit::Factor& EmtCircuit::factor(double h, Integration rule) {
+  if (last_ && h == last_h_ && rule == last_rule_) return *last_;
+  last_h_ = h;
+  last_rule_ = rule;
   std::vector<bool> sw;
   for (const auto& e : el_)
     if (e.kind == Kind::kSwitch) sw.push_back(e.closed);
   const auto key = std::make_tuple(sw, std::llround(h * 1e12), static_cast<int>(rule));
   auto it = lu_.find(key);
-  if (it != lu_.end()) return *it->second;
+  if (it != lu_.end()) return *(last_ = it->second.get());
   std::vector<Eigen::Triplet<double>> trip;
   for (const auto& e : el_) {
     const double g = companion(e, h, rule, t_ + h).g;
@@ -163,14 +167,18 @@ const EmtCircuit::Factor& EmtCircuit::factor(double h, Integration rule) {
   f->lu.compute(f->g);
   IBRSIM_CHECK(f->lu.info() == Eigen::Success,
                "the EMT conductance matrix is singular (a node without a path to ground)");
-  return *lu_.emplace(key, std::move(f)).first->second;
+  last_ = f.get();
+  lu_.emplace(key, std::move(f));
+  return *last_;
 }
 
 void EmtCircuit::step(double h, Integration rule) {
   const double t_next = t_ + h;
   const Factor& f = factor(h, rule);
-  Eigen::VectorXd rhs = Eigen::Map<Eigen::VectorXd>(injection_.data(), n_);
-  std::vector<Companion> comp(el_.size());
+  Eigen::VectorXd& rhs = rhs_;
+  rhs = Eigen::Map<Eigen::VectorXd>(injection_.data(), n_);
+  std::vector<Companion>& comp = comp_;
+  comp.resize(el_.size());
   for (std::size_t k = 0; k < el_.size(); ++k) {
     const Element& e = el_[k];
     comp[k] = companion(e, h, rule, t_next);
@@ -182,8 +190,8 @@ void EmtCircuit::step(double h, Integration rule) {
     if (e.a >= 0) rhs(e.a) -= comp[k].hist;
     if (e.b >= 0) rhs(e.b) += comp[k].hist;
   }
-  const Eigen::VectorXd v = f.lu.solve(rhs);
-  for (int i = 0; i < n_; ++i) v_[i] = v(i);
+  solution_ = f.lu.solve(rhs);  // same size every step: no reallocation
+  for (int i = 0; i < n_; ++i) v_[i] = solution_(i);
   for (std::size_t k = 0; k < el_.size(); ++k) {
     Element& e = el_[k];
     if (e.kind == Kind::kSource || e.kind == Kind::kControlled) {

@@ -82,6 +82,13 @@ class EmtCircuit {
   std::vector<Element> el_;
   std::vector<double> v_, injection_;
   std::map<std::tuple<std::vector<bool>, long long, int>, std::unique_ptr<Factor>> lu_;
+  // The factorisation of the last step, reused while the switches, the step and the rule stay.
+  const Factor* last_ = nullptr;
+  double last_h_ = 0.0;
+  Integration last_rule_ = Integration::kTrapezoidal;
+  // Per-step scratch, sized once.
+  Eigen::VectorXd rhs_, solution_;
+  std::vector<Companion> comp_;
 };
 
 }  // namespace ibrsim
