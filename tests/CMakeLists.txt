@@ -7,6 +7,7 @@ add_executable(ibrsim_unit_tests
   unit/test_scenario.cc
   unit/test_analysis.cc
   unit/test_devices.cc
+  unit/test_rms.cc
 )
 target_link_libraries(ibrsim_unit_tests PRIVATE ibrsim_lib GTest::gtest_main)
 target_compile_definitions(ibrsim_unit_tests PRIVATE

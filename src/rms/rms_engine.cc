@@ -11,12 +11,12 @@
 #include <ida/ida.h>
 #include <nvector/nvector_serial.h>
 #include <sundials/sundials_context.h>
-#include <sunlinsol/sunlinsol_dense.h>
 #include <sunmatrix/sunmatrix_dense.h>
 
 #include "analysis/metrics.h"
 #include "core/error.h"
 #include "core/text.h"
+#include "rms/dense_lu.h"
 #include "rms/rms_model.h"
 #include "rms/steady_state.h"
 
@@ -141,7 +141,7 @@ SimulationResult simulate_rms(const Scenario& s, const RmsOptions& options) {
   check_flag(IDASStolerances(ida.mem, sim.rtol, sim.atol), "IDASStolerances");
   check_flag(IDASetUserData(ida.mem, &model), "IDASetUserData");
   ida.a = SUNDenseMatrix(n, n, ida.ctx);
-  ida.ls = SUNLinSol_Dense(ida.y, ida.a, ida.ctx);
+  ida.ls = make_dense_lu_solver(n, ida.ctx);
   check_flag(IDASetLinearSolver(ida.mem, ida.ls, ida.a), "IDASetLinearSolver");
   check_flag(IDASetId(ida.mem, ida.id), "IDASetId");
   // Algebraic variables are solved exactly by the corrector; leaving them out of the local error
@@ -154,7 +154,8 @@ SimulationResult simulate_rms(const Scenario& s, const RmsOptions& options) {
     check_flag(IDARootInit(ida.mem, model.num_roots(), root_fn), "IDARootInit");
 
   long steps = 0;
-  auto restart = [&](double t, bool jumped) {
+  // h0 = 0: IDA's own estimate of the first step.
+  auto restart = [&](double t, bool jumped, double h0) {
     long nst = 0;
     IDAGetNumSteps(ida.mem, &nst);
     steps += nst;
@@ -169,6 +170,7 @@ SimulationResult simulate_rms(const Scenario& s, const RmsOptions& options) {
     std::copy(y.begin(), y.end(), py);
     std::copy(yp.begin(), yp.end(), N_VGetArrayPointer(ida.yp));
     check_flag(IDAReInit(ida.mem, t, ida.y, ida.yp), "IDAReInit");
+    check_flag(IDASetInitStep(ida.mem, h0), "IDASetInitStep");
     record(t, py);
     event_rows.push_back(std::move(ts.rows.back()));
     ts.rows.pop_back();
@@ -184,13 +186,18 @@ SimulationResult simulate_rms(const Scenario& s, const RmsOptions& options) {
   double last_event_t = -1.0;
   double t = 0.0;
   std::optional<double> stopped_at;
+  // One step at a time: the outputs inside each step come from IDA's own interpolant
+  // (IDAGetDky), so IDA checks the roots once per step instead of once per output point.
+  N_Vector yout = N_VClone(ida.y);
+  struct VecGuard {
+    N_Vector v;
+    ~VecGuard() { N_VDestroy(v); }
+  } yout_guard{yout};
   while (t < t_end - eps) {
-    const double t_next_out = std::min(static_cast<double>(k_out) * h_out, t_end);
     const double t_stop = next_ev < tev.size() ? std::min(tev[next_ev].t, t_end) : t_end;
     check_flag(IDASetStopTime(ida.mem, t_stop), "IDASetStopTime");
     double tret = t;
-    const int flag =
-        IDASolve(ida.mem, std::min(t_next_out, t_stop), &tret, ida.y, ida.yp, IDA_NORMAL);
+    const int flag = IDASolve(ida.mem, t_stop, &tret, ida.y, ida.yp, IDA_ONE_STEP);
     if (flag < 0) {
       throw NumericalError(tret, model.describe(N_VGetArrayPointer(ida.y)),
                            fmt::format("the RMS solver (IDA) failed: {} (flag {}); last event: {}",
@@ -198,20 +205,38 @@ SimulationResult simulate_rms(const Scenario& s, const RmsOptions& options) {
                                        res.events.empty() ? "none" : res.events.back()));
     }
     t = tret;
-    if (t >= t_next_out - eps) {
-      record(t_next_out, N_VGetArrayPointer(ida.y));
+    bool stop = false;
+    for (double t_out = std::min(static_cast<double>(k_out) * h_out, t_end); t_out <= t + eps;
+         t_out = std::min(static_cast<double>(k_out) * h_out, t_end)) {
+      if (t_out >= t - eps) {
+        record(t_out, N_VGetArrayPointer(ida.y));
+      } else {
+        check_flag(IDAGetDky(ida.mem, t_out, 0, yout), "IDAGetDky");
+        record(t_out, N_VGetArrayPointer(yout));
+      }
       ++k_out;
       if (options.stop_when && options.stop_when(ts.rows.back())) {
-        stopped_at = t;
+        stop = true;
         break;
       }
+      if (t_out >= t_end) break;
+    }
+    if (stop) {
+      stopped_at = t;
+      break;
     }
     bool changed = false, jumped = false;
+    double h_kink = 0.0;
     if (flag == IDA_ROOT_RETURN) {
       check_flag(IDAGetRootInfo(ida.mem, found.data()), "IDAGetRootInfo");
-      const std::string what = model.on_roots(t, N_VGetArrayPointer(ida.y), found.data());
-      if (!what.empty()) res.events.push_back(fmt::format("t = {:.6f} s: {}", t, what));
+      const RootOutcome out = model.on_roots(t, N_VGetArrayPointer(ida.y), found.data());
+      if (!out.what.empty()) res.events.push_back(fmt::format("t = {:.6f} s: {}", t, out.what));
+      // IDA restarts at every root: its BDF history is not smooth across the instant. After a
+      // limiter kink (a jump in a derivative only) it restarts with the step it last used
+      // rather than its cautious first-step estimate (fewer steps, same accuracy: the error
+      // test still applies); after a discrete root (LVRT logic) with its own estimate.
       changed = true;
+      if (!out.discrete) IDAGetLastStep(ida.mem, &h_kink);
       // Guard against chattering between two modes at one instant.
       if (std::fabs(t - last_event_t) < 1e-9) {
         if (++events_here > 100)
@@ -232,7 +257,7 @@ SimulationResult simulate_rms(const Scenario& s, const RmsOptions& options) {
                                        e.apply ? "applied" : "cleared"));
       jumped = true;
     }
-    if ((changed || jumped) && t < t_end - eps) restart(t, jumped);
+    if ((changed || jumped) && t < t_end - eps) restart(t, jumped, jumped ? 0.0 : h_kink);
   }
   long nst = 0;
   IDAGetNumSteps(ida.mem, &nst);

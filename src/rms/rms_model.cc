@@ -23,8 +23,12 @@ double lag_residual(double tau, double x, double xp, double u) {
 RmsModel::RmsModel(const Scenario& s, PortNetwork& ports, const SteadyState& ss)
     : s_(&s), ports_(&ports) {
   const int np = static_cast<int>(ports.size());
-  conv_off_ = 2 * np;
-  motor_off_ = conv_off_ + static_cast<int>(s.converters.size()) * kConverterVars;
+  int off = 2 * np;
+  for (const auto& cp : s.converters) {
+    conv_off_.push_back(off);
+    off += cp.dc_link.enabled ? kConverterVars : kConverterVarsNoDc;
+  }
+  motor_off_ = off;
   n_ = motor_off_ + static_cast<int>(s.motors.size());
   y0_.assign(n_, 0.0);
   diff_.assign(n_, 0.0);
@@ -44,13 +48,13 @@ RmsModel::RmsModel(const Scenario& s, PortNetwork& ports, const SteadyState& ss)
     y0_[o + kUqMeas] = u_pll.imag();
     for (int k : {kDelay1D, kDelay2D, kId}) y0_[o + k] = i.d;
     for (int k : {kDelay1Q, kDelay2Q, kIq}) y0_[o + k] = i.q;
-    y0_[o + kUdc] = 1.0;
+    if (cp.dc_link.enabled) y0_[o + kUdc] = 1.0;
     const ConverterDynamics& d = cp.dynamics;
     diff_[o + kDelta] = diff_[o + kPllIntegrator] = 1.0;
     diff_[o + kUdMeas] = diff_[o + kUqMeas] = d.measurement_tau_s > 0.0;
     for (int k : {kDelay1D, kDelay1Q, kDelay2D, kDelay2Q}) diff_[o + k] = d.delay_s > 0.0;
     diff_[o + kId] = diff_[o + kIq] = d.current_tau_s > 0.0;
-    diff_[o + kUdc] = diff_[o + kDcIntegrator] = cp.dc_link.enabled;
+    if (cp.dc_link.enabled) diff_[o + kUdc] = diff_[o + kDcIntegrator] = 1.0;
     // P_in held at the pre-fault converter power (converter base).
     const double k = cp.s_mva / s.base.s_base_mva;
     const Complex i_sys = k * Complex(i.d, i.q) * unit_phasor(ss.converter_delta[c]);
@@ -80,21 +84,23 @@ ConverterView RmsModel::converter(std::size_t c, const double* y) const {
   ConverterView v;
   v.v = port_voltage(y, ports_->converter_port(c));
   v.delta = y[o + kDelta];
-  const Complex u_pll = v.v * unit_phasor(-v.delta);
+  const Complex rot = unit_phasor(v.delta);  // PLL frame -> system frame
+  const Complex u_pll = v.v * std::conj(rot);
+  v.u_pll = u_pll;
   v.omega = pll_omega(cp.pll, {v.delta, y[o + kPllIntegrator]}, u_pll.imag());
   const bool filtered = cp.dynamics.measurement_tau_s > 0.0;
   const double ud = filtered ? y[o + kUdMeas] : u_pll.real();
   const double uq = filtered ? y[o + kUqMeas] : u_pll.imag();
-  v.u_meas = std::hypot(ud, uq);
+  v.u_meas = std::sqrt(ud * ud + uq * uq);  // pu magnitudes: no overflow to guard against
   v.theta_meas = std::atan2(uq, ud);
   v.i = {y[o + kId], y[o + kIq]};
   const double k = cp.s_mva / s_->base.s_base_mva;
-  v.i_sys = k * Complex(v.i.d, v.i.q) * unit_phasor(v.delta);
+  v.i_sys = k * Complex(v.i.d, v.i.q) * rot;
   const Complex sp = v.v * std::conj(v.i_sys);
   v.p_pu = sp.real();
   v.q_pu = sp.imag();
   v.u_dc = cp.dc_link.enabled ? y[o + kUdc] : 1.0;
-  v.i_d_ref = gfl_d_reference(cp, v.u_dc, y[o + kDcIntegrator]);
+  v.i_d_ref = gfl_d_reference(cp, v.u_dc, cp.dc_link.enabled ? y[o + kDcIntegrator] : 0.0);
   return v;
 }
 
@@ -107,7 +113,7 @@ void RmsModel::residual(double /*t*/, const double* y, const double* yp, double*
     const ConverterDynamics& d = cp.dynamics;
     const int o = converter_offset(c);
     const ConverterView v = converter(c, y);
-    const Complex u_pll = v.v * unit_phasor(-v.delta);
+    const Complex u_pll = v.u_pll;
     // Eq. (1): the PLL sees the instantaneous U_cq.
     r[o + kDelta] = yp[o + kDelta] - v.omega;
     r[o + kPllIntegrator] = yp[o + kPllIntegrator] - cp.pll.ki * u_pll.imag();
@@ -134,9 +140,6 @@ void RmsModel::residual(double /*t*/, const double* y, const double* yp, double*
       r[o + kDcIntegrator] =
           yp[o + kDcIntegrator] -
           dc_pi_integrator_rate(cp, v.u_dc, y[o + kDcIntegrator], logic_[c].mode.lvrt_active);
-    } else {
-      r[o + kUdc] = y[o + kUdc] - 1.0;
-      r[o + kDcIntegrator] = y[o + kDcIntegrator];
     }
     inj[ports_->converter_port(c)] += v.i_sys;
   }
@@ -198,12 +201,15 @@ void RmsModel::roots(double t, const double* y, double* g) const {
   }
 }
 
-std::string RmsModel::on_roots(double t, const double* /*y*/, const int* found) {
+RootOutcome RmsModel::on_roots(double t, const double* /*y*/, const int* found) {
   std::string what;
+  bool discrete = false;
   for (std::size_t c = 0; c < converters_.size(); ++c) {
     const GflConverterParams& cp = *converters_[c];
     LvrtLogic& lg = logic_[c];
     const int* f = found + c * kConverterRoots;
+    for (int k : {kRootLvrtLevel, kRootDecoupledDue, kRootRelease, kRootExitHold})
+      discrete = discrete || f[k] != 0;
     auto note = [&](const std::string& s) {
       what += (what.empty() ? "" : "; ") + fmt::format("{}: {}", cp.name, s);
     };
@@ -244,7 +250,7 @@ std::string RmsModel::on_roots(double t, const double* /*y*/, const int* found) 
       note("LVRT exit");
     }
   }
-  return what;
+  return {what, discrete};
 }
 
 std::string RmsModel::settle(double t, std::vector<double>& y, std::vector<double>& yp) {

@@ -28,10 +28,11 @@ enum ConverterVar : int {
   kDelay2Q,
   kId,
   kIq,
-  kUdc,
+  kUdc,  // the DC-link variables exist only when the converter has a DC-link model
   kDcIntegrator,
   kConverterVars
 };
+constexpr int kConverterVarsNoDc = kUdc;
 
 // Root functions of one converter.
 enum ConverterRoot : int {
@@ -49,6 +50,7 @@ enum ConverterRoot : int {
 // Instantaneous quantities of one converter at a point (y).
 struct ConverterView {
   Complex v;           // PCC voltage
+  Complex u_pll;       // PCC voltage in the PLL frame (U_cd + j·U_cq)
   double delta = 0.0;  // PLL angle
   double omega = 0.0;  // PLL frequency deviation, rad/s
   double u_meas = 0.0, theta_meas = 0.0;
@@ -57,6 +59,12 @@ struct ConverterView {
   double p_pu = 0.0, q_pu = 0.0;  // system base
   double u_dc = 1.0;
   double i_d_ref = 0.0;
+};
+
+// What the roots found at one instant did.
+struct RootOutcome {
+  std::string what;       // a description of the events ("" when nothing to report)
+  bool discrete = false;  // an LVRT-logic root: equations or root functions may have changed
 };
 
 class RmsModel {
@@ -79,8 +87,8 @@ class RmsModel {
   const std::vector<bool>& faults() const { return active_faults_; }
 
   // Applies the transitions for the roots found at t (IDA's rootsfound, ±1 per function).
-  // Returns a description of what changed ("" when only a kink was crossed).
-  std::string on_roots(double t, const double* y, const int* found);
+  // Limiter kinks are reported but change no discrete state.
+  RootOutcome on_roots(double t, const double* y, const int* found);
   // After a discontinuity (fault applied or cleared) the voltages jump, so no root function can
   // see the thresholds they jumped over: polls the LVRT logic (update_lvrt_logic, the same code
   // a fixed-step engine uses) at t, re-solving the algebraic equations after every mode change,
@@ -93,9 +101,7 @@ class RmsModel {
 
   ConverterView converter(std::size_t c, const double* y) const;
   double motor_slip(std::size_t m, const double* y) const { return y[motor_offset(m)]; }
-  int converter_offset(std::size_t c) const {
-    return conv_off_ + static_cast<int>(c) * kConverterVars;
-  }
+  int converter_offset(std::size_t c) const { return conv_off_[c]; }
   int motor_offset(std::size_t m) const { return motor_off_ + static_cast<int>(m); }
   const PortNetwork& ports() const { return *ports_; }
 
@@ -105,7 +111,8 @@ class RmsModel {
  private:
   const Scenario* s_;
   PortNetwork* ports_;
-  int n_ = 0, conv_off_ = 0, motor_off_ = 0;
+  int n_ = 0, motor_off_ = 0;
+  std::vector<int> conv_off_;  // first variable of each converter
   std::vector<double> y0_, diff_;
   std::vector<double> p_in_, i_d0_, motor_t0_;
   std::vector<const GflConverterParams*> converters_;
