@@ -47,14 +47,15 @@ nlohmann::json compute_metrics(const TimeSeries& ts, const MetricContext& ctx) {
     }
     prev = &r;
     any_post = true;
+    const bool inside = r[u] >= ctx.recovery_low_pu && r[u] <= ctx.recovery_high_pu;
+    if (!inside) last_outside = r[t];
+    outside_at_end = !inside;
+    if (r[t] < ctx.clearing_s + ctx.meter_window_s - 1e-12) continue;
     umax = std::max(umax, r[u]);
     umin = std::min(umin, r[u]);
     qmax = std::max(qmax, r[q]);
     qmin = std::min(qmin, r[q]);
     pmin = std::min(pmin, r[p]);
-    const bool inside = r[u] >= ctx.recovery_low_pu && r[u] <= ctx.recovery_high_pu;
-    if (!inside) last_outside = r[t];
-    outside_at_end = !inside;
   }
   json m;
   auto num = [&](double v) { return any_post && std::isfinite(v) ? json(v) : json(nullptr); };

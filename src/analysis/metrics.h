@@ -12,6 +12,10 @@ struct MetricContext {
   double clearing_s = 0.0;
   double delta0_deg = 0.0;  // pre-fault PLL angle
   double recovery_low_pu = 0.9, recovery_high_pu = 1.1;
+  // The u/p/q columns are meter readings over this window (the EMT engine's one-cycle
+  // averages; 0 for instantaneous phasors). Such a meter still reads the fault until one window
+  // after clearing, so the post-clearing extremes of U, P and Q start there.
+  double meter_window_s = 0.0;
 };
 
 // Rows are in time order; two rows may share an instant (the states before and after an event).

@@ -541,6 +541,7 @@ SimulationResult simulate_emt(const Scenario& s, const EmtOptions& options) {
     mc.clearing_s = s.faults.front().clearing_s();
   }
   mc.delta0_deg = rad_to_deg(ss.converter_delta[sel]);
+  mc.meter_window_s = period;
   res.summary = compute_metrics(ts, mc);
   res.wall_time_s =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();

@@ -2,9 +2,9 @@
 
 #include <cmath>
 
-#include <Eigen/Dense>
 #include <nvector/nvector_serial.h>
 #include <sunmatrix/sunmatrix_dense.h>
+#include <Eigen/Dense>
 
 namespace ibrsim {
 
@@ -16,10 +16,16 @@ struct Content {
   sunindextype last_flag = 0;
 };
 
-Content* content(SUNLinearSolver s) { return static_cast<Content*>(s->content); }
+Content* content(SUNLinearSolver s) {
+  return static_cast<Content*>(s->content);
+}
 
-SUNLinearSolver_Type get_type(SUNLinearSolver) { return SUNLINEARSOLVER_DIRECT; }
-SUNLinearSolver_ID get_id(SUNLinearSolver) { return SUNLINEARSOLVER_CUSTOM; }
+SUNLinearSolver_Type get_type(SUNLinearSolver) {
+  return SUNLINEARSOLVER_DIRECT;
+}
+SUNLinearSolver_ID get_id(SUNLinearSolver) {
+  return SUNLINEARSOLVER_CUSTOM;
+}
 int initialize(SUNLinearSolver s) {
   content(s)->last_flag = SUNLS_SUCCESS;
   return SUNLS_SUCCESS;
@@ -51,7 +57,9 @@ int solve(SUNLinearSolver s, SUNMatrix, N_Vector x, N_Vector b, sunrealtype) {
   return SUNLS_SUCCESS;
 }
 
-sunindextype last_flag(SUNLinearSolver s) { return content(s)->last_flag; }
+sunindextype last_flag(SUNLinearSolver s) {
+  return content(s)->last_flag;
+}
 
 int free_solver(SUNLinearSolver s) {
   if (s == nullptr) return SUNLS_SUCCESS;

@@ -105,5 +105,23 @@ TEST(Metrics, HandMadeSeries) {
   EXPECT_EQ(compute_metrics(ts, {0.1, 0.2, 10.0})["synchronism"], "lost");
 }
 
+TEST(Metrics, AMeterWindowDelaysTheExtremesButNotTheCrossings) {
+  TimeSeries ts;
+  ts.columns = {"t_s", "delta_deg", "omega_rad_s", "u_pu", "p_mw", "q_mvar"};
+  // A one-window meter reads the fault (U 0.3) until 0.21 s after the 0.2 s clearing.
+  ts.rows = {{0.0, 0, 0, 1.0, 100, 0},  {0.2, 0, 0, 0.3, 10, 80},   {0.205, 0, 0, 0.5, 20, 70},
+             {0.21, 0, 0, 1.2, 40, 50}, {0.24, 0, 0, 1.05, 60, 10}, {0.26, 0, 0, 1.0, 90, -10}};
+  MetricContext mc{0.1, 0.2, 0.0};
+  mc.meter_window_s = 0.01;
+  const auto m = compute_metrics(ts, mc);
+  EXPECT_DOUBLE_EQ(m["min_voltage_pu_post"].get<double>(), 1.0);  // not the meter's 0.3 / 0.5
+  EXPECT_DOUBLE_EQ(m["max_q_mvar_post"].get<double>(), 50.0);
+  EXPECT_DOUBLE_EQ(m["min_p_mw_post"].get<double>(), 40.0);
+  EXPECT_DOUBLE_EQ(m["max_voltage_pu_post"].get<double>(), 1.2);
+  EXPECT_NEAR(m["q_zero_time_s"].get<double>(), 0.05, 1e-12);  // still from clearing
+  // Recovery from clearing: U leaves [0.9, 1.1] last at 0.21 s (1.2), back at 1.1 by 0.23 s.
+  EXPECT_NEAR(m["recovery_time_s"].get<double>(), 0.21 + 0.1 / 0.15 * 0.03 - 0.2, 1e-12);
+}
+
 }  // namespace
 }  // namespace ibrsim

@@ -1,10 +1,10 @@
 // Unit tests of the RMS engine's building blocks.
 #include <gtest/gtest.h>
 
-#include <Eigen/Dense>
 #include <nvector/nvector_serial.h>
 #include <sundials/sundials_context.h>
 #include <sunmatrix/sunmatrix_dense.h>
+#include <Eigen/Dense>
 
 #include "rms/dense_lu.h"
 
