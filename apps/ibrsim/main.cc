@@ -287,7 +287,8 @@ int main(int argc, char** argv) {
   CLI::App* cct_cmd = app.add_subcommand(
       "cct", "Critical clearing time: bisection on the fault duration over full simulations");
   add_common(cct_cmd, cct_args);
-  cct_cmd->add_option("--engine", cct_opt.engine, "Engine: rms")->capture_default_str();
+  cct_cmd->add_option("--engine", cct_opt.engine, "Engine: rms (phasor) or emt (three-phase)")
+      ->capture_default_str();
   cct_cmd
       ->add_option("--criterion", cct_opt.criterion,
                    "synchronism | lvrt-curve:NAME (gbt19963, prc024, ieee1547-cat2)")

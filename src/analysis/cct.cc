@@ -12,6 +12,7 @@
 
 #include "analysis/grid_codes.h"
 #include "core/error.h"
+#include "emt/emt_engine.h"
 #include "rms/rms_engine.h"
 
 namespace ibrsim {
@@ -38,6 +39,12 @@ std::size_t fault_index(const Scenario& s, const std::string& name) {
   throw InputError({}, "--fault", fmt::format("no fault named \"{}\"", name));
 }
 
+void check_engine(const std::string& engine) {
+  if (engine != "rms" && engine != "emt")
+    throw InputError({}, "--engine",
+                     fmt::format("engine \"{}\" is not available; available: rms, emt", engine));
+}
+
 }  // namespace
 
 bool cct_probe(const Scenario& base, const CctOptions& opt, double d) {
@@ -48,19 +55,15 @@ bool cct_probe(const Scenario& base, const CctOptions& opt, double d) {
   // Long enough to see the outcome: a second after clearing, and the whole LVRT curve.
   s.simulation.t_end_s = std::max({s.simulation.t_end_s, f.clearing_s() + 1.0,
                                    curve ? f.start_s + curve->last_time_s() + 0.1 : 0.0});
-  if (opt.engine != "rms")
-    throw InputError({}, "--engine",
-                     fmt::format("engine \"{}\" is not available; available: rms", opt.engine));
+  check_engine(opt.engine);
   // Stop a probe as soon as its outcome is known: a pole slip after clearing (SPEC.md §6), or the
   // voltage below the curve. An ideal converter spinning after a slip can also defeat the solver,
   // which must not count as a numerical failure of the bisection.
   const double delta0 = std::numeric_limits<double>::quiet_NaN();
   double d0 = delta0;
   bool failed = false;
-  RmsOptions ro;
-  ro.converter = opt.converter;
   const double clearing = f.clearing_s(), start = f.start_s;
-  ro.stop_when = [&](const std::vector<double>& row) {
+  auto stop_when = [&](const std::vector<double>& row) {
     const double t = row[0], delta = row[1], u = row[4];  // t_s, delta_deg, …, u_pu
     if (std::isnan(d0)) d0 = delta;
     if (t > clearing && std::fabs(delta - d0) >= 180.0) failed = true;
@@ -69,13 +72,25 @@ bool cct_probe(const Scenario& base, const CctOptions& opt, double d) {
     if (curve && t > clearing && u < curve->voltage_at(t - start)) failed = true;
     return failed;
   };
-  const SimulationResult r = simulate_rms(s, ro);
+  SimulationResult r;
+  if (opt.engine == "emt") {
+    EmtOptions eo;
+    eo.converter = opt.converter;
+    eo.stop_when = stop_when;
+    r = simulate_emt(s, eo);
+  } else {
+    RmsOptions ro;
+    ro.converter = opt.converter;
+    ro.stop_when = stop_when;
+    r = simulate_rms(s, ro);
+  }
   if (failed) return false;
   return r.summary["synchronism"] == "kept";
 }
 
 CctResult critical_clearing_time(const Scenario& s, const CctOptions& opt) {
   curve_of(opt.criterion);  // validate before any run
+  check_engine(opt.engine);
   const std::size_t fi = fault_index(s, opt.fault);
   if (!(opt.tol_s > 0.0)) throw InputError({}, "--tol-s", "expected a positive tolerance");
   if (!(opt.max_s > opt.tol_s))

@@ -3,6 +3,7 @@
 #include <chrono>
 #include <cmath>
 #include <deque>
+#include <optional>
 
 #include <fmt/format.h>
 
@@ -482,6 +483,7 @@ SimulationResult simulate_emt(const Scenario& s, const EmtOptions& options) {
   std::stable_sort(sw.begin(), sw.end(), [](const auto& a, const auto& b) { return a.t < b.t; });
 
   long steps = 0;
+  std::optional<double> stopped_at;
   std::size_t next_sw = 0;
   long k_out = 0;
   const double eps = 1e-12;
@@ -501,12 +503,13 @@ SimulationResult simulate_emt(const Scenario& s, const EmtOptions& options) {
       r[0] = t_out;
       ts.rows.push_back(std::move(r));
       ++k_out;
+      if (options.stop_when && !stopped_at && options.stop_when(ts.rows.back())) stopped_at = t_out;
     }
     row_prev = row_now;
   };
   control(0.0);
   emit();
-  while (circuit.t() < sim.t_end_s - eps) {
+  while (circuit.t() < sim.t_end_s - eps && !stopped_at) {
     double dt = std::min(h, sim.t_end_s - circuit.t());
     const bool at_switching = next_sw < sw.size() && sw[next_sw].t <= circuit.t() + dt + eps;
     if (at_switching) dt = std::max(0.0, sw[next_sw].t - circuit.t());
@@ -525,7 +528,7 @@ SimulationResult simulate_emt(const Scenario& s, const EmtOptions& options) {
                                          s.faults[e.fault].name, e.close ? "applied" : "cleared"));
       }
       // Critical damping adjustment: two backward-Euler half steps after the switching.
-      for (int half = 0; half < 2 && circuit.t() < sim.t_end_s - eps; ++half) {
+      for (int half = 0; half < 2 && circuit.t() < sim.t_end_s - eps && !stopped_at; ++half) {
         inject(circuit.t() + h / 2);
         circuit.step(h / 2, Integration::kBackwardEuler);
         ++steps;
@@ -546,6 +549,7 @@ SimulationResult simulate_emt(const Scenario& s, const EmtOptions& options) {
   res.wall_time_s =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
   res.summary["engine"] = "emt";
+  if (stopped_at) res.summary["stopped_early_s"] = *stopped_at;
   res.summary["emt_fundamental"] =
       "u_pu, p_mw, q_mvar: one-cycle moving averages of the PLL-frame dq quantities; the other "
       "columns: instantaneous PLL-frame values";

@@ -6,7 +6,9 @@
 // in the output are the PLL-frame dq values.
 #pragma once
 
+#include <functional>
 #include <string>
+#include <vector>
 
 #include "core/simulation_result.h"
 #include "io/scenario.h"
@@ -16,6 +18,9 @@ namespace ibrsim {
 struct EmtOptions {
   std::string converter;   // whose quantities go into the series (default: the first)
   bool waveforms = false;  // also fill SimulationResult::waveforms (PCC v_abc, i_abc)
+  // As RmsOptions::stop_when: called with every output row; true ends the run there and
+  // summary["stopped_early_s"] holds the time.
+  std::function<bool(const std::vector<double>& row)> stop_when;
 };
 
 // Throws InputError for an unusable scenario, NumericalError when the steady state does not

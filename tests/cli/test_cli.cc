@@ -289,7 +289,9 @@ INSTANTIATE_TEST_SUITE_P(
         BadInput{"domain_with_motor", "domain " + paper("case3"),
                  "the stability domain is computed for impedance loads only"},
         BadInput{"domain_bad_method", "domain " + paper("fig12") + " --method fast", "method"},
-        BadInput{"cct_no_fault", "cct " + paper("fig12") + " --fault f9", "no fault named \"f9\""}),
+        BadInput{"cct_no_fault", "cct " + paper("fig12") + " --fault f9", "no fault named \"f9\""},
+        BadInput{"cct_bad_engine", "cct " + paper("fig12") + " --engine phasor",
+                 "engine \"phasor\" is not available; available: rms, emt"}),
     [](const auto& param_info) { return std::string(param_info.param.name); });
 
 TEST(Cli, SimulateEmtWritesTheSameColumnsAndTheWaveforms) {

@@ -7,6 +7,7 @@
 
 #include <gtest/gtest.h>
 
+#include "analysis/cct.h"
 #include "core/error.h"
 #include "emt/emt_engine.h"
 #include "io/scenario.h"
@@ -46,6 +47,21 @@ TEST(CrossEngine, Case2TraditionalRmsAndEmtAgree) {
   EXPECT_NEAR(m(emt, "max_voltage_pu_post"), m(rms, "max_voltage_pu_post"),
               0.05 * m(rms, "max_voltage_pu_post"));
   EXPECT_EQ(emt.summary["synchronism"], rms.summary["synchronism"]);
+}
+
+TEST(CrossEngine, Case2CriticalClearingTimeAgrees) {
+  // Bisection on full EMT runs (stopped at the first pole slip) against the RMS engine's: 0.139
+  // vs 0.1425 s (paper 0.144 s). 5 % is the cross-engine tolerance of the peak voltage.
+  const Scenario s = paper("case2", {"converter.gfl.pll.kp=20"});
+  CctOptions o;
+  o.tol_s = 1e-3;
+  o.max_s = 0.5;
+  const CctResult rms = critical_clearing_time(s, o);
+  o.engine = "emt";
+  const CctResult emt = critical_clearing_time(s, o);
+  ASSERT_TRUE(rms.cct_s && emt.cct_s);
+  EXPECT_EQ(emt.engine, "emt");
+  EXPECT_NEAR(*emt.cct_s, *rms.cct_s, 0.05 * *rms.cct_s);
 }
 
 TEST(CrossEngine, Case1IdealCurrentSourceModelAgreesToo) {
