@@ -26,6 +26,7 @@ gtest_discover_tests(ibrsim_reference_tests TEST_PREFIX "reference." PROPERTIES 
 add_executable(ibrsim_regression_tests regression/test_paper_cases.cc regression/test_cross_engine.cc)
 target_link_libraries(ibrsim_regression_tests PRIVATE ibrsim_lib GTest::gtest_main)
 target_compile_definitions(ibrsim_regression_tests PRIVATE IBRSIM_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+target_include_directories(ibrsim_regression_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 ibrsim_set_warnings(ibrsim_regression_tests)
 gtest_discover_tests(ibrsim_regression_tests TEST_PREFIX "regression." PROPERTIES LABELS "regression;quick")
 

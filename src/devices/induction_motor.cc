@@ -36,6 +36,39 @@ double motor_mechanical_torque_pu(const InductionMotorParams& m, double t0_pu, d
   return t0_pu * (m.torque.a + m.torque.b * w + m.torque.c * w * w);
 }
 
+double motor_transient_reactance_pu(const InductionMotorParams& m) {
+  return m.z_s_pu.imag() + m.x_m_pu * m.x_r_pu / (m.x_m_pu + m.x_r_pu);
+}
+
+double motor_open_circuit_reactance_pu(const InductionMotorParams& m) {
+  return m.z_s_pu.imag() + m.x_m_pu;
+}
+
+double motor_rotor_time_constant_s(const InductionMotorParams& m, double f_hz) {
+  return (m.x_r_pu + m.x_m_pu) / (2.0 * kPi * f_hz * m.r_r_pu);
+}
+
+Complex motor_third_order_current_pu(const InductionMotorParams& m, Complex v, Complex e_prime) {
+  return (v - e_prime) / Complex(m.z_s_pu.real(), motor_transient_reactance_pu(m));
+}
+
+Complex motor_third_order_emf_rate(const InductionMotorParams& m, double slip, Complex v,
+                                   Complex e_prime, double f_hz) {
+  const Complex i = motor_third_order_current_pu(m, v, e_prime);
+  const double dx = motor_open_circuit_reactance_pu(m) - motor_transient_reactance_pu(m);
+  return Complex(0.0, -slip * 2.0 * kPi * f_hz) * e_prime -
+         (e_prime - Complex(0.0, dx) * i) / motor_rotor_time_constant_s(m, f_hz);
+}
+
+Complex motor_third_order_steady_emf(const InductionMotorParams& m, double slip, Complex v) {
+  const Complex i = v / motor_impedance_pu(m, slip);
+  return v - Complex(m.z_s_pu.real(), motor_transient_reactance_pu(m)) * i;
+}
+
+double motor_third_order_torque_pu(const InductionMotorParams& m, Complex v, Complex e_prime) {
+  return (e_prime * std::conj(motor_third_order_current_pu(m, v, e_prime))).real();
+}
+
 double motor_pull_out_slip(const InductionMotorParams& m) {
   // Maximise T_e(s) at unit voltage by golden-section search on (0, 1].
   double lo = 1e-6, hi = 1.0;

@@ -328,6 +328,9 @@ class ScenarioReader {
       InductionMotorParams m;
       m.name = name;
       m.bus = lookup_bus(s, t, "bus");
+      m.model = t.choice("model", {"first_order", "third_order"}, "first_order") == "third_order"
+                    ? MotorModel::kThirdOrder
+                    : MotorModel::kFirstOrder;
       m.s_mva = t.positive("s_mva");
       m.x_m_pu = t.positive_or("x_m_pu", m.x_m_pu);
       m.x_r_pu = t.positive_or("x_r_pu", m.x_r_pu);

@@ -28,8 +28,11 @@ RmsModel::RmsModel(const Scenario& s, PortNetwork& ports, const SteadyState& ss)
     conv_off_.push_back(off);
     off += cp.dc_link.enabled ? kConverterVars : kConverterVarsNoDc;
   }
-  motor_off_ = off;
-  n_ = motor_off_ + static_cast<int>(s.motors.size());
+  for (const auto& mp : s.motors) {
+    motor_off_.push_back(off);
+    off += mp.model == MotorModel::kThirdOrder ? 3 : 1;
+  }
+  n_ = off;
   y0_.assign(n_, 0.0);
   diff_.assign(n_, 0.0);
   for (int p = 0; p < np; ++p) {
@@ -65,9 +68,18 @@ RmsModel::RmsModel(const Scenario& s, PortNetwork& ports, const SteadyState& ss)
     logic_.push_back(logic);
   }
   for (std::size_t m = 0; m < s.motors.size(); ++m) {
-    y0_[motor_offset(m)] = ss.motor_slip[m];
-    diff_[motor_offset(m)] = 1.0;
+    const int o = motor_offset(m);
+    const auto& mp = s.motors[m];
+    y0_[o] = ss.motor_slip[m];
+    diff_[o] = 1.0;
     motor_t0_.push_back(ss.motor_t0[m]);
+    if (mp.model == MotorModel::kThirdOrder) {
+      const Complex e =
+          motor_third_order_steady_emf(mp, ss.motor_slip[m], ss.v_port[ports.motor_port(m)]);
+      y0_[o + 1] = e.real();
+      y0_[o + 2] = e.imag();
+      diff_[o + 1] = diff_[o + 2] = 1.0;
+    }
   }
   set_faults(std::vector<bool>(s.faults.size(), false));
   if (!s.faults.empty()) clearing_s_ = s.faults.front().clearing_s();
@@ -149,11 +161,22 @@ void RmsModel::residual(double /*t*/, const double* y, const double* yp, double*
     const std::size_t p = ports_->motor_port(m);
     const Complex v = port_voltage(y, p);
     const double slip = y[o];
-    inj[p] -= v * motor_admittance_system_pu(mp, slip, s_->base.s_base_mva);
+    const double k = mp.s_mva / s_->base.s_base_mva;
+    double t_e = 0.0;
+    if (mp.model == MotorModel::kThirdOrder) {
+      const Complex e(y[o + 1], y[o + 2]);
+      inj[p] -= k * motor_third_order_current_pu(mp, v, e);
+      t_e = motor_third_order_torque_pu(mp, v, e);
+      const Complex de = motor_third_order_emf_rate(mp, slip, v, e, s_->base.f_hz);
+      r[o + 1] = yp[o + 1] - de.real();
+      r[o + 2] = yp[o + 2] - de.imag();
+    } else {
+      inj[p] -= v * motor_admittance_system_pu(mp, slip, s_->base.s_base_mva);
+      t_e = motor_electrical_torque_pu(mp, slip, std::abs(v));
+    }
     // 2H·ds/dt = T_m − T_e. A stalled rotor (s >= 1) is held by the load: the load torque is
     // reactive at standstill and cannot drive the rotor backwards.
-    double net = motor_mechanical_torque_pu(mp, motor_t0_[m], slip) -
-                 motor_electrical_torque_pu(mp, slip, std::abs(v));
+    double net = motor_mechanical_torque_pu(mp, motor_t0_[m], slip) - t_e;
     if (slip >= 1.0) net = std::min(net, 0.0);
     r[o] = 2.0 * mp.h_s * yp[o] - net;
   }

@@ -102,7 +102,8 @@ class RmsModel {
   ConverterView converter(std::size_t c, const double* y) const;
   double motor_slip(std::size_t m, const double* y) const { return y[motor_offset(m)]; }
   int converter_offset(std::size_t c) const { return conv_off_[c]; }
-  int motor_offset(std::size_t m) const { return motor_off_ + static_cast<int>(m); }
+  // The motor's slip; a third-order motor's E' (re, im) follow it.
+  int motor_offset(std::size_t m) const { return motor_off_[m]; }
   const PortNetwork& ports() const { return *ports_; }
 
   // A readable account of the state for error messages.
@@ -111,8 +112,8 @@ class RmsModel {
  private:
   const Scenario* s_;
   PortNetwork* ports_;
-  int n_ = 0, motor_off_ = 0;
-  std::vector<int> conv_off_;  // first variable of each converter
+  int n_ = 0;
+  std::vector<int> conv_off_, motor_off_;  // first variable of each converter, motor
   std::vector<double> y0_, diff_;
   std::vector<double> p_in_, i_d0_, motor_t0_;
   std::vector<const GflConverterParams*> converters_;

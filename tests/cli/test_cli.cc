@@ -233,6 +233,10 @@ INSTANTIATE_TEST_SUITE_P(
                  "engine \"pscad\" is not available"},
         BadInput{"comtrade_needs_emt", "simulate " + paper("case1") + " --comtrade",
                  "--comtrade: instantaneous waveforms need --engine emt"},
+        BadInput{"motor_unknown_model",
+                 "simulate " + paper("case3") + " --set motor.im.model=fifth_order",
+                 "motor.im.model: unknown value \"fifth_order\" (did you mean \"first_order\"?); "
+                 "expected one of: first_order, third_order"},
         BadInput{"motor_missing_rating",
                  "simulate " +
                      case1_with("[fault.f1]", "[motor.m]\nbus = \"load\"\np_mw = 50\n[fault.f1]"),

@@ -1,8 +1,10 @@
 // The same scenario through both engines (with the case files' inner dynamics): the EMT engine,
 // with the averaged converter (voltage source behind its filter, dq current PIs) and with the
 // ideal current source, agrees with the RMS engine on the on-fault PLL excursion within 3° and on
-// the post-clearing peak voltage within 5 %, and shows the paper's Case 1 claims. Cases 2 and 3
-// do not agree yet (docs/VALIDATION.md, docs/MODEL.md §7).
+// the post-clearing peak voltage within 5 %, and shows the paper's claims. Case 3 is compared with
+// the RMS engine's third-order motor, the phasor counterpart of the EMT engine's fifth-order one
+// (the paper's first-order motor has no rotor flux dynamics). Case 2 decoupled is compared in
+// direction only (docs/VALIDATION.md, docs/MODEL.md §7).
 #include <cmath>
 
 #include <gtest/gtest.h>
@@ -11,27 +13,33 @@
 #include "core/error.h"
 #include "emt/emt_engine.h"
 #include "io/scenario.h"
+#include "regression/common.h"
 #include "rms/rms_engine.h"
 
 namespace ibrsim {
 namespace {
 
-Scenario paper(const std::string& name, const std::vector<std::string>& sets = {}) {
-  return load_scenario(std::string(IBRSIM_SOURCE_DIR) + "/cases/paper/" + name + ".toml", sets);
-}
+using namespace regression;
 double m(const SimulationResult& r, const char* k) {
-  return r.summary[k].get<double>();
+  return metric(r, k);
+}
+// The tolerances: on-fault δ_c change within 3°, post-clearing peak voltage within 5 %,
+// the same synchronism outcome.
+void expect_agree(const SimulationResult& rms, const SimulationResult& emt,
+                  const std::string& what) {
+  EXPECT_NEAR(m(emt, "delta_change_on_fault_deg"), m(rms, "delta_change_on_fault_deg"), 3.0)
+      << what;
+  EXPECT_NEAR(m(emt, "max_voltage_pu_post"), m(rms, "max_voltage_pu_post"),
+              0.05 * m(rms, "max_voltage_pu_post"))
+      << what;
+  EXPECT_EQ(emt.summary["synchronism"], rms.summary["synchronism"]) << what;
 }
 
 TEST(CrossEngine, Case1RmsAndEmtAgree) {
   for (const char* st : {"traditional", "decoupled"}) {
     const Scenario s = paper("case1", {std::string("converter.gfl.lvrt.strategy=") + st});
     const SimulationResult rms = simulate_rms(s), emt = simulate_emt(s);
-    EXPECT_NEAR(m(emt, "delta_change_on_fault_deg"), m(rms, "delta_change_on_fault_deg"), 3.0)
-        << st;
-    EXPECT_NEAR(m(emt, "max_voltage_pu_post"), m(rms, "max_voltage_pu_post"),
-                0.05 * m(rms, "max_voltage_pu_post"))
-        << st;
+    expect_agree(rms, emt, st);
     EXPECT_EQ(emt.summary["synchronism"], "kept") << st;
   }
 }
@@ -43,10 +51,17 @@ TEST(CrossEngine, Case2TraditionalRmsAndEmtAgree) {
   // inner structure; docs/VALIDATION.md.)
   const Scenario s = paper("case2", {"converter.gfl.pll.kp=20"});
   const SimulationResult rms = simulate_rms(s), emt = simulate_emt(s);
-  EXPECT_NEAR(m(emt, "delta_change_on_fault_deg"), m(rms, "delta_change_on_fault_deg"), 3.0);
-  EXPECT_NEAR(m(emt, "max_voltage_pu_post"), m(rms, "max_voltage_pu_post"),
-              0.05 * m(rms, "max_voltage_pu_post"));
-  EXPECT_EQ(emt.summary["synchronism"], rms.summary["synchronism"]);
+  expect_agree(rms, emt, "case2");
+}
+
+TEST(CrossEngine, Case3ThirdOrderMotorAgreesWithTheFifthOrder) {
+  for (const char* st : {"traditional", "decoupled"}) {
+    const Scenario s = paper(
+        "case3", {std::string("converter.gfl.lvrt.strategy=") + st, "motor.im.model=third_order"});
+    const SimulationResult rms = simulate_rms(s), emt = simulate_emt(s);
+    expect_agree(rms, emt, st);
+    EXPECT_NEAR(m(emt, "max_udc_pu"), m(rms, "max_udc_pu"), 0.05 * m(rms, "max_udc_pu")) << st;
+  }
 }
 
 TEST(CrossEngine, Case2CriticalClearingTimeAgrees) {
@@ -69,11 +84,7 @@ TEST(CrossEngine, Case1IdealCurrentSourceModelAgreesToo) {
     const Scenario s = paper("case1", {std::string("converter.gfl.lvrt.strategy=") + st,
                                        "converter.gfl.emt_model=ideal_current_source"});
     const SimulationResult rms = simulate_rms(s), emt = simulate_emt(s);
-    EXPECT_NEAR(m(emt, "delta_change_on_fault_deg"), m(rms, "delta_change_on_fault_deg"), 3.0)
-        << st;
-    EXPECT_NEAR(m(emt, "max_voltage_pu_post"), m(rms, "max_voltage_pu_post"),
-                0.05 * m(rms, "max_voltage_pu_post"))
-        << st;
+    expect_agree(rms, emt, st);
   }
 }
 
@@ -87,21 +98,25 @@ TEST(CrossEngine, Case1ClaimsHoldInEmt) {
 }
 
 TEST(CrossEngine, Case2And3ClaimsHoldInEmt) {
-  // Case 2 (K_p = 20): δ_c rises during the remote fault.
-  EXPECT_GT(
-      m(simulate_emt(paper("case2", {"converter.gfl.pll.kp=20"})), "delta_change_on_fault_deg"),
-      10.0);
+  // Case 2 (K_p = 20): δ_c rises during the remote fault, and the voltage comes back within 5 %
+  // of its pre-fault value later (or never) under the traditional law.
+  const SimulationResult t2 = simulate_emt(paper("case2", {"converter.gfl.pll.kp=20"}));
+  const SimulationResult d2 = simulate_emt(
+      paper("case2", {"converter.gfl.pll.kp=20", "converter.gfl.lvrt.strategy=decoupled"}));
+  EXPECT_GT(m(t2, "delta_change_on_fault_deg"), 10.0);
+  const auto ts = settle_time(t2, 0.244, 0.05), ds = settle_time(d2, 0.244, 0.05);
+  ASSERT_TRUE(ds.has_value());
+  if (ts) {
+    EXPECT_GT(*ts, *ds);
+  }
+  EXPECT_EQ(d2.summary["synchronism"], "kept");
   // Case 3 (equal 0.180 s faults): P_c negative at the start of the recovery and a higher DC-link
   // peak under the traditional law, and the recovery starting from a higher voltage under the
   // decoupled one — although the fifth-order motor stalls under both (docs/MODEL.md §7).
   const SimulationResult t = simulate_emt(paper("case3"));
   const SimulationResult d =
       simulate_emt(paper("case3", {"converter.gfl.lvrt.strategy=decoupled"}));
-  const std::size_t tc = t.series.col("t_s"), pc = t.series.col("p_mw");
-  double p_min = 1e300;
-  for (const auto& row : t.series.rows)
-    if (row[tc] > 0.28 && row[tc] <= 0.33) p_min = std::min(p_min, row[pc]);
-  EXPECT_LT(p_min, 0.0);
+  EXPECT_LT(min_between(t, "p_mw", 0.28, 0.33), 0.0);
   EXPECT_GT(m(t, "max_udc_pu"), m(d, "max_udc_pu"));
   EXPECT_GT(m(d, "min_voltage_pu_post"), m(t, "min_voltage_pu_post"));
 }

@@ -5,39 +5,16 @@
 
 #include <gtest/gtest.h>
 
-#include "io/scenario.h"
+#include "regression/common.h"
 #include "rms/rms_engine.h"
 
 namespace ibrsim {
 namespace {
 
+using namespace regression;
+
 SimulationResult run(const std::string& name, const std::vector<std::string>& sets = {}) {
-  return simulate_rms(
-      load_scenario(std::string(IBRSIM_SOURCE_DIR) + "/cases/paper/" + name + ".toml", sets));
-}
-double metric(const SimulationResult& r, const char* key) {
-  return r.summary[key].get<double>();
-}
-
-// Time after clearing until U_c stays within ±band of its pre-fault value (none: never).
-std::optional<double> settle_time(const SimulationResult& r, double clearing, double band) {
-  const std::size_t t = r.series.col("t_s"), u = r.series.col("u_pu");
-  const double u0 = r.series.rows.front()[u];
-  std::optional<double> last_out;
-  for (const auto& row : r.series.rows)
-    if (row[t] > clearing && std::fabs(row[u] - u0) > band) last_out = row[t];
-  if (!last_out) return 0.0;
-  if (*last_out >= r.series.rows.back()[t] - 1e-9) return std::nullopt;
-  return *last_out - clearing;
-}
-
-// Minimum of a column over [from, to].
-double min_between(const SimulationResult& r, const char* col, double from, double to) {
-  const std::size_t t = r.series.col("t_s"), c = r.series.col(col);
-  double m = 1e300;
-  for (const auto& row : r.series.rows)
-    if (row[t] > from && row[t] <= to) m = std::min(m, row[c]);
-  return m;
+  return simulate_rms(paper(name, sets));
 }
 
 TEST(PaperCase1, DeltaFallsAndTraditionalOvervoltageIsWorse) {

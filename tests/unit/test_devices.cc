@@ -52,6 +52,36 @@ TEST(InductionMotor, PullOutSlipMaximisesTheTorque) {
   EXPECT_GT(motor_electrical_torque_pu(m, sp, 1.0), motor_electrical_torque_pu(m, 1.2 * sp, 1.0));
 }
 
+TEST(InductionMotor, ThirdOrderConstantsByHand) {
+  const InductionMotorParams m = table3_motor();
+  // X' = X_s + X_m·X_r/(X_m + X_r) = 0.295 + 0.42/3.62; X_0 = X_s + X_m = 3.795;
+  // T'_0 = (X_r + X_m)/(ω0·R_r) = 3.62/(120π·0.02) = 0.480117 s at 60 Hz.
+  EXPECT_NEAR(motor_transient_reactance_pu(m), 0.295 + 0.42 / 3.62, 1e-15);
+  EXPECT_NEAR(motor_open_circuit_reactance_pu(m), 3.795, 1e-15);
+  EXPECT_NEAR(motor_rotor_time_constant_s(m, 60.0), 0.480117, 1e-6);
+  // Open stator (E' = V, I = 0) at synchronous speed: E' decays with T'_0 alone.
+  const Complex e{0.9, -0.2};
+  const Complex rate = motor_third_order_emf_rate(m, 0.0, e, e, 60.0);
+  EXPECT_NEAR(std::abs(rate - (-e / 0.480117)), 0.0, 1e-5);
+  // At slip s and I = 0 the slip term rotates E' backwards at s·ω0.
+  const Complex rate_s = motor_third_order_emf_rate(m, 0.05, e, e, 60.0);
+  EXPECT_NEAR(std::abs(rate_s - rate - Complex(0.0, -0.05 * 120.0 * kPi) * e), 0.0, 1e-12);
+}
+
+TEST(InductionMotor, ThirdOrderSteadyStateIsTheEquivalentCircuit) {
+  const InductionMotorParams m = table3_motor();
+  const Complex v = std::polar(0.97, 0.3);
+  for (double s : {0.005, 0.0126, 0.05, 0.3, 1.0}) {
+    const Complex e = motor_third_order_steady_emf(m, s, v);
+    EXPECT_LT(std::abs(motor_third_order_emf_rate(m, s, v, e, 60.0)), 1e-12) << s;
+    EXPECT_NEAR(std::abs(motor_third_order_current_pu(m, v, e) - v / motor_impedance_pu(m, s)), 0.0,
+                1e-12)
+        << s;
+    EXPECT_NEAR(motor_third_order_torque_pu(m, v, e), motor_electrical_torque_pu(m, s, 0.97), 1e-12)
+        << s;
+  }
+}
+
 TEST(InductionMotor, MechanicalTorqueLaw) {
   InductionMotorParams m = table3_motor();
   m.torque = {0.2, 0.3, 0.5};
