@@ -33,8 +33,9 @@ def simulate(ibrsim, case, tmp, *sets, engine="rms"):
         return json.load(f)
 
 
-def cct(ibrsim, case, criterion, *sets):
-    cmd = [ibrsim, "cct", os.path.join(CASES, case + ".toml"), "--criterion", criterion, "--tol-s", "1e-4"]
+def cct(ibrsim, case, criterion, *sets, engine="rms"):
+    cmd = [ibrsim, "cct", os.path.join(CASES, case + ".toml"), "--criterion", criterion, "--tol-s", "1e-4",
+           "--engine", engine]
     for s in sets:
         cmd += ["--set", s]
     return json.loads(run_json(cmd))
@@ -69,11 +70,25 @@ def main(argv):
         c1d = simulate(ibrsim, "case1", tmp, "converter.gfl.lvrt.strategy=decoupled")
         e1t = simulate(ibrsim, "case1", tmp, engine="emt")
         e1d = simulate(ibrsim, "case1", tmp, "converter.gfl.lvrt.strategy=decoupled", engine="emt")
-        e2 = {st: simulate(ibrsim, "case2", tmp, "converter.gfl.pll.kp=20", "converter.gfl.lvrt.strategy=" + st,
-                           engine="emt") for st in ("traditional", "decoupled")}
         c3t = simulate(ibrsim, "case3", tmp)
         c3d = simulate(ibrsim, "case3", tmp, "converter.gfl.lvrt.strategy=decoupled", "fault.f1.duration_s=0.224")
         c3d_same = simulate(ibrsim, "case3", tmp, "converter.gfl.lvrt.strategy=decoupled")
+        e3t = simulate(ibrsim, "case3", tmp, engine="emt")
+        e3d = simulate(ibrsim, "case3", tmp, "converter.gfl.lvrt.strategy=decoupled", "fault.f1.duration_s=0.224",
+                       engine="emt")
+        # The cross-engine comparison at equal settings (Cases 2 and 3; Case 3 with the RMS
+        # engine's third-order motor, the phasor counterpart of EMT's fifth-order one).
+        xsets = {"2": ("case2", ["converter.gfl.pll.kp=20"]),
+                 "2, activation at clearing": ("case2", ["converter.gfl.pll.kp=20",
+                                                         "converter.gfl.lvrt.activation=at_clearing"]),
+                 "3 (third-order motor in RMS)": ("case3", []),
+                 "3, first-order motor in RMS": ("case3", ["motor.im.model=first_order"])}
+        xeng = {}
+        for label, (case, sets) in xsets.items():
+            for st in ("traditional", "decoupled"):
+                for eng in ("rms", "emt"):
+                    xeng[(label, st, eng)] = simulate(ibrsim, case, tmp, *sets,
+                                                      "converter.gfl.lvrt.strategy=" + st, engine=eng)
         c2 = {}
         for kp in ("200", "20"):
             for st in ("traditional", "decoupled"):
@@ -85,6 +100,14 @@ def main(argv):
                 for kp in ("200", "20") for st in ("traditional", "decoupled")}
         cct3 = {st: cct(ibrsim, "case3", "lvrt-curve:gbt19963", "converter.gfl.lvrt.strategy=" + st)
                 for st in ("traditional", "decoupled")}
+        ecct2 = {(kp, st): cct(ibrsim, "case2", "synchronism", "converter.gfl.pll.kp=" + kp,
+                               "converter.gfl.lvrt.strategy=" + st, engine="emt")
+                 for kp in ("200", "20") for st in ("traditional", "decoupled")}
+        ecct3 = {st: cct(ibrsim, "case3", "lvrt-curve:gbt19963", "converter.gfl.lvrt.strategy=" + st, engine="emt")
+                 for st in ("traditional", "decoupled")}
+        cct3_1st = {st: cct(ibrsim, "case3", "lvrt-curve:gbt19963", "converter.gfl.lvrt.strategy=" + st,
+                            "motor.im.model=first_order")
+                    for st in ("traditional", "decoupled")}
         cct12 = {st: cct(ibrsim, "fig12", "synchronism", "converter.gfl.lvrt.strategy=" + st)
                  for st in ("traditional", "decoupled")}
         an["case2_kp20"] = analyze(ibrsim, "case2", "converter.gfl.pll.kp=20")
@@ -123,24 +146,32 @@ def main(argv):
         d = same_order(pt, pd, c1t[key], c1d[key])
         row(1, qty, "traditional", pt, c1t[key], unit, d, e1t[key])
         row(1, qty, "decoupled", pd, c1d[key], unit, d, e1d[key])
+    def no_cct(x):
+        return "none below 1 s" if x is None else "%.4g s" % x
+
     for kp in ("20", "200"):
         t2, d2 = cct2[(kp, "traditional")]["cct_s"], cct2[(kp, "decoupled")]["cct_s"]
+        et2, ed2 = ecct2[(kp, "traditional")]["cct_s"], ecct2[(kp, "decoupled")]["cct_s"]
         larger = d2 is None or (t2 is not None and d2 > t2)
         row(2, "critical clearing time, K_p = %s" % kp, "traditional", 0.144, t2, " s",
-            "same" if larger else "**reversed**")
-        w("| 2 | critical clearing time, K_p = %s | decoupled | (larger) | %s | — | %s | %s | — | — |" % (
-            kp, "none below 1 s" if d2 is None else "%.4g s" % d2,
-            "larger, as the paper says" if larger else "smaller", "same" if larger else "**reversed**"))
+            "same" if larger else "**reversed**", et2)
+        w("| 2 | critical clearing time, K_p = %s | decoupled | (larger) | %s | — | %s | %s | %s | — |" % (
+            kp, no_cct(d2), "larger, as the paper says" if larger else "smaller",
+            "same" if larger else "**reversed**", no_cct(ed2)))
     t3, d3 = cct3["traditional"]["cct_s"], cct3["decoupled"]["cct_s"]
+    et3, ed3 = ecct3["traditional"]["cct_s"], ecct3["decoupled"]["cct_s"]
     d = same_order(0.180, 0.224, t3, d3)
-    row(3, "longest fault meeting the LVRT curve (GB/T 19963.1)", "traditional", 0.180, t3, " s", d)
-    row(3, "longest fault meeting the LVRT curve (GB/T 19963.1)", "decoupled", 0.224, d3, " s", d)
+    row(3, "longest fault meeting the LVRT curve (GB/T 19963.1)", "traditional", 0.180, t3, " s", d, et3)
+    row(3, "longest fault meeting the LVRT curve (GB/T 19963.1)", "decoupled", 0.224, d3, " s", d, ed3)
     if t3 and d3:
-        w("| 3 | gain of the decoupled law | | +24.4 %% | %+.1f %% | | | | — | — |" % (100 * (d3 / t3 - 1)))
+        w("| 3 | gain of the decoupled law | | +24.4 %% | %+.1f %% | | | | %s | — |" % (
+            100 * (d3 / t3 - 1), "%+.1f %%" % (100 * (ed3 / et3 - 1)) if et3 and ed3 else "—"))
     u3t, u3d = c3t["min_voltage_pu_post"], c3d["min_voltage_pu_post"]
     d = same_order(100 / U_BASE_KV, 166 / U_BASE_KV, u3t, u3d)
-    row(3, "U_c at the start of recovery (min after clearing)", "traditional, 0.180 s", 100 / U_BASE_KV, u3t, " pu", d)
-    row(3, "U_c at the start of recovery (min after clearing)", "decoupled, 0.224 s", 166 / U_BASE_KV, u3d, " pu", d)
+    row(3, "U_c at the start of recovery (min after clearing)", "traditional, 0.180 s", 100 / U_BASE_KV, u3t, " pu", d,
+        e3t["min_voltage_pu_post"])
+    row(3, "U_c at the start of recovery (min after clearing)", "decoupled, 0.224 s", 166 / U_BASE_KV, u3d, " pu", d,
+        e3d["min_voltage_pu_post"])
     for case, qty in ((4, "δ_c change during fault (+27°), lowest U_c after the overvoltage (0.674 / 0.848 pu)"),
                       (5, "max U_c (1.530 / 1.222 pu)")):
         w("| %d | %s | both | see SPEC.md §8 | — | — | needs the modified IEEE 9-bus case (not built yet) | | — | — |" % (case, qty))
@@ -154,11 +185,26 @@ def main(argv):
               "min_q_mvar_post", "min_p_mw_post", "q_zero_time_s", "recovery_time_s", "synchronism"):
         w("| `%s` | %s | %s | %s | %s |" % (k, v(c1t[k]), v(e1t[k]), v(c1d[k]), v(e1d[k])))
     w("")
-    w("Case 2 in EMT (K_p = 20, 0.144 s): traditional δ_c change %s°, synchronism %s; decoupled δ_c change %s°, "
-      "synchronism %s. Case 3 in EMT: the fifth-order motor stalls after the 0.180 s fault where the RMS "
-      "engine's first-order motor re-accelerates (docs/MODEL.md §7), so Case 3 is reported from RMS."
-      % (fmt(e2["traditional"]["delta_change_on_fault_deg"], "{:.1f}"), e2["traditional"]["synchronism"],
-         fmt(e2["decoupled"]["delta_change_on_fault_deg"], "{:.1f}"), e2["decoupled"]["synchronism"]))
+    w("Cases 2 and 3, RMS against EMT at equal settings (the cross-engine tests use 3° on the δ_c")
+    w("change and 5 % on the peak voltage; EMT always uses its fifth-order motor):")
+    w("")
+    w("| Case | strategy | δ_c change on fault RMS / EMT (deg) | max U_c post RMS / EMT (pu) | max U_dc RMS / EMT (pu) | synchronism RMS / EMT | agree |")
+    w("|---|---|---|---|---|---|---|")
+    for (label, st, eng), r in xeng.items():
+        if eng != "rms":
+            continue
+        e = xeng[(label, st, "emt")]
+        dd = abs(r["delta_change_on_fault_deg"] - e["delta_change_on_fault_deg"])
+        du = abs(r["max_voltage_pu_post"] - e["max_voltage_pu_post"]) / r["max_voltage_pu_post"]
+        ok = dd <= 3.0 and du <= 0.05 and r["synchronism"] == e["synchronism"]
+        w("| %s | %s | %s / %s | %s / %s | %s / %s | %s / %s | %s |" % (
+            label, st, fmt(r["delta_change_on_fault_deg"], "{:.1f}"), fmt(e["delta_change_on_fault_deg"], "{:.1f}"),
+            fmt(r["max_voltage_pu_post"]), fmt(e["max_voltage_pu_post"]), fmt(r.get("max_udc_pu")),
+            fmt(e.get("max_udc_pu")), r["synchronism"], e["synchronism"], "yes" if ok else "**no**"))
+    w("")
+    w("Case 3, longest fault meeting GB/T 19963.1 with the paper's first-order motor in the RMS engine: "
+      "%s s (traditional), %s s (decoupled): without rotor flux dynamics the motor rides through far longer faults."
+      % (fmt(cct3_1st["traditional"]["cct_s"]), fmt(cct3_1st["decoupled"]["cct_s"])))
     w("")
     w("Case 3 at equal fault duration (0.180 s): traditional min U_c %s pu, max U_dc %s pu; decoupled min U_c %s pu, max U_dc %s pu."
       % (fmt(c3t["min_voltage_pu_post"]), fmt(c3t["max_udc_pu"]), fmt(c3d_same["min_voltage_pu_post"]), fmt(c3d_same["max_udc_pu"])))
@@ -211,7 +257,20 @@ def main(argv):
     w("- **Engine.** The paper's numbers are EMT (PSCAD). Our EMT engine's averaged converter is a")
     w("  voltage source behind its filter with dq current PIs tuned to the calibrated current lag, on the")
     w("  same control code as the RMS engine; its U_c, P_c, Q_c are one-cycle averages of the PLL-frame")
-    w("  quantities. It agrees with the RMS engine on Case 1 and on Case 2 under the traditional law.")
+    w("  quantities, and its post-clearing extremes start one cycle after clearing, when the meter no")
+    w("  longer reads the fault. It agrees with the RMS engine on Case 1, on Case 2 under the")
+    w("  traditional law and in the CCT, and on Case 3 against the RMS engine's third-order motor.")
+    w("- **Case 2, decoupled, RMS vs EMT.** With the pre-fault voltage below U_low the decoupled law")
+    w("  acts during the bolted fault, where it has no equilibrium (eq. 11): the PLL error turns")
+    w("  through ±180° in both engines and δ_c at clearing is the phase of that motion. With the")
+    w("  activation at clearing the on-fault trajectories agree, but at clearing the PLL error jumps")
+    w("  by about 160° and the measured voltage vector passes near zero; the engines turn it")
+    w("  different ways round in the first milliseconds (EMT's ideal current source does as its")
+    w("  averaged model, so it is the network's electromagnetic transient). Both keep synchronism.")
+    w("- **Case 3, motor model.** The paper's first-order motor keeps its rotor flux at the")
+    w("  steady-state value; a flux model (the RMS engine's third order, EMT's fifth order, PSCAD's)")
+    w("  loses it during the fault and rides through much shorter faults, so Case 3 is run with the")
+    w("  flux models in both engines (the first-order rows above show the difference).")
     w("- **Inner dynamics.** PSCAD's current control, filters and delays are not given; our")
     w("  first-order measurement lag, two-stage delay and first-order current lag, calibrated on")
     w("  Case 1, cannot bring the traditional Q_c peak down to 82 MVAr nor the decoupled Q_c-zero")
@@ -228,9 +287,12 @@ def main(argv):
     w("  force when the fault starts (see above): its on-fault trajectory is not the traditional one.")
     w("- **Case 3, LVRT curve.** The paper does not name its curve; we use GB/T 19963.1-2021 (the")
     w("  authors' grid code) and require the recovery, the voltage from clearing on, to stay above it.")
-    w("- **Case 3, motor.** Rating, inertia and loading are not in the paper; ours (400 MVA, H = 1 s,")
-    w("  200 MW, constant torque) bound the longest fault under both laws by the motor's")
-    w("  re-acceleration, which narrows the decoupled law's gain.")
+    w("- **Case 3, motor.** Rating, inertia and loading are not in the paper. Ours: 400 MVA, 200 MW,")
+    w("  constant torque, and H = 1.56 s calibrated once so that the EMT engine's fifth-order motor")
+    w("  rides through exactly the paper's 0.180 s traditional fault (`scripts/calibrate_motor.py`,")
+    w("  docs/MODEL.md §9); the traditional EMT row above is therefore a calibration, not a")
+    w("  prediction, and the decoupled row is the prediction. The RMS engine runs Case 3 with the")
+    w("  third-order motor for the same reason.")
     text = "\n".join(lines) + "\n"
     os.makedirs(os.path.dirname(out_path), exist_ok=True)
     with open(out_path, "w") as f:

@@ -22,8 +22,7 @@ inline double metric(const SimulationResult& r, const char* key) {
 }
 
 // Time after clearing until U_c stays within ±band of its pre-fault value (none: never).
-inline std::optional<double> settle_time(const SimulationResult& r, double clearing,
-                                         double band) {
+inline std::optional<double> settle_time(const SimulationResult& r, double clearing, double band) {
   const std::size_t t = r.series.col("t_s"), u = r.series.col("u_pu");
   const double u0 = r.series.rows.front()[u];
   std::optional<double> last_out;
