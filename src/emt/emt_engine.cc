@@ -21,16 +21,29 @@ namespace {
 constexpr double kTwoPiThird = 2.0 * kPi / 3.0;
 constexpr double kSmallR = 1e-6;  // stands for an ideal source or a bolted switch
 
-// Instantaneous value of phase k of a balanced phasor set (amplitude-invariant pu).
+// e^{−j·k·2π/3}: phase k of a balanced set lags phase a by k·120°. The transforms below take one
+// sincos per call and rotate by these constants (the trigonometric functions were half of the
+// EMT engine's time when each phase took its own).
+const Complex kPhaseShift[3] = {Complex(1.0, 0.0), unit_phasor(-kTwoPiThird),
+                                unit_phasor(-2.0 * kTwoPiThird)};
+
+// Instantaneous values of the three phases of a balanced phasor set (amplitude-invariant pu):
+// out[k] = Re(x·e^{j(wt − k·2π/3)}).
+void phase_values(Complex x, double wt, double out[3]) {
+  const Complex r = x * unit_phasor(wt);
+  for (int k = 0; k < 3; ++k) out[k] = std::real(r * kPhaseShift[k]);
+}
+
+// Phase k alone.
 double phase_value(Complex x, double wt, int k) {
-  return std::real(x * unit_phasor(wt - k * kTwoPiThird));
+  return std::real(x * unit_phasor(wt) * kPhaseShift[k]);
 }
 
 // Amplitude-invariant Park transform to a frame at angle th: x_d + j·x_q.
 Complex park(const double abc[3], double th) {
   Complex s = 0.0;
-  for (int k = 0; k < 3; ++k) s += abc[k] * unit_phasor(-(th - k * kTwoPiThird));
-  return s * (2.0 / 3.0);
+  for (int k = 0; k < 3; ++k) s += abc[k] * std::conj(kPhaseShift[k]);
+  return s * std::conj(unit_phasor(th)) * (2.0 / 3.0);
 }
 
 // A three-phase element: one EmtCircuit element per phase, and its phasor current for the start.
@@ -123,15 +136,22 @@ SimulationResult simulate_emt(const Scenario& s, const EmtOptions& options) {
   }
   for (const auto& sh : net.shunts)
     add_impedance(node(sh.bus, 0), -1, sh.z_pu, vbus(sh.bus) / sh.z_pu);
+  // Grid sources: balanced sets set by the engine before each step (one sincos for the three
+  // phases, where a per-phase e(t) function took two each).
+  struct GridSource {
+    Complex u;
+    int el[3];
+  };
+  std::vector<GridSource> grid_sources;
   for (const auto& src : net.sources) {
     const Complex z = source_z(src);
     Phased p{{0, 0, 0}, (src.u_pu - vbus(src.bus)) / z};
-    const Complex u = src.u_pu;
     for (int k = 0; k < 3; ++k)
-      p.el[k] = circuit.add_source(node(src.bus, k), std::max(z.real(), 0.0),
-                                   std::max(z.imag(), 0.0) / w0,
-                                   [u, w0, k](double t) { return phase_value(u, w0 * t, k); });
+      p.el[k] = circuit.add_controlled_source(node(src.bus, k), std::max(z.real(), 0.0),
+                                              std::max(z.imag(), 0.0) / w0,
+                                              phase_value(src.u_pu, 0.0, k));
     elements.push_back(p);
+    grid_sources.push_back({src.u_pu, {p.el[0], p.el[1], p.el[2]}});
   }
   // Faults: a switch per phase (on-resistance R_f, or a small one with a series R-L for X_f).
   std::vector<std::array<int, 3>> fault_switch;
@@ -440,32 +460,38 @@ SimulationResult simulate_emt(const Scenario& s, const EmtOptions& options) {
   };
   // The converter currents for the step to t_next, from the control state.
   auto inject = [&](double t_next) {
+    for (const GridSource& g : grid_sources) {
+      double e_abc[3];
+      phase_values(g.u, w0 * t_next, e_abc);
+      for (int k = 0; k < 3; ++k) circuit.set_source_voltage(g.el[k], e_abc[k]);
+    }
     for (std::size_t m = 0; m < s.motors.size(); ++m) {
       const auto& mp = s.motors[m];
       Complex is, ir;
       motor_currents(ms[m], is, ir);
       // The states are at the circuit's time; the space vector turns at ω0 until t_next.
-      is *= unit_phasor(w0 * (t_next - circuit.t()));
+      double i_abc[3];
+      phase_values(is, w0 * (t_next - circuit.t()), i_abc);
       const double km = mp.s_mva / sb;
       for (int ph = 0; ph < 3; ++ph)
         circuit.add_injection(node(mp.bus, ph),
-                              -km * std::real(is * unit_phasor(-ph * kTwoPiThird)) +
-                                  circuit.voltage(node(mp.bus, ph)) / kDampingR);
+                              -km * i_abc[ph] + circuit.voltage(node(mp.bus, ph)) / kDampingR);
     }
     for (std::size_t c = 0; c < s.converters.size(); ++c) {
       const auto& cp = s.converters[c];
       const ConverterState& x = cs[c];
       const double k = cp.s_mva / sb;
       if (!cp.emt_ideal_current_source) {
-        for (int ph = 0; ph < 3; ++ph)
-          circuit.set_source_voltage(x.source[ph], phase_value(x.e_dq, w0 * t_next + x.delta, ph));
+        double e_abc[3];
+        phase_values(x.e_dq, w0 * t_next + x.delta, e_abc);
+        for (int ph = 0; ph < 3; ++ph) circuit.set_source_voltage(x.source[ph], e_abc[ph]);
         continue;
       }
+      double i_abc[3];
+      phase_values(Complex(x.id, x.iq), w0 * t_next + x.delta, i_abc);
       for (int kk = 0; kk < 3; ++kk)
         circuit.add_injection(node(cp.bus, kk),
-                              k * std::real(Complex(x.id, x.iq) *
-                                            unit_phasor(w0 * t_next + x.delta - kk * kTwoPiThird)) +
-                                  circuit.voltage(node(cp.bus, kk)) / kDampingR);
+                              k * i_abc[kk] + circuit.voltage(node(cp.bus, kk)) / kDampingR);
     }
   };
 
