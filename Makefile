@@ -3,6 +3,8 @@
 BUILD_DIR ?= build
 BUILD_TYPE ?= Release
 JOBS ?= $(shell nproc)
+# Medians of repeated runs: single runs scatter by tens of per cent on a shared machine.
+BENCH_ARGS ?= --benchmark_repetitions=5 --benchmark_report_aggregates_only=true
 CMAKE_FLAGS ?=
 PYTHON ?= /usr/bin/python3
 IBRSIM := $(BUILD_DIR)/bin/ibrsim
@@ -56,7 +58,7 @@ test-sanitize: deps
 bench: deps
 	@cmake -S . -B $(BUILD_DIR) -G Ninja -DCMAKE_BUILD_TYPE=Release -DIBRSIM_BUILD_BENCH=ON >/dev/null
 	@cmake --build $(BUILD_DIR) -j $(JOBS) --target ibrsim_bench
-	@$(BUILD_DIR)/bin/ibrsim_bench
+	@$(BUILD_DIR)/bin/ibrsim_bench $(BENCH_ARGS)
 
 format:
 	@clang-format -i $$(git ls-files '*.cc' '*.h')

@@ -1,6 +1,7 @@
 // RMS engine benchmarks: wall time per simulated second of the paper's cases, per strategy,
 // with the number of integrator steps as a counter. Goal (issue 3): under 2 ms per simulated
-// second on one core for Case 1. Run: make bench.
+// second on one core for Case 1. Run: make bench. Single runs scatter by up to 40 % on a shared
+// machine: compare medians (--benchmark_repetitions=7).
 #include <benchmark/benchmark.h>
 
 #include "analysis/analyze.h"

@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cmath>
 #include <iterator>
+#include <limits>
 #include <memory>
 #include <optional>
 
@@ -24,14 +25,83 @@ namespace ibrsim {
 
 namespace {
 
+// What IDA's callbacks see: the model, and the Jacobian by grouped differences.
+struct IdaUser {
+  const RmsModel* model = nullptr;
+  void* mem = nullptr;
+  double rtol = 0.0, atol = 0.0;
+  std::vector<std::vector<int>> rows_of;  // structural pattern, per column
+  std::vector<std::vector<int>> groups;   // columns that share no row
+  std::vector<double> y, yp, r;           // scratch
+};
+
 int residual_fn(sunrealtype t, N_Vector y, N_Vector yp, N_Vector r, void* data) {
-  static_cast<const RmsModel*>(data)->residual(t, N_VGetArrayPointer(y), N_VGetArrayPointer(yp),
-                                               N_VGetArrayPointer(r));
+  static_cast<const IdaUser*>(data)->model->residual(t, N_VGetArrayPointer(y),
+                                                     N_VGetArrayPointer(yp), N_VGetArrayPointer(r));
   return 0;
 }
 
 int root_fn(sunrealtype t, N_Vector y, N_Vector /*yp*/, sunrealtype* g, void* data) {
-  static_cast<const RmsModel*>(data)->roots(t, N_VGetArrayPointer(y), g);
+  static_cast<const IdaUser*>(data)->model->roots(t, N_VGetArrayPointer(y), g);
+  return 0;
+}
+
+// Greedy colouring: each column joins the first group none of whose columns shares a row with it.
+std::vector<std::vector<int>> column_groups(const std::vector<std::vector<int>>& rows_of, int n) {
+  std::vector<std::vector<int>> groups;
+  std::vector<std::vector<bool>> used;  // rows taken, per group
+  for (int j = 0; j < n; ++j) {
+    std::size_t g = 0;
+    for (; g < groups.size(); ++g) {
+      bool free = true;
+      for (int i : rows_of[j]) free = free && !used[g][i];
+      if (free) break;
+    }
+    if (g == groups.size()) {
+      groups.emplace_back();
+      used.emplace_back(n, false);
+    }
+    groups[g].push_back(j);
+    for (int i : rows_of[j]) used[g][i] = true;
+  }
+  return groups;
+}
+
+// J = ∂F/∂y + cj·∂F/∂y' by differences, one residual per group of structurally independent
+// columns instead of one per column (Curtis-Powell-Reid). The increments are IDA's own
+// (idaLsDenseDQJac): max(√ε·max(|y_j|, |h·y'_j|), 1/ewt_j), signed like h·y'_j.
+int jacobian_fn(sunrealtype t, sunrealtype cj, N_Vector yy, N_Vector ypv, N_Vector rr,
+                SUNMatrix jac, void* data, N_Vector, N_Vector, N_Vector) {
+  IdaUser& u = *static_cast<IdaUser*>(data);
+  const double* y = N_VGetArrayPointer(yy);
+  const double* yp = N_VGetArrayPointer(ypv);
+  const double* r0 = N_VGetArrayPointer(rr);
+  double h = 0.0;
+  IDAGetCurrentStep(u.mem, &h);
+  const double srur = std::sqrt(std::numeric_limits<double>::epsilon());
+  SUNMatZero(jac);
+  const auto n = static_cast<std::size_t>(u.rows_of.size());
+  u.y.assign(y, y + n);
+  u.yp.assign(yp, yp + n);
+  u.r.resize(n);
+  std::vector<double> inc(n, 0.0);
+  for (const auto& g : u.groups) {
+    for (int j : g) {
+      double d = std::max(srur * std::max(std::fabs(y[j]), std::fabs(h * yp[j])),
+                          u.rtol * std::fabs(y[j]) + u.atol);
+      if (h * yp[j] < 0.0) d = -d;
+      d = (y[j] + d) - y[j];
+      inc[j] = d;
+      u.y[j] = y[j] + d;
+      u.yp[j] = yp[j] + cj * d;
+    }
+    u.model->residual(t, u.y.data(), u.yp.data(), u.r.data());
+    for (int j : g) {
+      for (int i : u.rows_of[j]) SM_ELEMENT_D(jac, i, j) = (u.r[i] - r0[i]) / inc[j];
+      u.y[j] = y[j];
+      u.yp[j] = yp[j];
+    }
+  }
   return 0;
 }
 
@@ -139,10 +209,18 @@ SimulationResult simulate_rms(const Scenario& s, const RmsOptions& options) {
   check_flag(IDASetErrHandlerFn(ida.mem, error_fn, &last_error), "IDASetErrHandlerFn");
   check_flag(IDAInit(ida.mem, residual_fn, 0.0, ida.y, ida.yp), "IDAInit");
   check_flag(IDASStolerances(ida.mem, sim.rtol, sim.atol), "IDASStolerances");
-  check_flag(IDASetUserData(ida.mem, &model), "IDASetUserData");
+  IdaUser user;
+  user.model = &model;
+  user.mem = ida.mem;
+  user.rtol = sim.rtol;
+  user.atol = sim.atol;
+  user.rows_of = model.jacobian_pattern();
+  user.groups = column_groups(user.rows_of, n);
+  check_flag(IDASetUserData(ida.mem, &user), "IDASetUserData");
   ida.a = SUNDenseMatrix(n, n, ida.ctx);
   ida.ls = make_dense_lu_solver(n, ida.ctx);
   check_flag(IDASetLinearSolver(ida.mem, ida.ls, ida.a), "IDASetLinearSolver");
+  check_flag(IDASetJacFn(ida.mem, jacobian_fn), "IDASetJacFn");
   check_flag(IDASetId(ida.mem, ida.id), "IDASetId");
   // Algebraic variables are solved exactly by the corrector; leaving them out of the local error
   // test keeps a limiter with an infinite slope (I_cd = √(I_max² − I_cq²) as I_cq leaves −I_max)

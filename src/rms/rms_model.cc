@@ -1,5 +1,7 @@
 #include "rms/rms_model.h"
 
+#include <algorithm>
+#include <array>
 #include <cmath>
 
 #include <fmt/format.h>
@@ -188,6 +190,85 @@ void RmsModel::residual(double /*t*/, const double* y, const double* yp, double*
     r[2 * p] = e.real();
     r[2 * p + 1] = e.imag();
   }
+}
+
+std::vector<std::vector<int>> RmsModel::jacobian_pattern() const {
+  std::vector<std::vector<int>> rows(n_);
+  auto dep = [&](int row, int col) { rows[col].push_back(row); };
+  const int np = static_cast<int>(ports_->size());
+  auto port_cols = [](int p) { return std::array<int, 2>{2 * p, 2 * p + 1}; };
+  // Every network row depends on every port voltage (the reduced Z couples them all) and on
+  // every injection.
+  std::vector<int> injection_cols;
+  for (int p = 0; p < np; ++p)
+    for (int v : port_cols(p)) injection_cols.push_back(v);
+  for (std::size_t c = 0; c < converters_.size(); ++c) {
+    const int o = converter_offset(c);
+    for (int k : {kDelta, kId, kIq}) injection_cols.push_back(o + k);
+  }
+  for (std::size_t m = 0; m < s_->motors.size(); ++m) {
+    const int o = motor_offset(m);
+    const int nm = s_->motors[m].model == MotorModel::kThirdOrder ? 3 : 1;
+    for (int k = 0; k < nm; ++k) injection_cols.push_back(o + k);
+  }
+  for (int row = 0; row < 2 * np; ++row)
+    for (int col : injection_cols) dep(row, col);
+  for (std::size_t c = 0; c < converters_.size(); ++c) {
+    const int o = converter_offset(c);
+    const auto vp = port_cols(static_cast<int>(ports_->converter_port(c)));
+    const bool dc = converters_[c]->dc_link.enabled;
+    // U in the PLL frame: port voltage and δ.
+    auto frame = [&](int row) {
+      dep(row, vp[0]);
+      dep(row, vp[1]);
+      dep(row, o + kDelta);
+    };
+    frame(o + kDelta);
+    dep(o + kDelta, o + kPllIntegrator);
+    frame(o + kPllIntegrator);
+    dep(o + kPllIntegrator, o + kPllIntegrator);
+    for (int k : {kUdMeas, kUqMeas}) {
+      frame(o + k);
+      dep(o + k, o + k);
+    }
+    // The command: measured U and θ (filtered, or the frame's when unfiltered), the LVRT law,
+    // the d reference from the DC PI.
+    for (int k : {kDelay1D, kDelay1Q}) {
+      frame(o + k);
+      dep(o + k, o + kUdMeas);
+      dep(o + k, o + kUqMeas);
+      dep(o + k, o + k);
+      if (dc) {
+        dep(o + k, o + kUdc);
+        dep(o + k, o + kDcIntegrator);
+      }
+    }
+    for (auto [k, from] : {std::pair{kDelay2D, kDelay1D}, std::pair{kDelay2Q, kDelay1Q},
+                           std::pair{kId, kDelay2D}, std::pair{kIq, kDelay2Q}}) {
+      dep(o + k, o + from);
+      dep(o + k, o + k);
+    }
+    if (dc) {
+      frame(o + kUdc);  // P_c
+      for (int k : {kId, kIq, kUdc, kDcIntegrator}) dep(o + kUdc, o + k);
+      for (int k : {kUdc, kDcIntegrator}) dep(o + kDcIntegrator, o + k);
+    }
+  }
+  for (std::size_t m = 0; m < s_->motors.size(); ++m) {
+    const int o = motor_offset(m);
+    const auto vp = port_cols(static_cast<int>(ports_->motor_port(m)));
+    const int nm = s_->motors[m].model == MotorModel::kThirdOrder ? 3 : 1;
+    for (int row = o; row < o + nm; ++row) {
+      dep(row, vp[0]);
+      dep(row, vp[1]);
+      for (int k = 0; k < nm; ++k) dep(row, o + k);
+    }
+  }
+  for (auto& r : rows) {
+    std::sort(r.begin(), r.end());
+    r.erase(std::unique(r.begin(), r.end()), r.end());
+  }
+  return rows;
 }
 
 void RmsModel::roots(double t, const double* y, double* g) const {

@@ -78,6 +78,10 @@ class RmsModel {
   const std::vector<double>& differential() const { return diff_; }
 
   void residual(double t, const double* y, const double* yp, double* r) const;
+  // The structural sparsity of ∂F/∂y + c·∂F/∂y': for each variable (column), the residuals
+  // (rows) it can enter in any mode, its own row included. A superset of the numerical pattern
+  // at every state (a test checks it), so that a Jacobian by grouped differences is exact.
+  std::vector<std::vector<int>> jacobian_pattern() const;
   void roots(double t, const double* y, double* g) const;
 
   // Discrete state.

@@ -1,12 +1,20 @@
 // Unit tests of the RMS engine's building blocks.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cmath>
+#include <random>
+
 #include <nvector/nvector_serial.h>
 #include <sundials/sundials_context.h>
 #include <sunmatrix/sunmatrix_dense.h>
 #include <Eigen/Dense>
 
+#include "io/scenario.h"
 #include "rms/dense_lu.h"
+#include "rms/ports.h"
+#include "rms/rms_model.h"
+#include "rms/steady_state.h"
 
 namespace ibrsim {
 namespace {
@@ -59,6 +67,64 @@ TEST(DenseLu, ReportsASingularMatrixAsARecoverableFailure) {
   EXPECT_EQ(SUNLinSolLastFlag(ls), 2);
   SUNLinSolFree(ls);
   SUNMatDestroy(m);
+}
+
+// Every entry of the numerical Jacobian ∂F/∂y + ∂F/∂y' (one column at a time) must be in the
+// model's structural pattern, in every LVRT mode, with and without the fault, at perturbed
+// states: the grouped-difference Jacobian of the engine relies on it.
+void expect_pattern_covers_jacobian(const std::string& file, const std::vector<std::string>& sets) {
+  const Scenario s = load_scenario(std::string(IBRSIM_SOURCE_DIR) + "/cases/paper/" + file, sets);
+  PortNetwork ports(s);
+  const SteadyState ss = solve_steady_state(s, ports);
+  RmsModel model(s, ports, ss);
+  const int n = model.size();
+  const auto rows_of = model.jacobian_pattern();
+  ASSERT_EQ(static_cast<int>(rows_of.size()), n);
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<double> jitter(-0.2, 0.2);
+  for (int fault = 0; fault < 2; ++fault) {
+    model.set_faults(std::vector<bool>(s.faults.size(), fault == 1));
+    for (int mode = 0; mode < 3; ++mode) {
+      LvrtLogic& lg = model.logic()[0];
+      lg = LvrtLogic{};
+      if (mode >= 1) enter_lvrt(lg, 0.0);
+      if (mode == 2) activate_decoupled(lg, s.converters[0].lvrt);
+      for (int trial = 0; trial < 5; ++trial) {
+        std::vector<double> y = model.initial_y(), yp(n);
+        for (int i = 0; i < n; ++i) {
+          y[i] += jitter(rng) * std::max(0.05, std::fabs(y[i]));
+          yp[i] = jitter(rng);
+        }
+        std::vector<double> r0(n), r1(n);
+        model.residual(0.0, y.data(), yp.data(), r0.data());
+        for (int j = 0; j < n; ++j) {
+          std::vector<double> yj = y, ypj = yp;
+          const double h = 1e-6 * std::max(1.0, std::fabs(y[j]));
+          yj[j] += h;
+          ypj[j] += h;  // c = 1: the y' coefficient enters the same entry
+          model.residual(0.0, yj.data(), ypj.data(), r1.data());
+          for (int i = 0; i < n; ++i) {
+            if (std::fabs(r1[i] - r0[i]) <= 1e-12 * std::max(1.0, std::fabs(r0[i]))) continue;
+            EXPECT_TRUE(std::binary_search(rows_of[j].begin(), rows_of[j].end(), i))
+                << file << ": residual " << i << " depends on variable " << j << " (fault " << fault
+                << ", mode " << mode << ")";
+          }
+        }
+      }
+    }
+  }
+}
+
+TEST(RmsModel, JacobianPatternCoversEveryDependency) {
+  expect_pattern_covers_jacobian("case1.toml", {});
+  expect_pattern_covers_jacobian("case1.toml", {"converter.gfl.lvrt.strategy=decoupled"});
+  // No measurement filter, no delay, no current lag: the algebraic forms of the lags.
+  expect_pattern_covers_jacobian(
+      "case2.toml", {"converter.gfl.dynamics.measurement_tau_s=0",
+                     "converter.gfl.dynamics.delay_s=0", "converter.gfl.dynamics.current_tau_s=0"});
+  // DC link and the third-order motor; and the first-order motor.
+  expect_pattern_covers_jacobian("case3.toml", {"converter.gfl.lvrt.strategy=decoupled"});
+  expect_pattern_covers_jacobian("case3.toml", {"motor.im.model=first_order"});
 }
 
 }  // namespace
