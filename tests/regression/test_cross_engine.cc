@@ -4,7 +4,8 @@
 // the post-clearing peak voltage within 5 %, and shows the paper's claims. Case 3 is compared with
 // the RMS engine's third-order motor, the phasor counterpart of the EMT engine's fifth-order one
 // (the paper's first-order motor has no rotor flux dynamics). Case 2 decoupled is compared in
-// direction only (docs/VALIDATION.md, docs/MODEL.md §7).
+// direction only: its PCC voltage runs at about 75 Hz during the fault, beyond what a 60 Hz
+// phasor network represents (docs/MODEL.md §7).
 #include <cmath>
 
 #include <gtest/gtest.h>
@@ -47,11 +48,26 @@ TEST(CrossEngine, Case1RmsAndEmtAgree) {
 TEST(CrossEngine, Case2TraditionalRmsAndEmtAgree) {
   // The Fig. 12 reading K_p = 20, 0.144 s: just past the traditional CCT in both engines. (The
   // decoupled law is not compared: with Case 2's pre-fault voltage below U_low it acts during
-  // the fault, where it has no equilibrium (eq. 11) and the outcome depends on the converter's
-  // inner structure; docs/VALIDATION.md.)
+  // the fault, where it has no equilibrium (eq. 11) and the PCC voltage runs at about 75 Hz,
+  // beyond the phasor model; docs/MODEL.md §7.)
   const Scenario s = paper("case2", {"converter.gfl.pll.kp=20"});
   const SimulationResult rms = simulate_rms(s), emt = simulate_emt(s);
   expect_agree(rms, emt, "case2");
+}
+
+TEST(CrossEngine, Case2DecoupledDisagreesBecauseTheFaultedVoltageRunsAt75Hz) {
+  // The finding of docs/MODEL.md §7 as a test: the unscaled RMS engine is far from EMT (2.4° vs
+  // 11.4°), and with Z_c and Z_g at their 75 Hz values it comes within 3°.
+  const std::vector<std::string> base = {"converter.gfl.pll.kp=20",
+                                         "converter.gfl.lvrt.strategy=decoupled"};
+  const double emt = m(simulate_emt(paper("case2", base)), "delta_change_on_fault_deg");
+  const double rms = m(simulate_rms(paper("case2", base)), "delta_change_on_fault_deg");
+  auto scaled = base;
+  scaled.push_back("branch.zc.z_pu=[0.0, 0.5]");
+  scaled.push_back("source.grid.z_pu=[0.0, 0.125]");
+  const double rms75 = m(simulate_rms(paper("case2", scaled)), "delta_change_on_fault_deg");
+  EXPECT_GT(std::fabs(rms - emt), 5.0);
+  EXPECT_NEAR(rms75, emt, 3.0);
 }
 
 TEST(CrossEngine, Case3ThirdOrderMotorAgreesWithTheFifthOrder) {
