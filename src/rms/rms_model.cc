@@ -331,8 +331,10 @@ RootOutcome RmsModel::on_roots(double t, const double* /*y*/, const int* found) 
         voltage_recovered(lg, cp.lvrt, t);
         note(lg.mode.lvrt_active ? "voltage recovered, exit hold started" : "LVRT exit");
       } else if (lg.mode.lvrt_active && f[kRootLvrtLevel] < 0) {
+        // Only an exit hold keeps LVRT active above the exit level; without one this is the
+        // voltage falling back through a level it had jumped across (nothing to report).
+        if (!std::isnan(lg.above_since_s)) note("voltage sagged again during exit hold");
         voltage_sagged_again(lg);
-        note("voltage sagged again during exit hold");
       }
     }
     if (f[kRootDecoupledDue] != 0 && !lg.mode.decoupled_active) {
