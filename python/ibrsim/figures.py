@@ -275,7 +275,7 @@ def fig15(cases, out_dir):
     for value, label in ((100 / U_BASE_KV, "paper: ~100 kV, traditional"),
                          (166 / U_BASE_KV, "paper: ~166 kV, decoupled")):
         axes[1].axhline(value, color="black", lw=0.8, ls=":")
-        axes[1].annotate(label, xy=(3.0, value), fontsize=7, ha="right", va="bottom")
+        axes[1].annotate(label, xy=(1.0, value), fontsize=7, ha="left", va="bottom")
     for ax in axes:
         ax.grid(alpha=0.3)
         ax.axvspan(0.1, 0.324, color="grey", alpha=0.1)
