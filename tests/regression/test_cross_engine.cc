@@ -95,6 +95,23 @@ TEST(CrossEngine, Case2CriticalClearingTimeAgrees) {
   EXPECT_NEAR(*emt.cct_s, *rms.cct_s, 0.05 * *rms.cct_s);
 }
 
+TEST(CrossEngine, Case3LongestFaultIsTheCalibrationAndAgreesWithRms) {
+  // The motor inertia is calibrated so that the EMT engine's longest traditional fault meeting
+  // GB/T 19963.1 is the paper's 0.180 s (scripts/calibrate_motor.py); a change in either engine
+  // that moves it shows here. RMS (third-order motor, no stator transients): 0.190 s.
+  const Scenario s = paper("case3");
+  CctOptions o;
+  o.criterion = "lvrt-curve:gbt19963";
+  o.tol_s = 1e-3;
+  o.max_s = 0.5;
+  const CctResult rms = critical_clearing_time(s, o);
+  o.engine = "emt";
+  const CctResult emt = critical_clearing_time(s, o);
+  ASSERT_TRUE(rms.cct_s && emt.cct_s);
+  EXPECT_NEAR(*emt.cct_s, 0.180, 0.003);
+  EXPECT_NEAR(*rms.cct_s, *emt.cct_s, 0.10 * *emt.cct_s);
+}
+
 TEST(CrossEngine, Case1IdealCurrentSourceModelAgreesToo) {
   for (const char* st : {"traditional", "decoupled"}) {
     const Scenario s = paper("case1", {std::string("converter.gfl.lvrt.strategy=") + st,
