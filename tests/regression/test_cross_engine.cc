@@ -36,6 +36,17 @@ void expect_agree(const SimulationResult& rms, const SimulationResult& emt,
   EXPECT_EQ(emt.summary["synchronism"], rms.summary["synchronism"]) << what;
 }
 
+// The CCT by bisection on full runs of each engine (1 ms bracket, up to 0.5 s).
+std::pair<CctResult, CctResult> cct_both(const Scenario& s, const std::string& criterion) {
+  CctOptions o;
+  o.criterion = criterion;
+  o.tol_s = 1e-3;
+  o.max_s = 0.5;
+  CctResult rms = critical_clearing_time(s, o);
+  o.engine = "emt";
+  return {std::move(rms), critical_clearing_time(s, o)};
+}
+
 TEST(CrossEngine, Case1RmsAndEmtAgree) {
   for (const char* st : {"traditional", "decoupled"}) {
     const Scenario s = paper("case1", {std::string("converter.gfl.lvrt.strategy=") + st});
@@ -83,13 +94,7 @@ TEST(CrossEngine, Case3ThirdOrderMotorAgreesWithTheFifthOrder) {
 TEST(CrossEngine, Case2CriticalClearingTimeAgrees) {
   // Bisection on full EMT runs (stopped at the first pole slip) against the RMS engine's: 0.139
   // vs 0.1425 s (paper 0.144 s). 5 % is the cross-engine tolerance of the peak voltage.
-  const Scenario s = paper("case2", {"converter.gfl.pll.kp=20"});
-  CctOptions o;
-  o.tol_s = 1e-3;
-  o.max_s = 0.5;
-  const CctResult rms = critical_clearing_time(s, o);
-  o.engine = "emt";
-  const CctResult emt = critical_clearing_time(s, o);
+  const auto [rms, emt] = cct_both(paper("case2", {"converter.gfl.pll.kp=20"}), "synchronism");
   ASSERT_TRUE(rms.cct_s && emt.cct_s);
   EXPECT_EQ(emt.engine, "emt");
   EXPECT_NEAR(*emt.cct_s, *rms.cct_s, 0.05 * *rms.cct_s);
@@ -99,14 +104,7 @@ TEST(CrossEngine, Case3LongestFaultIsTheCalibrationAndAgreesWithRms) {
   // The motor inertia is calibrated so that the EMT engine's longest traditional fault meeting
   // GB/T 19963.1 is the paper's 0.180 s (scripts/calibrate_motor.py); a change in either engine
   // that moves it shows here. RMS (third-order motor, no stator transients): 0.190 s.
-  const Scenario s = paper("case3");
-  CctOptions o;
-  o.criterion = "lvrt-curve:gbt19963";
-  o.tol_s = 1e-3;
-  o.max_s = 0.5;
-  const CctResult rms = critical_clearing_time(s, o);
-  o.engine = "emt";
-  const CctResult emt = critical_clearing_time(s, o);
+  const auto [rms, emt] = cct_both(paper("case3"), "lvrt-curve:gbt19963");
   ASSERT_TRUE(rms.cct_s && emt.cct_s);
   EXPECT_NEAR(*emt.cct_s, 0.180, 0.003);
   EXPECT_NEAR(*rms.cct_s, *emt.cct_s, 0.10 * *emt.cct_s);
