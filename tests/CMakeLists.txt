@@ -17,7 +17,7 @@ gtest_discover_tests(ibrsim_unit_tests TEST_PREFIX "unit." PROPERTIES LABELS "un
 
 # Analytic reference problems and the paper's cases (RMS engine).
 add_executable(ibrsim_reference_tests reference/test_rms_reference.cc reference/test_domain_cct.cc
-                                      reference/test_emt_reference.cc)
+                                      reference/test_emt_reference.cc reference/test_line_trip.cc)
 target_link_libraries(ibrsim_reference_tests PRIVATE ibrsim_lib GTest::gtest_main)
 target_compile_definitions(ibrsim_reference_tests PRIVATE IBRSIM_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 ibrsim_set_warnings(ibrsim_reference_tests)

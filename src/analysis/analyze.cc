@@ -58,13 +58,15 @@ Thevenin thevenin_or_input_error(const Scenario& s, const Network& net, std::siz
 
 // The network as the static analysis sees it: every motor as its equivalent-circuit impedance
 // at the given slip (system base).
-Network with_motors(const Scenario& s, const std::vector<double>& slips) {
-  Network net = s.network;
+Network with_motors(const Scenario& s, Network net, const std::vector<double>& slips) {
   for (std::size_t m = 0; m < s.motors.size(); ++m)
     net.shunts.push_back(
         {"motor " + s.motors[m].name, s.motors[m].bus,
          1.0 / motor_admittance_system_pu(s.motors[m], slips[m], s.base.s_base_mva)});
   return net;
+}
+Network with_motors(const Scenario& s, const std::vector<double>& slips) {
+  return with_motors(s, s.network, slips);
 }
 
 // The state at the clearing instant of an ideal converter (dynamics zero, traditional law) with
@@ -120,7 +122,14 @@ AnalysisResult analyze(const Scenario& s, const AnalyzeOptions& opt) {
   const Network net_pre = with_motors(s, slip0);
   const Thevenin th_pre = thevenin_or_input_error(s, net_pre, conv.bus, {}, "pre-fault");
   IdealConverter pre{th_pre, k, conv.refs, conv.lvrt};
-  IdealConverter post = pre;  // the post-fault network is the pre-fault one, motors aside
+  // The post-fault network is the pre-fault one, motors aside, unless the fault trips branches.
+  IdealConverter post = pre;
+  if (fault && !fault->trip_branches.empty()) {
+    post.th = thevenin_or_input_error(s, with_motors(s, s.network_after(*fault), slip0), conv.bus,
+                                      {}, "post-fault");
+    notes.push_back("the fault trips " + tripped_branches_text(s, *fault) +
+                    ": the post-fault network is without them");
+  }
 
   out["scenario"] = s.name;
   out["converter"] = conv.name;
@@ -200,9 +209,10 @@ AnalysisResult analyze(const Scenario& s, const AnalyzeOptions& opt) {
       try {
         const ClearingState cs = clearing_by_rms(s, conv, *fault);
         delta_clear = cs.delta_rad;
-        const Network net_post = with_motors(s, cs.slips);
-        post.th = thevenin_or_input_error(s, net_post, conv.bus, {}, "post-fault");
-        on_end.th = thevenin_or_input_error(s, net_post, conv.bus, {fault->as_shunt()}, "on-fault");
+        post.th = thevenin_or_input_error(s, with_motors(s, s.network_after(*fault), cs.slips),
+                                          conv.bus, {}, "post-fault");
+        on_end.th = thevenin_or_input_error(s, with_motors(s, cs.slips), conv.bus,
+                                            {fault->as_shunt()}, "on-fault");
         json sl = json::object();
         for (std::size_t m = 0; m < s.motors.size(); ++m) sl[s.motors[m].name] = cs.slips[m];
         f["motor_slip_at_clearing"] = sl;

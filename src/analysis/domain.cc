@@ -15,12 +15,14 @@ PllPlane make_pll_plane(const Scenario& s, const GflConverterParams& conv) {
     throw InputError({s.file, 0, {}}, "motor",
                      "the stability domain is computed for impedance loads only (the paper's "
                      "Section IV-B); remove the [motor] tables");
-  const IdealConverter c{thevenin_at(s.network, conv.bus), conv.s_mva / s.base.s_base_mva,
-                         conv.refs, conv.lvrt};
+  // The post-fault system: the network after the first fault, without the branches it trips.
+  const Network post = s.faults.empty() ? s.network : s.network_after(s.faults.front());
+  const IdealConverter c{thevenin_at(post, conv.bus), conv.s_mva / s.base.s_base_mva, conv.refs,
+                         conv.lvrt};
   const auto aligned = aligned_points(c);
   if (aligned.empty())
     throw NumericalError(-1.0, fmt::format("converter '{}'", conv.name),
-                         "no pre-fault operating point (eqs. 2-3 have no solution)");
+                         "no post-fault operating point (eqs. 2-3 have no solution)");
   return PllPlane(c, conv.pll, aligned.front().delta_rad, aligned.front().u_pu);
 }
 

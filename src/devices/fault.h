@@ -3,6 +3,7 @@
 
 #include <cstddef>
 #include <string>
+#include <vector>
 
 #include "core/complex.h"
 #include "network/network.h"
@@ -15,6 +16,9 @@ struct FaultParams {
   Complex z_pu;  // Z_f on the system base; 0 = bolted
   double start_s = 0.1;
   double duration_s = 0.1;
+  // Branches (indices into Network::branches) that the protection opens, at both ends, when the
+  // fault clears; they stay open. Empty: the fault clears by itself (the paper's cases).
+  std::vector<std::size_t> trip_branches;
 
   double clearing_s() const { return start_s + duration_s; }
   Shunt as_shunt() const { return {"fault " + name, bus, z_pu}; }

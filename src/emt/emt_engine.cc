@@ -4,6 +4,7 @@
 #include <cmath>
 #include <deque>
 #include <optional>
+#include <tuple>
 
 #include <fmt/format.h>
 
@@ -101,10 +102,17 @@ SimulationResult simulate_emt(const Scenario& s, const EmtOptions& options) {
   }
   const Eigen::VectorXcd v0 = y_full.fullPivLu().solve(inj);
 
-  // The circuit: three nodes per bus, plus three per fault with a reactance.
+  // Branches that protection can trip get a breaker at both ends.
+  std::vector<bool> breakered(net.branches.size(), false);
+  for (const auto& f : s.faults)
+    for (std::size_t b : f.trip_branches) breakered[b] = true;
+  // The circuit: three nodes per bus, three per fault with a reactance, six per breakered branch
+  // (its two line-side ends).
   int nodes = static_cast<int>(3 * nb);
   for (const auto& f : s.faults)
     if (std::fabs(f.z_pu.imag()) > 0.0) nodes += 3;
+  const int first_breaker_node = nodes;
+  nodes += 6 * static_cast<int>(std::count(breakered.begin(), breakered.end(), true));
   EmtCircuit circuit(nodes);
   auto node = [](std::size_t bus, int k) { return static_cast<int>(3 * bus) + k; };
   std::vector<Phased> elements;
@@ -123,14 +131,38 @@ SimulationResult simulate_emt(const Scenario& s, const EmtOptions& options) {
     elements.push_back(p);
   };
   auto vbus = [&](std::size_t b) { return v0(static_cast<Eigen::Index>(b)); };
-  for (const auto& br : net.branches) {
+  // A breaker: per phase a switch (closed: kSmallR) in parallel with its open resistance, so that
+  // the opened line keeps a (negligible) path to ground and the matrix stays regular.
+  constexpr double kBreakerOpenR = 1e4;  // pu: 5 MΩ on 230 kV / 100 MVA, 1e-4 pu leakage
+  std::vector<std::vector<int>> breaker_switch(net.branches.size());  // 6 switches per branch
+  std::vector<std::pair<int, Complex>> extra_node_v;  // first node of a set, its phasor voltage
+  int next_breaker_node = first_breaker_node;
+  for (std::size_t bi = 0; bi < net.branches.size(); ++bi) {
+    const auto& br = net.branches[bi];
     const Complex i0 = (vbus(br.from) - vbus(br.to)) / br.z_pu;
-    add_impedance(node(br.from, 0), node(br.to, 0), br.z_pu, i0);
+    int a = node(br.from, 0), b = node(br.to, 0);
+    if (breakered[bi]) {
+      for (auto [bus_node, line_node, bus] : {std::tuple{a, next_breaker_node, br.from},
+                                              std::tuple{b, next_breaker_node + 3, br.to}}) {
+        Phased sw{{0, 0, 0}, bus == br.from ? i0 : -i0};
+        for (int k = 0; k < 3; ++k) {
+          sw.el[k] = circuit.add_switch(bus_node + k, line_node + k, kSmallR, true);
+          breaker_switch[bi].push_back(sw.el[k]);
+          circuit.add_resistor(bus_node + k, line_node + k, kBreakerOpenR);
+        }
+        elements.push_back(sw);
+        extra_node_v.push_back({line_node, vbus(bus)});
+      }
+      a = next_breaker_node;
+      b = next_breaker_node + 3;
+      next_breaker_node += 6;
+    }
+    add_impedance(a, b, br.z_pu, i0);
     if (br.b_pu > 0.0)
-      for (std::size_t end : {br.from, br.to}) {
+      for (auto [end_node, end] : {std::pair{a, br.from}, std::pair{b, br.to}}) {
         Phased p{{0, 0, 0}, Complex(0.0, br.b_pu / 2.0) * vbus(end)};
         for (int k = 0; k < 3; ++k)
-          p.el[k] = circuit.add_capacitor(node(end, k), -1, br.b_pu / 2.0 / w0);
+          p.el[k] = circuit.add_capacitor(end_node + k, -1, br.b_pu / 2.0 / w0);
         elements.push_back(p);
       }
   }
@@ -242,6 +274,8 @@ SimulationResult simulate_emt(const Scenario& s, const EmtOptions& options) {
   std::vector<double> vinit(nodes, 0.0);
   for (std::size_t b = 0; b < nb; ++b)
     for (int k = 0; k < 3; ++k) vinit[node(b, k)] = phase_value(vbus(b), 0.0, k);
+  for (const auto& [first, v] : extra_node_v)
+    for (int k = 0; k < 3; ++k) vinit[first + k] = phase_value(v, 0.0, k);
   // Element currents in element order.
   std::vector<double> elem_i;
   {
@@ -549,9 +583,15 @@ SimulationResult simulate_emt(const Scenario& s, const EmtOptions& options) {
     if (at_switching) {
       while (next_sw < sw.size() && sw[next_sw].t <= circuit.t() + eps) {
         const Switching& e = sw[next_sw++];
+        const FaultParams& fp = s.faults[e.fault];
         for (int k = 0; k < 3; ++k) circuit.set_switch(fault_switch[e.fault][k], e.close);
-        res.events.push_back(fmt::format("t = {:.6f} s: fault {} {}", circuit.t(),
-                                         s.faults[e.fault].name, e.close ? "applied" : "cleared"));
+        if (!e.close)
+          for (std::size_t b : fp.trip_branches)
+            for (int el : breaker_switch[b]) circuit.set_switch(el, false);
+        res.events.push_back(fmt::format(
+            "t = {:.6f} s: fault {} {}{}", circuit.t(), fp.name, e.close ? "applied" : "cleared",
+            !e.close && !fp.trip_branches.empty() ? ", " + tripped_branches_text(s, fp) + " opened"
+                                                  : ""));
       }
       // Critical damping adjustment: two backward-Euler half steps after the switching.
       for (int half = 0; half < 2 && circuit.t() < sim.t_end_s - eps && !stopped_at; ++half) {

@@ -13,6 +13,10 @@ std::ofstream open_output_file(const std::string& path) {
   std::error_code ec;
   const auto parent = std::filesystem::path(path).parent_path();
   if (!parent.empty()) std::filesystem::create_directories(parent, ec);
+  if (ec)
+    throw InputError(
+        {path, 0, {}}, "",
+        fmt::format("cannot create the output folder {}: {}", parent.string(), ec.message()));
   std::ofstream out(path);
   if (!out) throw InputError({path, 0, {}}, "", "cannot open the output file for writing");
   return out;

@@ -53,6 +53,13 @@ const FaultParams* Scenario::find_fault(std::string_view wanted) const {
   return nullptr;
 }
 
+std::string tripped_branches_text(const Scenario& s, const FaultParams& f) {
+  std::string out = f.trip_branches.size() == 1 ? "branch " : "branches ";
+  for (std::size_t i = 0; i < f.trip_branches.size(); ++i)
+    out += (i ? ", " : "") + s.network.branches[f.trip_branches[i]].name;
+  return out;
+}
+
 namespace {
 
 // Reads `<stem>_pu` or `<stem>_ohm` (exactly one) as a system-base impedance.
@@ -373,9 +380,45 @@ class ScenarioReader {
       if (f.start_s >= s.simulation.t_end_s)
         t.fail("start_s", fmt::format("expected a fault start before simulation.t_end_s = {} s",
                                       s.simulation.t_end_s));
+      if (t.has("trip_branches")) {
+        for (const std::string& b : t.string_array("trip_branches"))
+          f.trip_branches.push_back(lookup_branch(s, t, "trip_branches", b));
+        check_trip_keeps_connected(s, f, t);
+      } else {
+        t.accept("trip_branches");
+      }
       t.finish();
       s.faults.push_back(f);
     }
+  }
+
+  std::size_t lookup_branch(const Scenario& s, TableReader& t, const std::string& key,
+                            const std::string& name) {
+    std::vector<std::string> names;
+    for (std::size_t b = 0; b < s.network.branches.size(); ++b) {
+      if (s.network.branches[b].name == name) return b;
+      names.push_back(s.network.branches[b].name);
+    }
+    const std::string hint = closest_match(name, names);
+    t.fail(key, fmt::format("unknown branch \"{}\"{}; known branches: {}", name,
+                            hint.empty() ? "" : fmt::format(" (did you mean \"{}\"?)", hint),
+                            names.empty() ? "(none)" : join(names)));
+  }
+
+  // Tripping must leave every bus connected to the sources: an island would be de-energised
+  // (or, with a converter and no load, have no solution at all).
+  void check_trip_keeps_connected(const Scenario& s, const FaultParams& f, TableReader& t) {
+    const auto groups = islands(s.network_after(f));
+    if (groups.size() <= 1) return;
+    const std::size_t main_bus = s.network.sources.front().bus;
+    std::vector<std::string> cut;
+    for (const auto& g : groups)
+      if (std::find(g.begin(), g.end(), main_bus) == g.end())
+        for (auto i : g) cut.push_back(s.network.buses[i].name);
+    t.fail("trip_branches",
+           fmt::format("opening these branches disconnects bus(es) {} from source '{}'; islanded "
+                       "operation is not modelled",
+                       join(cut), s.network.sources.front().name));
   }
 
   // Every bus must be reachable from the first source's bus; the first island that is not is

@@ -47,7 +47,14 @@ struct Scenario {
   const GflConverterParams& select_converter(const std::string& wanted,
                                              const std::string& option = "--converter") const;
   const FaultParams* find_fault(std::string_view wanted) const;
+  // The network after `f` has cleared: without the branches it trips.
+  Network network_after(const FaultParams& f) const {
+    return without_branches(network, f.trip_branches);
+  }
 };
+
+// "branch a" / "branches a, b": what the fault's protection opens, for event messages.
+std::string tripped_branches_text(const Scenario& s, const FaultParams& f);
 
 // The columns every engine writes to timeseries.csv for converter `conv` (docs/CLI.md):
 // t_s, delta_deg, omega_rad_s, theta_v_deg, u_pu, p_mw, q_mvar, i_d_pu, i_q_pu, lvrt_active,

@@ -151,6 +151,19 @@ Complex TableReader::complex(std::string_view key) {
   return {re, im};
 }
 
+std::vector<std::string> TableReader::string_array(std::string_view key) {
+  const toml::node& node = require(key);
+  const toml::array* arr = node.as_array();
+  if (!arr) fail(key, fmt::format("expected an array of strings, got {}", describe_type(node)));
+  std::vector<std::string> out;
+  for (const auto& item : *arr) {
+    if (!item.is_string())
+      fail(key, fmt::format("expected an array of strings, found {} in it", describe_type(item)));
+    out.push_back(item.as_string()->get());
+  }
+  return out;
+}
+
 bool TableReader::has_table(std::string_view key) const {
   const toml::node* n = get(key);
   return n && n->is_table();

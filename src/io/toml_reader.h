@@ -44,6 +44,8 @@ class TableReader {
                      std::string default_value);
   // A complex number written as [re, im].
   Complex complex(std::string_view key);
+  // An array of strings (possibly empty).
+  std::vector<std::string> string_array(std::string_view key);
 
   // A required or optional sub-table (inline or standard).
   TableReader table(std::string_view key);

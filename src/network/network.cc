@@ -1,5 +1,7 @@
 #include "network/network.h"
 
+#include <algorithm>
+
 #include <cmath>
 
 namespace ibrsim {
@@ -19,6 +21,15 @@ std::size_t Network::add_bus(const std::string& name) {
 std::vector<std::string> Network::bus_names() const {
   std::vector<std::string> out;
   for (const auto& b : buses) out.push_back(b.name);
+  return out;
+}
+
+Network without_branches(const Network& net, const std::vector<std::size_t>& open) {
+  Network out = net;
+  out.branches.clear();
+  for (std::size_t b = 0; b < net.branches.size(); ++b)
+    if (std::find(open.begin(), open.end(), b) == open.end())
+      out.branches.push_back(net.branches[b]);
   return out;
 }
 

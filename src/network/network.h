@@ -57,6 +57,9 @@ struct Network {
   std::vector<std::string> bus_names() const;
 };
 
+// The network with the listed branches removed (e.g. tripped by protection).
+Network without_branches(const Network& net, const std::vector<std::size_t>& open);
+
 // Groups of buses connected by branches. One group = a connected network.
 std::vector<std::vector<std::size_t>> islands(const Network& net);
 

@@ -19,21 +19,32 @@ PortNetwork::PortNetwork(const Scenario& s) : scenario_(&s) {
   for (const auto& m : s.motors) motor_port_.push_back(port_of(m.bus));
 }
 
-const PortEquivalent& PortNetwork::equivalent(const std::vector<bool>& active) {
-  auto it = cache_.find(active);
+const PortEquivalent& PortNetwork::equivalent(const std::vector<bool>& active,
+                                              const std::vector<bool>& tripped) {
+  std::vector<bool> trip = tripped;
+  trip.resize(scenario_->faults.size(), false);
+  const auto key = std::pair{active, trip};
+  auto it = cache_.find(key);
   if (it != cache_.end()) return it->second;
   std::vector<Shunt> extra;
+  std::vector<std::size_t> open;
   std::string names;
-  for (std::size_t f = 0; f < active.size(); ++f)
+  for (std::size_t f = 0; f < active.size(); ++f) {
+    const FaultParams& fp = scenario_->faults[f];
     if (active[f]) {
-      extra.push_back(scenario_->faults[f].as_shunt());
-      names += (names.empty() ? "" : ", ") + scenario_->faults[f].name;
+      extra.push_back(fp.as_shunt());
+      names += (names.empty() ? "" : ", ") + fp.name;
     }
+    if (trip[f]) open.insert(open.end(), fp.trip_branches.begin(), fp.trip_branches.end());
+  }
   try {
-    return cache_.emplace(active, reduce_to_ports(scenario_->network, buses_, extra)).first->second;
+    return cache_
+        .emplace(key, reduce_to_ports(without_branches(scenario_->network, open), buses_, extra))
+        .first->second;
   } catch (const InputError& e) {
     throw InputError({scenario_->file, 0, {}}, "",
-                     fmt::format("network with fault(s) [{}] applied: {}", names, e.message()));
+                     fmt::format("network with fault(s) [{}] applied{}: {}", names,
+                                 open.empty() ? "" : " and tripped branches open", e.message()));
   }
 }
 

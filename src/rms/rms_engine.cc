@@ -328,11 +328,15 @@ SimulationResult simulate_rms(const Scenario& s, const RmsOptions& options) {
     }
     while (next_ev < tev.size() && tev[next_ev].t <= t + eps) {
       const TimeEvent& e = tev[next_ev++];
-      std::vector<bool> active = model.faults();
+      std::vector<bool> active = model.faults(), tripped = model.tripped();
       active[e.fault] = e.apply;
-      model.set_faults(active);
-      res.events.push_back(fmt::format("t = {:.6f} s: fault {} {}", t, s.faults[e.fault].name,
-                                       e.apply ? "applied" : "cleared"));
+      const FaultParams& fp = s.faults[e.fault];
+      if (!e.apply && !fp.trip_branches.empty()) tripped[e.fault] = true;
+      model.set_faults(active, tripped);
+      res.events.push_back(fmt::format(
+          "t = {:.6f} s: fault {} {}{}", t, fp.name, e.apply ? "applied" : "cleared",
+          !e.apply && !fp.trip_branches.empty() ? ", " + tripped_branches_text(s, fp) + " opened"
+                                                : ""));
       jumped = true;
     }
     if ((changed || jumped) && t < t_end - eps) restart(t, jumped, jumped ? 0.0 : h_kink);

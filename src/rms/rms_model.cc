@@ -87,9 +87,11 @@ RmsModel::RmsModel(const Scenario& s, PortNetwork& ports, const SteadyState& ss)
   if (!s.faults.empty()) clearing_s_ = s.faults.front().clearing_s();
 }
 
-void RmsModel::set_faults(const std::vector<bool>& active) {
+void RmsModel::set_faults(const std::vector<bool>& active, const std::vector<bool>& tripped) {
   active_faults_ = active;
-  eq_ = &ports_->equivalent(active);
+  tripped_ = tripped;
+  tripped_.resize(active.size(), false);
+  eq_ = &ports_->equivalent(active_faults_, tripped_);
 }
 
 ConverterView RmsModel::converter(std::size_t c, const double* y) const {

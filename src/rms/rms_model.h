@@ -87,8 +87,10 @@ class RmsModel {
   // Discrete state.
   std::vector<LvrtLogic>& logic() { return logic_; }
   const std::vector<LvrtLogic>& logic() const { return logic_; }
-  void set_faults(const std::vector<bool>& active);
+  // The applied faults, and the faults whose trip_branches have opened (they stay open).
+  void set_faults(const std::vector<bool>& active, const std::vector<bool>& tripped = {});
   const std::vector<bool>& faults() const { return active_faults_; }
+  const std::vector<bool>& tripped() const { return tripped_; }
 
   // Applies the transitions for the roots found at t (IDA's rootsfound, ±1 per function).
   // Limiter kinks are reported but change no discrete state.
@@ -122,7 +124,7 @@ class RmsModel {
   std::vector<double> p_in_, i_d0_, motor_t0_;
   std::vector<const GflConverterParams*> converters_;
   std::vector<LvrtLogic> logic_;
-  std::vector<bool> active_faults_;
+  std::vector<bool> active_faults_, tripped_;
   const PortEquivalent* eq_ = nullptr;
   mutable std::vector<Complex> injection_;  // residual() scratch: port current injections
   std::optional<double> clearing_s_;        // of the first fault: activation = "at_clearing"

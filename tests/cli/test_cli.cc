@@ -237,6 +237,16 @@ INSTANTIATE_TEST_SUITE_P(
                  "simulate " + paper("case3") + " --set motor.im.model=fifth_order",
                  "motor.im.model: unknown value \"fifth_order\" (did you mean \"first_order\"?); "
                  "expected one of: first_order, third_order"},
+        BadInput{"trip_unknown_branch",
+                 "simulate " + paper("case1") + " --set 'fault.f1.trip_branches=[\"zd\"]'",
+                 "fault.f1.trip_branches: unknown branch \"zd\" (did you mean \"zc\"?); known "
+                 "branches: zc"},
+        BadInput{"trip_islands",
+                 "simulate " + paper("case1") + " --set 'fault.f1.trip_branches=[\"zc\"]'",
+                 "opening these branches disconnects bus(es) pcc from source 'grid'"},
+        BadInput{"trip_not_strings",
+                 "simulate " + paper("case1") + " --set fault.f1.trip_branches=[1]",
+                 "fault.f1.trip_branches: expected an array of strings, found an integer in it"},
         BadInput{"motor_missing_rating",
                  "simulate " +
                      case1_with("[fault.f1]", "[motor.m]\nbus = \"load\"\np_mw = 50\n[fault.f1]"),

@@ -79,6 +79,21 @@ TEST(Network, PiBranchAdmittanceMatrix) {
   EXPECT_NEAR(std::abs(y(1, 0) - Complex(0, 2.0)), 0.0, 1e-14);
 }
 
+TEST(Network, TrippingOneOfTwoParallelLinesDoublesTheirImpedance) {
+  Network n;
+  const auto a = n.add_bus("a"), b = n.add_bus("b");
+  n.sources.push_back({"s", a, 1.0, {0.0, 0.1}});
+  n.branches.push_back({"l1", a, b, {0.02, 0.3}, 0.0});
+  n.branches.push_back({"l2", a, b, {0.02, 0.3}, 0.0});
+  // Both: j0.1 + (0.02 + j0.3)/2; without l2: j0.1 + 0.02 + j0.3.
+  EXPECT_NEAR(std::abs(thevenin_at(n, b).z_pu - Complex(0.01, 0.25)), 0.0, 1e-14);
+  const Network one = without_branches(n, {1});
+  ASSERT_EQ(one.branches.size(), 1u);
+  EXPECT_EQ(one.branches[0].name, "l1");
+  EXPECT_NEAR(std::abs(thevenin_at(one, b).z_pu - Complex(0.02, 0.4)), 0.0, 1e-14);
+  EXPECT_EQ(islands(without_branches(n, {0, 1})).size(), 2u);
+}
+
 TEST(Network, LineChargingRaisesTheOpenEndVoltage) {
   // Ferranti effect: a source behind z_s feeding an open pi line: V_b = V_a / (1 − X·B/2).
   Network n;
