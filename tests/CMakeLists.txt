@@ -48,3 +48,10 @@ if(TARGET _ibrsim)
     LABELS "python"
     ENVIRONMENT "PYTHONPATH=${CMAKE_BINARY_DIR}/python;IBRSIM_BINARY=$<TARGET_FILE:ibrsim>;IBRSIM_SOURCE_DIR=${CMAKE_SOURCE_DIR};MPLBACKEND=Agg")
 endif()
+
+# Robustness: mutated case files through the reader, the analysis and both engines.
+add_executable(ibrsim_robustness_tests robustness/test_mutated_scenarios.cc)
+target_link_libraries(ibrsim_robustness_tests PRIVATE ibrsim_lib GTest::gtest_main)
+target_compile_definitions(ibrsim_robustness_tests PRIVATE IBRSIM_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+ibrsim_set_warnings(ibrsim_robustness_tests)
+gtest_discover_tests(ibrsim_robustness_tests TEST_PREFIX "robustness." PROPERTIES LABELS "robustness")

@@ -85,7 +85,7 @@ ClearingState clearing_by_rms(const Scenario& s, const GflConverterParams& conv,
   ideal.faults = {fault};
   ideal.simulation.t_end_s = fault.clearing_s();
   ideal.simulation.output_step_s =
-      std::min(ideal.simulation.output_step_s, fault.duration_s / 10.0);
+      std::max(std::min(ideal.simulation.output_step_s, fault.duration_s / 10.0), 1e-6);
   ideal.simulation.max_step_s =
       std::min(ideal.simulation.max_step_s, ideal.simulation.output_step_s);
   RmsOptions o;

@@ -92,7 +92,9 @@ CctResult critical_clearing_time(const Scenario& s, const CctOptions& opt) {
   curve_of(opt.criterion);  // validate before any run
   check_engine(opt.engine);
   const std::size_t fi = fault_index(s, opt.fault);
-  if (!(opt.tol_s > 0.0)) throw InputError({}, "--tol-s", "expected a positive tolerance");
+  if (!(opt.tol_s >= 1e-6))
+    throw InputError({}, "--tol-s", "expected a tolerance of at least 1e-6 s");
+  if (!(opt.max_s <= 100.0)) throw InputError({}, "--max-s", "expected at most 100 s");
   if (!(opt.max_s > opt.tol_s))
     throw InputError({}, "--max-s", "expected --max-s larger than --tol-s");
   CctResult r;

@@ -7,6 +7,7 @@
 #include <map>
 #include <memory>
 #include <sstream>
+#include <tuple>
 
 #include <fmt/format.h>
 
@@ -73,6 +74,8 @@ Complex read_impedance(TableReader& t, const SystemBase& base, const std::string
   if (!has_pu && !has_ohm) t.fail(pu, fmt::format("missing required key (or {})", ohm));
   const std::string key = has_pu ? pu : ohm;
   const Complex z = has_pu ? t.complex(pu) : base.ohm_to_pu(t.complex(ohm));
+  if (!std::isfinite(z.real()) || !std::isfinite(z.imag()) || std::abs(z) > 1e12)
+    t.fail(key, "expected an impedance below 1e12 pu");
   if (z.real() < 0.0) t.fail(key, "expected a non-negative resistance (first element)");
   if (!allow_zero && std::abs(z) <= kZeroImpedancePu) t.fail(key, "expected a non-zero impedance");
   return z;
@@ -108,6 +111,11 @@ class ScenarioReader {
     s.base.s_base_mva = t.positive("s_base_mva");
     s.base.u_base_kv = t.positive("u_base_kv");
     s.base.f_hz = t.positive("f_hz");
+    for (const auto& [key, v, lo, hi] : {std::tuple{"s_base_mva", s.base.s_base_mva, 1e-3, 1e6},
+                                         std::tuple{"u_base_kv", s.base.u_base_kv, 1e-3, 1e4},
+                                         std::tuple{"f_hz", s.base.f_hz, 1.0, 1000.0}})
+      if (v < lo || v > hi)
+        t.fail(key, fmt::format("expected between {} and {}, got {}", lo, hi, v));
     t.finish();
   }
 
@@ -128,6 +136,22 @@ class ScenarioReader {
       t.fail("output_step_s", fmt::format("expected at most t_end_s = {} s", p.t_end_s));
     if (p.step_s > p.output_step_s)
       t.fail("step_s", fmt::format("expected at most output_step_s = {} s", p.output_step_s));
+    // Bounds that keep a run finite and its output writable.
+    if (p.step_s < 1e-7 || p.step_s > 1e-3)
+      t.fail("step_s",
+             fmt::format("expected an EMT step between 0.1 µs and 1 ms, got {} s", p.step_s));
+    if (p.max_step_s < 1e-6)
+      t.fail("max_step_s", fmt::format("expected at least 1 µs, got {} s", p.max_step_s));
+    if (p.t_end_s / p.output_step_s > 1e7)
+      t.fail("output_step_s",
+             fmt::format("t_end_s / output_step_s = {:.3g} rows: expected at most 10 million "
+                         "(raise output_step_s)",
+                         p.t_end_s / p.output_step_s));
+    if (p.t_end_s / p.step_s > 1e10)
+      t.fail("t_end_s", fmt::format("{:.3g} EMT steps of {} s: expected at most 1e10",
+                                    p.t_end_s / p.step_s, p.step_s));
+    if (p.rtol > 0.1) t.fail("rtol", fmt::format("expected at most 0.1, got {}", p.rtol));
+    if (p.atol > 0.1) t.fail("atol", fmt::format("expected at most 0.1, got {}", p.atol));
     t.finish();
   }
 
@@ -187,6 +211,10 @@ class ScenarioReader {
       const double angle = t.number_or("angle_deg", 0.0);
       src.u_pu = std::polar(u, deg_to_rad(angle));
       src.z_pu = read_impedance(t, s.base, "z", /*allow_zero=*/true);
+      if (src.z_pu.imag() < 0.0)
+        t.fail(t.has("z_pu") ? "z_pu" : "z_ohm",
+               "expected a non-negative reactance: a source's internal impedance is resistive or "
+               "inductive");
       t.finish();
       s.network.sources.push_back(src);
     }
@@ -287,6 +315,12 @@ class ScenarioReader {
         c.dynamics.current_tau_s =
             d.non_negative_or("current_tau_s", kDefaultDynamics.current_tau_s);
         c.dynamics.delay_s = d.non_negative_or("delay_s", kDefaultDynamics.delay_s);
+        // A converter's inner dynamics are milliseconds; a second is far beyond any of them.
+        for (const auto& [key, v] : {std::pair{"measurement_tau_s", c.dynamics.measurement_tau_s},
+                                     std::pair{"current_tau_s", c.dynamics.current_tau_s},
+                                     std::pair{"delay_s", c.dynamics.delay_s}})
+          if (v > 1.0)
+            d.fail(key, fmt::format("expected at most 1 s (inner dynamics), got {} s", v));
         d.finish();
       } else {
         t.accept("dynamics");
@@ -375,8 +409,17 @@ class ScenarioReader {
       f.name = name;
       f.bus = lookup_bus(s, t, "bus");
       f.z_pu = read_impedance(t, s.base, "z", /*allow_zero=*/true);
+      if (f.z_pu.imag() < 0.0)
+        t.fail(t.has("z_pu") ? "z_pu" : "z_ohm",
+               "expected a non-negative reactance: a fault is resistive or inductive");
       f.start_s = t.non_negative_or("start_s", f.start_s);
       f.duration_s = t.positive_or("duration_s", f.duration_s);
+      if (f.duration_s < 1e-4)
+        t.fail("duration_s", fmt::format("expected at least 0.1 ms, got {} s", f.duration_s));
+      if (f.duration_s > 100.0)
+        t.fail("duration_s", fmt::format("expected at most 100 s, got {} s (a fault that never "
+                                         "clears: a duration beyond simulation.t_end_s)",
+                                         f.duration_s));
       if (f.start_s >= s.simulation.t_end_s)
         t.fail("start_s", fmt::format("expected a fault start before simulation.t_end_s = {} s",
                                       s.simulation.t_end_s));

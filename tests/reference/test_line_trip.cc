@@ -38,7 +38,9 @@ Scenario without_l2() {
   return parse_scenario(t, "line_trip_without_l2.toml");
 }
 
-double last(const SimulationResult& r, const char* col) { return r.series.rows.back()[r.series.col(col)]; }
+double last(const SimulationResult& r, const char* col) {
+  return r.series.rows.back()[r.series.col(col)];
+}
 
 TEST(LineTrip, BothEnginesSettleAtTheSteadyStateWithoutTheLine) {
   const Scenario s = load_scenario(kFile);
