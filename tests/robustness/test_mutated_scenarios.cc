@@ -55,8 +55,8 @@ std::vector<Mutation> mutations_of(const std::string& file) {
   for (std::string l; std::getline(ss, l);) lines.push_back(l);
   const std::regex number(R"((^|[=\[,{ ])(-?[0-9]+(\.[0-9]*)?([eE][-+]?[0-9]+)?)(?=[ ,\]}]|$))");
   const std::regex string_lit(R"("[^"]*")");
-  const std::vector<std::string> numeric = {"0", "-1", "1e300", "1e-300", "-0.0", "\"x\"",
-                                            "[]", "true", "1e6"};
+  const std::vector<std::string> numeric = {"0",     "-1", "1e300", "1e-300", "-0.0",
+                                            "\"x\"", "[]", "true",  "1e6"};
   const std::vector<std::string> textual = {"\"nowhere\"", "\"\"", "3", "[\"a\", \"b\"]"};
   std::vector<Mutation> out;
   auto join = [&](const std::vector<std::string>& ls) {
@@ -78,26 +78,21 @@ std::vector<Mutation> mutations_of(const std::string& file) {
     if (code.find('=') == std::string::npos) continue;  // a table header
     const std::string value_part = code.substr(code.find('='));
     const std::size_t offset = code.find('=');
-    for (std::sregex_iterator it(value_part.begin(), value_part.end(), number), end; it != end;
-         ++it) {
-      const auto pos = offset + static_cast<std::size_t>(it->position(2));
-      const auto len = static_cast<std::size_t>(it->length(2));
-      for (const auto& r : numeric) {
-        auto ls = lines;
-        ls[i] = code.substr(0, pos) + r + code.substr(pos + len);
-        out.push_back({file, "line " + std::to_string(i + 1) + ": " + ls[i], join(ls)});
+    // Every literal matching `re` (its sub-match `group`) replaced by each of `by`.
+    auto replace_each = [&](const std::regex& re, int group, const std::vector<std::string>& by) {
+      for (std::sregex_iterator it(value_part.begin(), value_part.end(), re), end; it != end;
+           ++it) {
+        const auto pos = offset + static_cast<std::size_t>(it->position(group));
+        const auto len = static_cast<std::size_t>(it->length(group));
+        for (const auto& r : by) {
+          auto ls = lines;
+          ls[i] = code.substr(0, pos) + r + code.substr(pos + len);
+          out.push_back({file, "line " + std::to_string(i + 1) + ": " + ls[i], join(ls)});
+        }
       }
-    }
-    for (std::sregex_iterator it(value_part.begin(), value_part.end(), string_lit), end; it != end;
-         ++it) {
-      const auto pos = offset + static_cast<std::size_t>(it->position(0));
-      const auto len = static_cast<std::size_t>(it->length(0));
-      for (const auto& r : textual) {
-        auto ls = lines;
-        ls[i] = code.substr(0, pos) + r + code.substr(pos + len);
-        out.push_back({file, "line " + std::to_string(i + 1) + ": " + ls[i], join(ls)});
-      }
-    }
+    };
+    replace_each(number, 2, numeric);
+    replace_each(string_lit, 0, textual);
   }
   return out;
 }
