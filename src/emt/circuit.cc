@@ -66,6 +66,8 @@ bool EmtCircuit::switch_closed(int k) const {
 }
 
 void EmtCircuit::initialize(double t0, const std::vector<double>& v, const std::vector<double>& i) {
+  IBRSIM_CHECK(v.size() == v_.size() && i.size() == el_.size(),
+               "initial state sized for another circuit");
   t_ = t0;
   v_ = v;
   for (std::size_t k = 0; k < el_.size(); ++k) {

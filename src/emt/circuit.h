@@ -44,6 +44,7 @@ class EmtCircuit {
   void add_injection(int node, double i) { injection_[node] += i; }
 
   // The state at t0: node voltages and the current of every element (from a to b).
+  int num_elements() const { return static_cast<int>(el_.size()); }
   void initialize(double t0, const std::vector<double>& v, const std::vector<double>& element_i);
 
   // Advances to t + h with the given integration rule (backward Euler damps the numerical

@@ -277,15 +277,10 @@ SimulationResult simulate_emt(const Scenario& s, const EmtOptions& options) {
   for (const auto& [first, v] : extra_node_v)
     for (int k = 0; k < 3; ++k) vinit[first + k] = phase_value(v, 0.0, k);
   // Element currents in element order.
-  std::vector<double> elem_i;
-  {
-    int max_el = 0;
-    for (const auto& p : elements)
-      for (int k = 0; k < 3; ++k) max_el = std::max(max_el, p.el[k]);
-    elem_i.assign(static_cast<std::size_t>(max_el) + 1, 0.0);
-    for (const auto& p : elements)
-      for (int k = 0; k < 3; ++k) elem_i[p.el[k]] = phase_value(p.i0, 0.0, k);
-  }
+  // (Elements not listed in `elements`, such as the breakers' open resistances, start at 0.)
+  std::vector<double> elem_i(static_cast<std::size_t>(circuit.num_elements()), 0.0);
+  for (const auto& p : elements)
+    for (int k = 0; k < 3; ++k) elem_i[p.el[k]] = phase_value(p.i0, 0.0, k);
   circuit.initialize(0.0, vinit, elem_i);
 
   // Converter control states from the steady state.
