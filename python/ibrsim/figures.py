@@ -208,7 +208,8 @@ def _time_fig(title, runs, name, out_dir, marks=None, fault=None):
     for r, style in runs:
         t = r["t_s"]
         for ax, (col, label) in zip(axes, rows):
-            ax.plot(t, r[col], color=style["color"], label=style["label"], lw=1.4)
+            ax.plot(t, r[col], color=style["color"], label=style["label"], lw=style.get("lw", 1.4),
+                    ls=style.get("ls", "-"))
             ax.set_ylabel(label)
     for ax in axes:
         ax.grid(alpha=0.3)
@@ -229,12 +230,16 @@ def fig13(cases, out_dir):
     """Case 1: impedance load, nearby fault, 0.15 s."""
     runs = []
     for st, style in (("traditional", TRAD), ("decoupled", DEC)):
-        runs.append((_scenario(cases, "case1", converter__gfl__lvrt__strategy=st).simulate(), style))
+        s = _scenario(cases, "case1", converter__gfl__lvrt__strategy=st)
+        runs.append((s.simulate(), style))
+        emt = dict(style, label=style["label"] + " (EMT)", ls="--", lw=1.0)
+        runs.append((s.simulate(engine="emt"), emt))
     marks = [("u_pu", 1.246, "paper: max 1.246 pu (traditional)"),
              ("u_pu", 1.182, "paper: max 1.182 pu (decoupled)"),
              ("q_mvar", 82.24, "paper: max 82.24 MVAr (traditional)"),
              ("q_mvar", 46.34, "paper: max 46.34 MVAr (decoupled)")]
-    return _time_fig("Fig. 13: Case 1 (impedance load, nearby fault, 0.15 s), RMS engine", runs, "fig13",
+    return _time_fig("Fig. 13: Case 1 (impedance load, nearby fault, 0.15 s), RMS (solid) and EMT "
+                     "(dashed, one-cycle meters)", runs, "fig13",
                      out_dir, marks=marks, fault=(0.1, 0.25))
 
 
