@@ -114,6 +114,7 @@ class PyScenario {
 
 struct PyResult {
   py::dict columns;
+  py::dict waveforms;  // EMT with waveforms=True: the PCC's instantaneous v_abc, i_abc
   py::dict summary;
   py::list events;
   std::string engine, converter;
@@ -141,6 +142,9 @@ PYBIND11_MODULE(_ibrsim, m) {
       .def_readonly("columns", &PyResult::columns, "dict: column name -> numpy array")
       .def_readonly("summary", &PyResult::summary, "dict: the content of summary.json")
       .def_readonly("events", &PyResult::events, "list of str: every located event")
+      .def_readonly("waveforms", &PyResult::waveforms,
+                    "dict: t_s, v_a_pu … i_c_pu as numpy arrays (EMT with waveforms=True; else "
+                    "empty)")
       .def_readonly("engine", &PyResult::engine)
       .def_readonly("converter", &PyResult::converter)
       .def(
@@ -165,11 +169,14 @@ PYBIND11_MODULE(_ibrsim, m) {
            "Raises InputError (and keeps the scenario unchanged) when the value is refused.")
       .def(
           "simulate",
-          [](const PyScenario& ps, const std::string& engine, const std::string& converter) {
+          [](const PyScenario& ps, const std::string& engine, const std::string& converter,
+             bool waveforms) {
             const Scenario s = ps.load();
             if (engine != "rms" && engine != "emt")
               throw InputError({}, "engine",
                                "engine \"" + engine + "\" is not available; available: rms, emt");
+            if (waveforms && engine != "emt")
+              throw InputError({}, "waveforms", "instantaneous waveforms need engine='emt'");
             SimulationResult r;
             {
               py::gil_scoped_release release;
@@ -180,20 +187,23 @@ PYBIND11_MODULE(_ibrsim, m) {
               } else {
                 EmtOptions o;
                 o.converter = converter;
+                o.waveforms = waveforms;
                 r = simulate_emt(s, o);
               }
             }
             PyResult out;
             out.columns = columns(r.series);
+            if (waveforms) out.waveforms = columns(r.waveforms);
             out.summary = to_python(simulation_summary(s, r));
             for (const auto& e : r.events) out.events.append(e);
             out.engine = r.engine;
             out.converter = r.converter;
             return out;
           },
-          py::arg("engine") = "rms", py::arg("converter") = "",
-          "Time-domain simulation (as `ibrsim simulate`), engine 'rms' or 'emt'. Returns a "
-          "SimulationResult.")
+          py::arg("engine") = "rms", py::arg("converter") = "", py::arg("waveforms") = false,
+          "Time-domain simulation (as `ibrsim simulate`), engine 'rms' or 'emt'; "
+          "waveforms=True (EMT) also returns the PCC's instantaneous voltages and currents. "
+          "Returns a SimulationResult.")
       .def(
           "analyze",
           [](const PyScenario& ps, const std::vector<double>& delta_deg, bool surface,

@@ -81,6 +81,16 @@ def test_emt_engine_from_python():
     r = ibrsim.load(case("case1")).simulate(engine="emt")
     assert r.engine == "emt" and r.summary["engine"] == "emt"
     assert r["u_pu"].shape == (1001,)
+    assert r.waveforms == {}
+    w = ibrsim.load(case("case1")).set("fault.f1.start_s", 0.04).set("simulation.t_end_s", 0.05) \
+        .simulate(engine="emt", waveforms=True).waveforms
+    assert sorted(w) == ["i_a_pu", "i_b_pu", "i_c_pu", "t_s", "v_a_pu", "v_b_pu", "v_c_pu"]
+    assert w["t_s"].shape == w["v_a_pu"].shape and w["t_s"].shape[0] > 2000  # every 20 µs step
+    # A balanced set before the (three-phase) fault: the phases sum to zero.
+    pre = w["t_s"] < 0.04
+    assert abs(w["v_a_pu"][pre] + w["v_b_pu"][pre] + w["v_c_pu"][pre]).max() < 1e-6
+    with pytest.raises(ibrsim.InputError, match="waveforms need engine='emt'"):
+        ibrsim.load(case("case1")).simulate(waveforms=True)
 
 
 def test_surface_and_phase_diagram_arrays():
