@@ -10,11 +10,10 @@
 #include "analysis/analyze.h"
 #include "analysis/cct.h"
 #include "analysis/domain.h"
+#include "analysis/simulate.h"
 #include "api/reports.h"
 #include "core/error.h"
-#include "emt/emt_engine.h"
 #include "io/scenario.h"
-#include "rms/rms_engine.h"
 
 namespace py = pybind11;
 using namespace ibrsim;
@@ -172,24 +171,17 @@ PYBIND11_MODULE(_ibrsim, m) {
           [](const PyScenario& ps, const std::string& engine, const std::string& converter,
              bool waveforms) {
             const Scenario s = ps.load();
-            if (engine != "rms" && engine != "emt")
-              throw InputError({}, "engine",
-                               "engine \"" + engine + "\" is not available; available: rms, emt");
+            check_engine_name(engine, "engine");
             if (waveforms && engine != "emt")
               throw InputError({}, "waveforms", "instantaneous waveforms need engine='emt'");
+            SimulateOptions o;
+            o.engine = engine;
+            o.converter = converter;
+            o.waveforms = waveforms;
             SimulationResult r;
             {
               py::gil_scoped_release release;
-              if (engine == "rms") {
-                RmsOptions o;
-                o.converter = converter;
-                r = simulate_rms(s, o);
-              } else {
-                EmtOptions o;
-                o.converter = converter;
-                o.waveforms = waveforms;
-                r = simulate_emt(s, o);
-              }
+              r = simulate(s, o, "engine");
             }
             PyResult out;
             out.columns = columns(r.series);

@@ -24,6 +24,7 @@ add_library(ibrsim_lib
   analysis/domain.cc
   analysis/grid_codes.cc
   analysis/cct.cc
+  analysis/simulate.cc
   rms/dense_lu.cc
   rms/ports.cc
   rms/steady_state.cc

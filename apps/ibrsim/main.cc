@@ -16,13 +16,12 @@
 #include "analysis/analyze.h"
 #include "analysis/cct.h"
 #include "analysis/domain.h"
+#include "analysis/simulate.h"
 #include "api/reports.h"
 #include "core/error.h"
-#include "emt/emt_engine.h"
 #include "io/comtrade.h"
 #include "io/csv.h"
 #include "io/scenario.h"
-#include "rms/rms_engine.h"
 
 namespace {
 
@@ -79,20 +78,11 @@ int run_simulate(const CommonArgs& common, const SimulateArgs& a) {
   if ((a.waveforms || a.comtrade) && a.engine != "emt")
     throw InputError({}, a.comtrade ? "--comtrade" : "--waveforms",
                      "instantaneous waveforms need --engine emt");
-  SimulationResult r;
-  if (a.engine == "rms") {
-    RmsOptions o;
-    o.converter = a.converter;
-    r = simulate_rms(s, o);
-  } else if (a.engine == "emt") {
-    EmtOptions o;
-    o.converter = a.converter;
-    o.waveforms = a.waveforms || a.comtrade;
-    r = simulate_emt(s, o);
-  } else {
-    throw InputError({}, "--engine",
-                     fmt::format("engine \"{}\" is not available; available: rms, emt", a.engine));
-  }
+  SimulateOptions o;
+  o.engine = a.engine;
+  o.converter = a.converter;
+  o.waveforms = a.waveforms || a.comtrade;
+  const SimulationResult r = simulate(s, o);
   const std::string dir = a.out_dir.empty() ? "out/" + s.name : a.out_dir;
   const nlohmann::json summary = simulation_summary(s, r);
   write_csv(dir + "/timeseries.csv", r.series.columns, r.series.rows);

@@ -11,9 +11,8 @@
 #include <fmt/format.h>
 
 #include "analysis/grid_codes.h"
+#include "analysis/simulate.h"
 #include "core/error.h"
-#include "emt/emt_engine.h"
-#include "rms/rms_engine.h"
 
 namespace ibrsim {
 
@@ -39,12 +38,6 @@ std::size_t fault_index(const Scenario& s, const std::string& name) {
   throw InputError({}, "--fault", fmt::format("no fault named \"{}\"", name));
 }
 
-void check_engine(const std::string& engine) {
-  if (engine != "rms" && engine != "emt")
-    throw InputError({}, "--engine",
-                     fmt::format("engine \"{}\" is not available; available: rms, emt", engine));
-}
-
 }  // namespace
 
 bool cct_probe(const Scenario& base, const CctOptions& opt, double d) {
@@ -55,7 +48,6 @@ bool cct_probe(const Scenario& base, const CctOptions& opt, double d) {
   // Long enough to see the outcome: a second after clearing, and the whole LVRT curve.
   s.simulation.t_end_s = std::max({s.simulation.t_end_s, f.clearing_s() + 1.0,
                                    curve ? f.start_s + curve->last_time_s() + 0.1 : 0.0});
-  check_engine(opt.engine);
   // Stop a probe as soon as its outcome is known: a pole slip after clearing (SPEC.md §6), or the
   // voltage below the curve. An ideal converter spinning after a slip can also defeat the solver,
   // which must not count as a numerical failure of the bisection.
@@ -72,25 +64,18 @@ bool cct_probe(const Scenario& base, const CctOptions& opt, double d) {
     if (curve && t > clearing && u < curve->voltage_at(t - start)) failed = true;
     return failed;
   };
-  SimulationResult r;
-  if (opt.engine == "emt") {
-    EmtOptions eo;
-    eo.converter = opt.converter;
-    eo.stop_when = stop_when;
-    r = simulate_emt(s, eo);
-  } else {
-    RmsOptions ro;
-    ro.converter = opt.converter;
-    ro.stop_when = stop_when;
-    r = simulate_rms(s, ro);
-  }
+  SimulateOptions so;
+  so.engine = opt.engine;
+  so.converter = opt.converter;
+  so.stop_when = stop_when;
+  const SimulationResult r = simulate(s, so);
   if (failed) return false;
   return r.summary["synchronism"] == "kept";
 }
 
 CctResult critical_clearing_time(const Scenario& s, const CctOptions& opt) {
   curve_of(opt.criterion);  // validate before any run
-  check_engine(opt.engine);
+  check_engine_name(opt.engine);
   const std::size_t fi = fault_index(s, opt.fault);
   if (!(opt.tol_s >= 1e-6))
     throw InputError({}, "--tol-s", "expected a tolerance of at least 1e-6 s");
