@@ -583,10 +583,8 @@ SimulationResult simulate_emt(const Scenario& s, const EmtOptions& options) {
         if (!e.close)
           for (std::size_t b : fp.trip_branches)
             for (int el : breaker_switch[b]) circuit.set_switch(el, false);
-        res.events.push_back(fmt::format(
-            "t = {:.6f} s: fault {} {}{}", circuit.t(), fp.name, e.close ? "applied" : "cleared",
-            !e.close && !fp.trip_branches.empty() ? ", " + tripped_branches_text(s, fp) + " opened"
-                                                  : ""));
+        res.events.push_back(
+            fmt::format("t = {:.6f} s: {}", circuit.t(), fault_event_text(s, fp, e.close)));
       }
       // Critical damping adjustment: two backward-Euler half steps after the switching.
       for (int half = 0; half < 2 && circuit.t() < sim.t_end_s - eps && !stopped_at; ++half) {

@@ -61,6 +61,12 @@ std::string tripped_branches_text(const Scenario& s, const FaultParams& f) {
   return out;
 }
 
+std::string fault_event_text(const Scenario& s, const FaultParams& f, bool applied) {
+  if (applied) return "fault " + f.name + " applied";
+  if (f.trip_branches.empty()) return "fault " + f.name + " cleared";
+  return "fault " + f.name + " cleared, " + tripped_branches_text(s, f) + " opened";
+}
+
 namespace {
 
 // Reads `<stem>_pu` or `<stem>_ohm` (exactly one) as a system-base impedance.

@@ -53,8 +53,11 @@ struct Scenario {
   }
 };
 
-// "branch a" / "branches a, b": what the fault's protection opens, for event messages.
+// "branch a" / "branches a, b": what the fault's protection opens.
 std::string tripped_branches_text(const Scenario& s, const FaultParams& f);
+// The event log's words for a fault's application or clearing: "fault f1 applied",
+// "fault f1 cleared, branch l2 opened" (every engine logs the same).
+std::string fault_event_text(const Scenario& s, const FaultParams& f, bool applied);
 
 // The columns every engine writes to timeseries.csv for converter `conv` (docs/CLI.md):
 // t_s, delta_deg, omega_rad_s, theta_v_deg, u_pu, p_mw, q_mvar, i_d_pu, i_q_pu, lvrt_active,

@@ -333,10 +333,7 @@ SimulationResult simulate_rms(const Scenario& s, const RmsOptions& options) {
       const FaultParams& fp = s.faults[e.fault];
       if (!e.apply && !fp.trip_branches.empty()) tripped[e.fault] = true;
       model.set_faults(active, tripped);
-      res.events.push_back(fmt::format(
-          "t = {:.6f} s: fault {} {}{}", t, fp.name, e.apply ? "applied" : "cleared",
-          !e.apply && !fp.trip_branches.empty() ? ", " + tripped_branches_text(s, fp) + " opened"
-                                                : ""));
+      res.events.push_back(fmt::format("t = {:.6f} s: {}", t, fault_event_text(s, fp, e.apply)));
       jumped = true;
     }
     if ((changed || jumped) && t < t_end - eps) restart(t, jumped, jumped ? 0.0 : h_kink);
