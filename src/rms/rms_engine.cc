@@ -32,7 +32,7 @@ struct IdaUser {
   double rtol = 0.0, atol = 0.0;
   std::vector<std::vector<int>> rows_of;  // structural pattern, per column
   std::vector<std::vector<int>> groups;   // columns that share no row
-  std::vector<double> y, yp, r;           // scratch
+  std::vector<double> y, yp, r, inc;      // scratch of jacobian_fn
 };
 
 int residual_fn(sunrealtype t, N_Vector y, N_Vector yp, N_Vector r, void* data) {
@@ -84,20 +84,20 @@ int jacobian_fn(sunrealtype t, sunrealtype cj, N_Vector yy, N_Vector ypv, N_Vect
   u.y.assign(y, y + n);
   u.yp.assign(yp, yp + n);
   u.r.resize(n);
-  std::vector<double> inc(n, 0.0);
+  u.inc.resize(n);
   for (const auto& g : u.groups) {
     for (int j : g) {
       double d = std::max(srur * std::max(std::fabs(y[j]), std::fabs(h * yp[j])),
                           u.rtol * std::fabs(y[j]) + u.atol);
       if (h * yp[j] < 0.0) d = -d;
       d = (y[j] + d) - y[j];
-      inc[j] = d;
+      u.inc[j] = d;
       u.y[j] = y[j] + d;
       u.yp[j] = yp[j] + cj * d;
     }
     u.model->residual(t, u.y.data(), u.yp.data(), u.r.data());
     for (int j : g) {
-      for (int i : u.rows_of[j]) SM_ELEMENT_D(jac, i, j) = (u.r[i] - r0[i]) / inc[j];
+      for (int i : u.rows_of[j]) SM_ELEMENT_D(jac, i, j) = (u.r[i] - r0[i]) / u.inc[j];
       u.y[j] = y[j];
       u.yp[j] = yp[j];
     }
