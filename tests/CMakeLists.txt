@@ -1,3 +1,6 @@
+# tests/common.h: helpers every suite shares.
+include_directories(${CMAKE_CURRENT_SOURCE_DIR})
+
 include(GoogleTest)
 
 add_executable(ibrsim_unit_tests
@@ -26,7 +29,6 @@ gtest_discover_tests(ibrsim_reference_tests TEST_PREFIX "reference." PROPERTIES 
 add_executable(ibrsim_regression_tests regression/test_paper_cases.cc regression/test_cross_engine.cc)
 target_link_libraries(ibrsim_regression_tests PRIVATE ibrsim_lib GTest::gtest_main)
 target_compile_definitions(ibrsim_regression_tests PRIVATE IBRSIM_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
-target_include_directories(ibrsim_regression_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 ibrsim_set_warnings(ibrsim_regression_tests)
 gtest_discover_tests(ibrsim_regression_tests TEST_PREFIX "regression." PROPERTIES LABELS "regression;quick")
 

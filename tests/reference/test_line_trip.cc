@@ -2,13 +2,12 @@
 // sees the post-fault network: the RMS and EMT engines settle at the steady state of the network
 // without the line, and the static analysis and the stability domain use that network.
 #include <cmath>
-#include <fstream>
-#include <sstream>
 
 #include <gtest/gtest.h>
 
 #include "analysis/analyze.h"
 #include "analysis/domain.h"
+#include "common.h"
 #include "emt/emt_engine.h"
 #include "io/scenario.h"
 #include "network/thevenin.h"
@@ -21,16 +20,9 @@ namespace {
 
 const std::string kFile = std::string(IBRSIM_SOURCE_DIR) + "/cases/examples/line_trip.toml";
 
-std::string text_of(const std::string& path) {
-  std::ifstream in(path);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
-
 // The same system with line l2 deleted from the file and no fault: the post-fault steady state.
 Scenario without_l2() {
-  std::string t = text_of(kFile);
+  std::string t = test_support::read_text_file(kFile);
   const auto a = t.find("[branch.l2]"), b = t.find("[load.ld]");
   t.erase(a, b - a);
   const auto f = t.find("[fault.f1]"), g = t.find("[simulation]");

@@ -5,6 +5,7 @@
 
 #include <gtest/gtest.h>
 
+#include "common.h"
 #include "core/complex.h"
 #include "io/scenario.h"
 #include "rms/rms_engine.h"
@@ -12,9 +13,7 @@
 namespace ibrsim {
 namespace {
 
-Scenario paper(const std::string& name, const std::vector<std::string>& sets = {}) {
-  return load_scenario(std::string(IBRSIM_SOURCE_DIR) + "/cases/paper/" + name + ".toml", sets);
-}
+using test_support::paper;
 
 // Eq. (2) written again here, independently of src/control.
 void law(double u, double& id, double& iq) {

@@ -11,16 +11,16 @@
 #include <gtest/gtest.h>
 
 #include "analysis/cct.h"
+#include "common.h"
 #include "core/error.h"
 #include "emt/emt_engine.h"
 #include "io/scenario.h"
-#include "regression/common.h"
 #include "rms/rms_engine.h"
 
 namespace ibrsim {
 namespace {
 
-using namespace regression;
+using namespace test_support;
 double m(const SimulationResult& r, const char* k) {
   return metric(r, k);
 }

@@ -5,13 +5,13 @@
 
 #include <gtest/gtest.h>
 
-#include "regression/common.h"
+#include "common.h"
 #include "rms/rms_engine.h"
 
 namespace ibrsim {
 namespace {
 
-using namespace regression;
+using namespace test_support;
 
 SimulationResult run(const std::string& name, const std::vector<std::string>& sets = {}) {
   return simulate_rms(paper(name, sets));

@@ -8,7 +8,6 @@
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
-#include <fstream>
 #include <regex>
 #include <sstream>
 #include <string>
@@ -17,6 +16,7 @@
 #include <gtest/gtest.h>
 
 #include "analysis/analyze.h"
+#include "common.h"
 #include "core/error.h"
 #include "emt/emt_engine.h"
 #include "io/scenario.h"
@@ -36,20 +36,13 @@ std::vector<std::string> case_files() {
   return out;
 }
 
-std::string read(const std::string& path) {
-  std::ifstream in(path);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
-
 struct Mutation {
   std::string file, what, text;
 };
 
 // One mutation per (number or string literal, replacement), and one per deleted line.
 std::vector<Mutation> mutations_of(const std::string& file) {
-  const std::string text = read(file);
+  const std::string text = test_support::read_text_file(file);
   std::vector<std::string> lines;
   std::stringstream ss(text);
   for (std::string l; std::getline(ss, l);) lines.push_back(l);

@@ -5,15 +5,14 @@
 #include "analysis/analyze.h"
 #include "analysis/coupling.h"
 #include "analysis/ideal_converter.h"
+#include "common.h"
 #include "io/scenario.h"
 #include "network/thevenin.h"
 
 namespace ibrsim {
 namespace {
 
-Scenario paper(const std::string& name, const std::vector<std::string>& sets = {}) {
-  return load_scenario(std::string(IBRSIM_SOURCE_DIR) + "/cases/paper/" + name + ".toml", sets);
-}
+using test_support::paper;
 
 IdealConverter converter_of(const Scenario& s, const std::vector<Shunt>& extra = {}) {
   const GflConverterParams& c = s.converters.front();

@@ -1,20 +1,29 @@
-// Helpers shared by the regression tests: the paper's case files, summary metrics, and the
-// time-series measures the paper's claims are stated in.
+// Helpers shared by the test suites: the paper's case files, a file's text, summary metrics, and
+// the time-series measures the paper's claims are stated in.
 #pragma once
 
 #include <algorithm>
 #include <cmath>
+#include <fstream>
 #include <optional>
+#include <sstream>
 #include <string>
 #include <vector>
 
 #include "core/simulation_result.h"
 #include "io/scenario.h"
 
-namespace ibrsim::regression {
+namespace ibrsim::test_support {
 
 inline Scenario paper(const std::string& name, const std::vector<std::string>& sets = {}) {
   return load_scenario(std::string(IBRSIM_SOURCE_DIR) + "/cases/paper/" + name + ".toml", sets);
+}
+
+inline std::string read_text_file(const std::string& path) {
+  std::ifstream in(path);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
 }
 
 inline double metric(const SimulationResult& r, const char* key) {
@@ -42,4 +51,4 @@ inline double min_between(const SimulationResult& r, const char* col, double fro
   return m;
 }
 
-}  // namespace ibrsim::regression
+}  // namespace ibrsim::test_support
