@@ -1,21 +1,15 @@
 // Stability-domain and CCT benchmarks (issue 4 goals: `domain --method reverse` under 50 ms,
 // `cct` on the ideal Case 2 under 0.2 s, `domain --method grid` at 201 × 201 under 5 s on two
 // cores).
-#include <algorithm>
-#include <vector>
-
 #include <benchmark/benchmark.h>
+
+#include "bench_common.h"
 
 #include "analysis/cct.h"
 #include "analysis/domain.h"
 #include "io/scenario.h"
 
 namespace {
-
-// With repetitions (make bench): the least disturbed run besides the median and the mean.
-double min_of(const std::vector<double>& v) {
-  return *std::min_element(v.begin(), v.end());
-}
 
 using namespace ibrsim;
 
@@ -53,18 +47,14 @@ void BM_CctIdealCase2(benchmark::State& state, const char* strategy) {
 }
 
 BENCHMARK_CAPTURE(BM_Domain, reverse_traditional, "traditional", DomainMethod::kReverse)
-    ->Unit(benchmark::kMillisecond)
-    ->ComputeStatistics("min", min_of);
+    ->Apply(bench::in_ms_with_min);
 BENCHMARK_CAPTURE(BM_Domain, reverse_decoupled, "decoupled", DomainMethod::kReverse)
-    ->Unit(benchmark::kMillisecond)
-    ->ComputeStatistics("min", min_of);
+    ->Apply(bench::in_ms_with_min);
 BENCHMARK_CAPTURE(BM_Domain, grid201_traditional, "traditional", DomainMethod::kGrid)
-    ->Unit(benchmark::kMillisecond)
-    ->ComputeStatistics("min", min_of)
+    ->Apply(bench::in_ms_with_min)
     ->UseRealTime();
 BENCHMARK_CAPTURE(BM_CctIdealCase2, traditional, "traditional")
-    ->Unit(benchmark::kMillisecond)
-    ->ComputeStatistics("min", min_of)
+    ->Apply(bench::in_ms_with_min)
     ->UseRealTime();
 
 }  // namespace

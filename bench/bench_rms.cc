@@ -1,11 +1,10 @@
 // RMS engine benchmarks: wall time per simulated second of the paper's cases, per strategy,
 // with the number of integrator steps as a counter. Goal (issue 3): under 2 ms per simulated
-// second on one core for Case 1. Run: make bench. Single runs scatter by up to 40 % on a shared
-// machine: compare medians (--benchmark_repetitions=7).
-#include <algorithm>
-#include <vector>
-
+// second on one core for Case 1. Run: make bench. It reports the median and the minimum of 5
+// repetitions: this machine runs in phases tens of per cent apart.
 #include <benchmark/benchmark.h>
+
+#include "bench_common.h"
 
 #include "analysis/analyze.h"
 #include "emt/emt_engine.h"
@@ -13,11 +12,6 @@
 #include "rms/rms_engine.h"
 
 namespace {
-
-// With repetitions (make bench): the least disturbed run besides the median and the mean.
-double min_of(const std::vector<double>& v) {
-  return *std::min_element(v.begin(), v.end());
-}
 
 using namespace ibrsim;
 
@@ -61,34 +55,19 @@ void BM_SimulateEmt(benchmark::State& state, const char* strategy) {
       static_cast<double>(steps) * 1e-6,
       benchmark::Counter::kIsIterationInvariantRate | benchmark::Counter::kInvert);
 }
-BENCHMARK_CAPTURE(BM_SimulateEmt, case1_traditional, "traditional")
-    ->Unit(benchmark::kMillisecond)
-    ->ComputeStatistics("min", min_of);
-BENCHMARK_CAPTURE(BM_SimulateEmt, case1_decoupled, "decoupled")
-    ->Unit(benchmark::kMillisecond)
-    ->ComputeStatistics("min", min_of);
+BENCHMARK_CAPTURE(BM_SimulateEmt, case1_traditional, "traditional")->Apply(bench::in_ms_with_min);
+BENCHMARK_CAPTURE(BM_SimulateEmt, case1_decoupled, "decoupled")->Apply(bench::in_ms_with_min);
 
 BENCHMARK_CAPTURE(BM_Simulate, case1_traditional, "case1", "traditional")
-    ->Unit(benchmark::kMillisecond)
-    ->ComputeStatistics("min", min_of);
-BENCHMARK_CAPTURE(BM_Simulate, case1_decoupled, "case1", "decoupled")
-    ->Unit(benchmark::kMillisecond)
-    ->ComputeStatistics("min", min_of);
+    ->Apply(bench::in_ms_with_min);
+BENCHMARK_CAPTURE(BM_Simulate, case1_decoupled, "case1", "decoupled")->Apply(bench::in_ms_with_min);
 BENCHMARK_CAPTURE(BM_Simulate, case2_traditional, "case2", "traditional")
-    ->Unit(benchmark::kMillisecond)
-    ->ComputeStatistics("min", min_of);
+    ->Apply(bench::in_ms_with_min);
 BENCHMARK_CAPTURE(BM_Simulate, case3_traditional, "case3", "traditional")
-    ->Unit(benchmark::kMillisecond)
-    ->ComputeStatistics("min", min_of);
-BENCHMARK_CAPTURE(BM_Simulate, case3_decoupled, "case3", "decoupled")
-    ->Unit(benchmark::kMillisecond)
-    ->ComputeStatistics("min", min_of);
-BENCHMARK_CAPTURE(BM_Analyze, case1, "case1")
-    ->Unit(benchmark::kMillisecond)
-    ->ComputeStatistics("min", min_of);
-BENCHMARK_CAPTURE(BM_Analyze, case3, "case3")
-    ->Unit(benchmark::kMillisecond)
-    ->ComputeStatistics("min", min_of);
+    ->Apply(bench::in_ms_with_min);
+BENCHMARK_CAPTURE(BM_Simulate, case3_decoupled, "case3", "decoupled")->Apply(bench::in_ms_with_min);
+BENCHMARK_CAPTURE(BM_Analyze, case1, "case1")->Apply(bench::in_ms_with_min);
+BENCHMARK_CAPTURE(BM_Analyze, case3, "case3")->Apply(bench::in_ms_with_min);
 
 }  // namespace
 
