@@ -16,6 +16,11 @@ Complex port_voltage(const double* y, std::size_t p) {
   return {y[2 * p], y[2 * p + 1]};
 }
 
+// A motor's variables: the slip, and for the third-order model E' (re, im).
+int motor_vars(const InductionMotorParams& m) {
+  return m.model == MotorModel::kThirdOrder ? 3 : 1;
+}
+
 // A first-order lag T·x' = u − x; T = 0 makes it the algebraic x = u.
 double lag_residual(double tau, double x, double xp, double u) {
   return tau > 0.0 ? tau * xp - (u - x) : x - u;
@@ -32,7 +37,7 @@ RmsModel::RmsModel(const Scenario& s, PortNetwork& ports, const SteadyState& ss)
   }
   for (const auto& mp : s.motors) {
     motor_off_.push_back(off);
-    off += mp.model == MotorModel::kThirdOrder ? 3 : 1;
+    off += motor_vars(mp);
   }
   n_ = off;
   y0_.assign(n_, 0.0);
@@ -210,7 +215,7 @@ std::vector<std::vector<int>> RmsModel::jacobian_pattern() const {
   }
   for (std::size_t m = 0; m < s_->motors.size(); ++m) {
     const int o = motor_offset(m);
-    const int nm = s_->motors[m].model == MotorModel::kThirdOrder ? 3 : 1;
+    const int nm = motor_vars(s_->motors[m]);
     for (int k = 0; k < nm; ++k) injection_cols.push_back(o + k);
   }
   for (int row = 0; row < 2 * np; ++row)
@@ -259,7 +264,7 @@ std::vector<std::vector<int>> RmsModel::jacobian_pattern() const {
   for (std::size_t m = 0; m < s_->motors.size(); ++m) {
     const int o = motor_offset(m);
     const auto vp = port_cols(static_cast<int>(ports_->motor_port(m)));
-    const int nm = s_->motors[m].model == MotorModel::kThirdOrder ? 3 : 1;
+    const int nm = motor_vars(s_->motors[m]);
     for (int row = o; row < o + nm; ++row) {
       dep(row, vp[0]);
       dep(row, vp[1]);
