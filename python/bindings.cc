@@ -284,6 +284,7 @@ struct PyResult {
   py::dict summary;
   py::list events;
   std::string engine, converter;
+  double wall_time_s = 0.0;
 };
 
 }  // namespace
@@ -308,6 +309,8 @@ PYBIND11_MODULE(_ibrsim, m) {
       input_error(e.what());
     } catch (const NumericalError& e) {
       numerical_error(e.what());
+    } catch (const OutputError& e) {
+      PyErr_SetString(PyExc_OSError, e.what());
     }
   });
 
@@ -322,6 +325,8 @@ PYBIND11_MODULE(_ibrsim, m) {
                     "empty)")
       .def_readonly("engine", &PyResult::engine)
       .def_readonly("converter", &PyResult::converter)
+      .def_readonly("wall_time_s", &PyResult::wall_time_s,
+                    "float: the engine's wall-clock time (not in summary, which is reproducible)")
       .def(
           "__getitem__",
           [](const PyResult& r, const std::string& k) { return r.columns[py::str(k)]; },
@@ -373,6 +378,7 @@ PYBIND11_MODULE(_ibrsim, m) {
             for (const auto& e : r.events) out.events.append(e);
             out.engine = r.engine;
             out.converter = r.converter;
+            out.wall_time_s = r.wall_time_s;
             return out;
           },
           py::arg("engine") = "rms", py::arg("converter") = "", py::arg("waveforms") = false,
@@ -391,6 +397,7 @@ PYBIND11_MODULE(_ibrsim, m) {
             o.phase_diagram = phase_diagram;
             o.converter = converter;
             o.fault = fault;
+            o.naming = OptionNaming::kPython;
             const ScenarioSource src = ps.source();
             const AnalysisResult r = without_gil([&] { return analyze(src.load(), o); });
             py::dict d = to_python(r.report);
@@ -415,6 +422,7 @@ PYBIND11_MODULE(_ibrsim, m) {
             o.engine = engine;
             o.fault = fault;
             o.converter = converter;
+            o.naming = OptionNaming::kPython;
             const ScenarioSource src = ps.source();
             const nlohmann::json report =
                 without_gil([&] { return cct_report(critical_clearing_time(src.load(), o)); });
@@ -434,6 +442,7 @@ PYBIND11_MODULE(_ibrsim, m) {
             o.omega_max_rad_s = omega_max;
             o.grid_points = grid_points;
             o.converter = converter;
+            o.naming = OptionNaming::kPython;
             const ScenarioSource src = ps.source();
             struct Run {
               DomainResult r;

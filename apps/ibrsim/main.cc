@@ -1,5 +1,6 @@
 // The ibrsim command-line program: parses arguments, calls the library, prints results.
-// Exit codes: 0 success (loss of synchronism included), 2 bad input, 3 numerical failure.
+// Exit codes: 0 success (loss of synchronism included), 2 bad input, 3 numerical failure,
+// 4 an output that could not be written.
 #include <unistd.h>
 
 #include <algorithm>
@@ -18,6 +19,7 @@
 #include "core/error.h"
 #include "io/comtrade.h"
 #include "io/csv.h"
+#include "io/output.h"
 #include "io/scenario.h"
 #include "studies/analyze.h"
 #include "studies/cct.h"
@@ -26,6 +28,13 @@
 namespace {
 
 using namespace ibrsim;
+
+// Prints `text` on stdout and checks that it arrived: `ibrsim analyze > /dev/full` fails (exit
+// code 4) instead of reporting a result nobody received.
+void print(const std::string& text) {
+  std::cout << text << std::flush;
+  if (!std::cout) throw OutputError("standard output", "writing failed");
+}
 
 struct CommonArgs {
   std::string scenario;
@@ -55,7 +64,7 @@ int run_analyze(const CommonArgs& common, const AnalyzeOptions& opt, const std::
                        "clearing angle (see \"notes\" in the output)");
     write_text_file(phase, r.phase_diagram.dump(2) + "\n");
   }
-  std::cout << r.report.dump(2) << std::endl;
+  print(r.report.dump(2) + "\n");
   return kExitOk;
 }
 
@@ -86,8 +95,10 @@ int run_simulate(const CommonArgs& common, const SimulateArgs& a) {
   for (const auto& w : r.warnings) std::cerr << "ibrsim: warning: " << w << std::endl;
   const std::string dir = a.out_dir.empty() ? "out/" + s.name : a.out_dir;
   const nlohmann::json summary = simulation_summary(s, r);
-  write_csv(dir + "/timeseries.csv", r.series.columns, r.series.rows);
-  if (a.waveforms) write_csv(dir + "/waveforms.csv", r.waveforms.columns, r.waveforms.rows);
+  // Locked while written; the previous run's files removed first (io/output.h).
+  OutputFolder out(dir, {"timeseries.csv", "summary.json", "waveforms.csv"});
+  out.write("timeseries.csv", csv_text(r.series.columns, r.series.rows));
+  if (a.waveforms) out.write("waveforms.csv", csv_text(r.waveforms.columns, r.waveforms.rows));
   if (a.comtrade) {
     // PCC voltages (kV) and converter currents (kA), primary values: the pu are of the peak
     // phase quantities, U_peak = U_b·√2/√3 and I_peak = S_b/(√3·U_b)·√2.
@@ -120,11 +131,15 @@ int run_simulate(const CommonArgs& common, const SimulateArgs& a) {
         rec.analog[c].values.push_back((w0[1 + c] + f * (w1[1 + c] - w0[1 + c])) *
                                        (c < 3 ? u_peak_kv : i_peak_ka));
     }
-    write_comtrade(dir + "/" + s.name, rec);
+    const ComtradeText text = comtrade_text(rec);
+    out.write(s.name + ".cfg", text.cfg);
+    out.write(s.name + ".dat", text.dat);
   }
-  write_text_file(dir + "/summary.json", summary.dump(2) + "\n");
+  // The summary last: a reader that sees it sees the run's other files complete.
+  out.write("summary.json", summary.dump(2) + "\n");
+  out.commit();
   const auto& m = r.summary;
-  std::cout << fmt::format(
+  print(fmt::format(
       "{} ({} engine, {} LVRT): {} steps, {:.3f} s wall\n"
       "  delta change on fault   {} deg\n"
       "  max / min U_c post      {} / {} pu\n"
@@ -141,7 +156,7 @@ int run_simulate(const CommonArgs& common, const SimulateArgs& a) {
       fmt_metric(m["min_voltage_pu_post"], "{:.4f}"), fmt_metric(m["max_q_mvar_post"], "{:.2f}"),
       fmt_metric(m["min_q_mvar_post"], "{:.2f}"), fmt_metric(m["min_p_mw_post"], "{:.2f}"),
       fmt_metric(m["q_zero_time_s"], "{:.4f}"), fmt_metric(m["recovery_time_s"], "{:.4f}"),
-      fmt_metric(m["max_udc_pu"], "{:.4f}"), m["synchronism"].get<std::string>(), dir);
+      fmt_metric(m["max_udc_pu"], "{:.4f}"), m["synchronism"].get<std::string>(), dir));
   return kExitOk;
 }
 
@@ -185,12 +200,14 @@ int run_domain(const CommonArgs& common, DomainArgs& a) {
   const DomainResult r = stability_domain(s, a.opt);
   nlohmann::json j = domain_report(s, r, a.method);
   const std::string dir = a.out_dir.empty() ? "out/" + s.name + "-domain" : a.out_dir;
+  OutputFolder out(dir, {"boundary.csv", "grid.csv"});
   if (r.area_reverse)
-    write_csv(dir + "/boundary.csv", {"delta_deg", "omega_rad_s", "branch"},
-              domain_boundary_rows(r));
-  if (r.area_grid) write_csv(dir + "/grid.csv", {"delta_deg", "omega_rad_s", "stable"}, r.grid);
+    out.write("boundary.csv",
+              csv_text({"delta_deg", "omega_rad_s", "branch"}, domain_boundary_rows(r)));
+  if (r.area_grid) out.write("grid.csv", csv_text({"delta_deg", "omega_rad_s", "stable"}, r.grid));
+  out.commit();
   j["out"] = dir;
-  std::cout << j.dump(2) << std::endl;
+  print(j.dump(2) + "\n");
   return kExitOk;
 }
 
@@ -198,7 +215,7 @@ int run_cct(const CommonArgs& common, CctOptions opt) {
   const Scenario s = load_scenario(common.scenario, common.overrides);
   Progress progress("cct probes");
   opt.progress = [&](int done, int total) { progress(done, total); };
-  std::cout << cct_report(critical_clearing_time(s, opt)).dump(2) << std::endl;
+  print(cct_report(critical_clearing_time(s, opt)).dump(2) + "\n");
   return kExitOk;
 }
 
@@ -262,15 +279,13 @@ int main(int argc, char** argv) {
   domain_cmd->add_option("--converter", dom.opt.converter, "Converter (default: first)");
   domain_cmd
       ->add_option("--delta-half-width-deg", dom.opt.delta_half_width_deg,
-                   "Window: delta_c0 +/- this")
-      ->check(CLI::Range(1.0, 360.0))
+                   "Window: delta_c0 +/- this (1 to 360)")
       ->capture_default_str();
   domain_cmd
       ->add_option("--omega-max", dom.opt.omega_max_rad_s, "Window: omega in [-this, this] rad/s")
-      ->check(CLI::PositiveNumber)
       ->capture_default_str();
-  domain_cmd->add_option("--grid-points", dom.opt.grid_points, "Grid method: points per axis")
-      ->check(CLI::Range(3, 5001))
+  domain_cmd
+      ->add_option("--grid-points", dom.opt.grid_points, "Grid method: points per axis (3 to 5001)")
       ->capture_default_str();
 
   CommonArgs cct_args;
@@ -284,23 +299,29 @@ int main(int argc, char** argv) {
       ->add_option("--criterion", cct_opt.criterion,
                    "synchronism | lvrt-curve:NAME (gbt19963, prc024, ieee1547-cat2)")
       ->capture_default_str();
-  cct_cmd->add_option("--tol-s", cct_opt.tol_s, "Bracket width at which to stop")
-      ->check(CLI::PositiveNumber)
+  // Ranges are checked by the library (the same for the Python package).
+  cct_cmd->add_option("--tol-s", cct_opt.tol_s, "Bracket width at which to stop (1e-6 to 100 s)")
       ->capture_default_str();
-  cct_cmd->add_option("--max-s", cct_opt.max_s, "Longest duration tried")
-      ->check(CLI::PositiveNumber)
+  cct_cmd->add_option("--max-s", cct_opt.max_s, "Longest duration tried (at most 100 s)")
       ->capture_default_str();
   cct_cmd->add_option("--fault", cct_opt.fault, "Fault whose duration is varied (default: first)");
   cct_cmd->add_option("--converter", cct_opt.converter, "Converter (default: first)");
 
+  // Help and version text that did not arrive is an output error too.
+  auto printed = [](int code) {
+    std::cout.flush();
+    if (std::cout) return code;
+    std::cerr << "ibrsim: output error: standard output: writing failed" << std::endl;
+    return kExitOutputError;
+  };
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {
-    return app.exit(e);
+    return printed(app.exit(e));
   } catch (const CLI::CallForAllHelp& e) {
-    return app.exit(e);
+    return printed(app.exit(e));
   } catch (const CLI::CallForVersion& e) {
-    return app.exit(e);
+    return printed(app.exit(e));
   } catch (const CLI::ParseError& e) {
     app.exit(e);
     return kExitInputError;
@@ -318,6 +339,9 @@ int main(int argc, char** argv) {
   } catch (const NumericalError& e) {
     std::cerr << "ibrsim: numerical failure: " << e.what() << std::endl;
     return kExitNumericalError;
+  } catch (const OutputError& e) {
+    std::cerr << "ibrsim: output error: " << e.what() << std::endl;
+    return kExitOutputError;
   } catch (const std::exception& e) {
     std::cerr << "ibrsim: internal error: " << e.what() << std::endl;
     return 1;

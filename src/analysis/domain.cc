@@ -12,7 +12,7 @@ namespace ibrsim {
 
 PllPlane make_pll_plane(const Scenario& s, const GflConverterParams& conv) {
   if (!s.motors.empty())
-    throw InputError({s.file, 0, {}}, "motor",
+    throw InputError(s.where("motor"), "motor",
                      "the stability domain is computed for impedance loads only (the paper's "
                      "Section IV-B); remove the [motor] tables");
   // The post-fault system: the network after the first fault, without the branches it trips.
@@ -38,20 +38,27 @@ namespace {
 // Reverse-time integration of the stable manifold branch from a saddle until it leaves the window.
 // A branch may start outside the window (the saddle next to it) and cross it; it stops when it
 // leaves the window by ω or is a full turn outside it in δ. The raster clips what lies outside.
+// Followed for at most kReverseHorizonS of reverse time, with step `dt`; points are kept at
+// least every 5e-4 s of reverse time (a finer step does not grow the output).
+constexpr double kReverseHorizonS = 200.0;
+
 std::vector<DomainPoint> reverse_branch(const PllPlane& p, double d0, double x0, double dmin,
-                                        double dmax, double wmax) {
+                                        double dmax, double wmax, double dt) {
   std::vector<DomainPoint> out;
   double d = d0, x = x0;
-  const double dt = 5e-4;
   bool entered = false;
-  for (int n = 0; n < 400000; ++n) {
+  const long steps = static_cast<long>(kReverseHorizonS / dt);
+  const long keep_every = std::max(1L, std::lround(5e-4 / dt));
+  for (long n = 0; n < steps; ++n) {
     const double w = p.omega(d, x);
-    out.push_back({rad_to_deg(d), w});
+    if (n % keep_every == 0) out.push_back({rad_to_deg(d), w});
     const bool inside = d >= dmin && d <= dmax;
     if (inside) entered = true;
     if (std::fabs(w) > wmax || !p.valid(d) || (entered && !inside) || d < dmin - 2.0 * kPi ||
-        d > dmax + 2.0 * kPi)
+        d > dmax + 2.0 * kPi) {
+      if (n % keep_every != 0) out.push_back({rad_to_deg(d), w});
       break;
+    }
     double k1d, k1x, k2d, k2x, k3d, k3x, k4d, k4x;
     p.rhs(d, x, k1d, k1x);
     p.rhs(d - 0.5 * dt * k1d, x - 0.5 * dt * k1x, k2d, k2x);
@@ -147,11 +154,77 @@ double flood_area(Raster& g, double d_s_deg, double w_lo, double w_hi) {
 
 }  // namespace
 
+namespace {
+
+void check_options(const DomainOptions& o) {
+  auto fail = [&](const char* dashed, const std::string& what) {
+    throw InputError({}, option_name(o.naming, dashed), what);
+  };
+  if (!(o.delta_half_width_deg >= 1.0 && o.delta_half_width_deg <= 360.0))
+    fail("delta-half-width-deg", fmt::format("expected a half width between 1 and 360 deg, got {}",
+                                             o.delta_half_width_deg));
+  if (!(o.omega_max_rad_s > 0.0 && o.omega_max_rad_s <= 1e4))
+    fail("omega-max", fmt::format("expected an omega window between 0 and 1e4 rad/s, got {}",
+                                  o.omega_max_rad_s));
+  if (!(o.grid_points >= 3 && o.grid_points <= 5001))
+    fail("grid-points", fmt::format("expected 3 to 5001 points per axis, got {}", o.grid_points));
+  if (!(o.raster >= 10 && o.raster <= 20000))
+    fail("raster", fmt::format("expected 10 to 20000 cells, got {}", o.raster));
+  if (!(o.t_max_s > 0.0 && o.t_max_s <= 1e4))
+    fail("t-max-s", fmt::format("expected 0 < t_max_s <= 1e4 s, got {}", o.t_max_s));
+  if (!(o.threads >= 0 && o.threads <= 4096))
+    fail("threads", fmt::format("expected 0 (every core) to 4096 threads, got {}", o.threads));
+}
+
+}  // namespace
+
 DomainResult stability_domain(const Scenario& s, const DomainOptions& opt) {
+  check_options(opt);
   const GflConverterParams& conv = s.select_converter(opt.converter);
+  const std::string pll_key = "converter." + conv.name + ".pll";
+  // With K_i = 0 the PLL is first order: ω = K_p·U_cq(δ) is fixed by δ, the (δ, ω) plane is
+  // not its state space, and its equilibria are neither nodes nor saddles of the plane.
+  if (conv.pll.ki == 0.0)
+    throw InputError(s.where(pll_key + ".ki"), pll_key + ".ki",
+                     "the stability domain in the (delta, omega) plane is that of a second-order "
+                     "PLL (ki > 0); with ki = 0 the PLL is first order and omega is fixed by "
+                     "delta (its domain is the delta interval between the unstable equilibria, "
+                     "see `ibrsim analyze`)");
   const PllPlane plane = make_pll_plane(s, conv);
   const double ds = plane.delta_s(), half = deg_to_rad(opt.delta_half_width_deg);
+  // RK4 steps short enough for the fastest eigenvalue anywhere on the table (|λ·dt| <= 1).
+  const double rate = plane.rate_bound();
+  const double dt = std::min(1e-3, rate > 0.0 ? 1.0 / rate : 1e-3);
+  // Forward runs long enough to settle: ten time constants of the slowest eigenvalue of the
+  // stable equilibrium (K_i/K_p for a fast PLL), at least t_max_s.
+  double slowest = 0.0;
+  for (const auto& e : plane.equilibria())
+    if (e.stable) {
+      const double l = std::min(std::fabs(e.lambda1), std::fabs(e.lambda2));
+      slowest = slowest == 0.0 ? l : std::min(slowest, l);
+    }
+  const double t_run = slowest > 0.0 ? std::max(opt.t_max_s, 10.0 / slowest) : opt.t_max_s;
+  const double grid_steps =
+      opt.method == DomainMethod::kReverse
+          ? 0.0
+          : static_cast<double>(opt.grid_points) * opt.grid_points * t_run / dt;
+  const double branch_steps = opt.method == DomainMethod::kGrid ? 0.0 : kReverseHorizonS / (dt / 2);
+  if (grid_steps > kDomainGridStepBudget || branch_steps > kDomainBranchStepBudget)
+    throw InputError(
+        s.where(pll_key + ".kp"), pll_key + ".kp",
+        fmt::format(
+            "kp = {}, ki = {}: the PLL's eigenvalues reach {:.3g} 1/s, which needs RK4 "
+            "steps of {:.3g} s; the {} would take {:.3g} steps ({:.3g} s per run), "
+            "beyond the budget of {:.3g} (lower kp, or for the grid use fewer "
+            "--grid-points)",
+            conv.pll.kp, conv.pll.ki, rate, dt,
+            grid_steps > kDomainGridStepBudget ? "grid" : "reverse method",
+            grid_steps > kDomainGridStepBudget ? grid_steps : branch_steps,
+            grid_steps > kDomainGridStepBudget ? t_run : kReverseHorizonS,
+            grid_steps > kDomainGridStepBudget ? kDomainGridStepBudget : kDomainBranchStepBudget));
   DomainResult r;
+  r.step_s = dt;
+  r.t_max_s = t_run;
   r.strategy = to_string(conv.lvrt.strategy);
   r.method = opt.method;
   r.delta_min_deg = rad_to_deg(ds - half);
@@ -178,7 +251,7 @@ DomainResult stability_domain(const Scenario& s, const DomainOptions& opt) {
           const double eps = 1e-5;
           auto b =
               reverse_branch(plane, du + sign * eps * e0.v_delta, sign * eps * e0.v_xi, ds - half,
-                             ds + half, kOmegaExtension * opt.omega_max_rad_s * 1.02);
+                             ds + half, kOmegaExtension * opt.omega_max_rad_s * 1.02, dt / 2);
           if (b.size() > 1) r.branches.push_back(std::move(b));
         }
       }
@@ -191,14 +264,16 @@ DomainResult stability_domain(const Scenario& s, const DomainOptions& opt) {
   if (opt.method != DomainMethod::kReverse) {
     const int n = opt.grid_points;
     r.grid.assign(static_cast<std::size_t>(n) * n, {});
-    std::atomic<long> next{0}, done{0};
+    std::atomic<long> next{0}, done{0}, timed_out{0};
     const long total = static_cast<long>(n) * n;
     auto classify = [&](long idx) {
       const int i = static_cast<int>(idx % n), j = static_cast<int>(idx / n);
       const double d = ds - half + 2.0 * half * i / (n - 1);
       const double w = r.omega_min_rad_s + (r.omega_max_rad_s - r.omega_min_rad_s) * j / (n - 1);
+      bool late = false;
       const auto k =
-          plane.valid(d) ? plane.settles_at(d, plane.xi(d, w), opt.t_max_s) : std::nullopt;
+          plane.valid(d) ? plane.settles_at(d, plane.xi(d, w), t_run, dt, &late) : std::nullopt;
+      if (late) timed_out.fetch_add(1);
       r.grid[static_cast<std::size_t>(idx)] = {rad_to_deg(d), w, k && *k == 0 ? 1.0 : 0.0};
       done.fetch_add(1);
     };
@@ -219,7 +294,26 @@ DomainResult stability_domain(const Scenario& s, const DomainOptions& opt) {
     long stable = 0;
     for (const auto& g : r.grid) stable += g[2] > 0.5;
     r.area_grid = static_cast<double>(stable) / static_cast<double>(total);
+    r.grid_timed_out = timed_out.load();
+    if (r.grid_timed_out > 0)
+      r.notes.push_back(fmt::format(
+          "{} of {} grid points were still moving after t_max_s = {} s and are counted outside "
+          "the domain",
+          r.grid_timed_out, total, t_run));
   }
+  if (r.area_reverse && r.area_grid) {
+    // The grid's cells are (2·half / (n − 1)) wide: its area is uncertain by about one cell row
+    // along the boundary; beyond a few percent the methods disagree.
+    const double gap = std::fabs(*r.area_reverse - *r.area_grid);
+    if (gap > 0.05)
+      r.notes.push_back(fmt::format(
+          "the methods differ by {:.3f} in area fraction (reverse {:.4f}, grid {:.4f}){}", gap,
+          *r.area_reverse, *r.area_grid,
+          r.grid_timed_out > 0 ? ": grid points that did not settle in t_max_s count as unstable"
+                               : ": the grid is too coarse for the boundary, or the boundary "
+                                 "is not closed by separatrices in the window"));
+  }
+  if (r.stable.empty()) r.notes.push_back("no stable post-fault equilibrium lies in the window");
   return r;
 }
 

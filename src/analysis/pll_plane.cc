@@ -1,5 +1,6 @@
 #include "analysis/pll_plane.h"
 
+#include <algorithm>
 #include <cmath>
 
 namespace ibrsim {
@@ -86,10 +87,22 @@ std::vector<PlaneEquilibrium> PllPlane::equilibria() const {
   return out;
 }
 
-std::optional<int> PllPlane::settles_at(double delta, double xi, double t_max_s, double dt) const {
+double PllPlane::rate_bound() const {
+  double r = 0.0;
+  for (int j = 0; j < n_; ++j) {
+    if (!ok_[j] || !ok_[j + 1]) continue;
+    const double fp = std::fabs((q_[j + 1] - q_[j]) / step_);
+    r = std::max(r, pll_.kp * fp + std::sqrt(pll_.ki * fp));
+  }
+  return r;
+}
+
+std::optional<int> PllPlane::settles_at(double delta, double xi, double t_max_s, double dt,
+                                        bool* timed_out) const {
   const double tol_d = deg_to_rad(1.0), tol_w = 1.0;
-  const int steps = static_cast<int>(t_max_s / dt);
-  for (int n = 0; n <= steps; ++n) {
+  const long steps = static_cast<long>(t_max_s / dt);
+  if (timed_out) *timed_out = false;
+  for (long n = 0; n <= steps; ++n) {
     if (!valid(delta)) return std::nullopt;
     // More than one and a half turns away: a pole slip, possibly a running solution (the
     // integrator winding up); no need to follow it further.
@@ -113,6 +126,7 @@ std::optional<int> PllPlane::settles_at(double delta, double xi, double t_max_s,
     delta += dt / 6.0 * (k1d + 2 * k2d + 2 * k3d + k4d);
     xi += dt / 6.0 * (k1x + 2 * k2x + 2 * k3x + k4x);
   }
+  if (timed_out) *timed_out = true;
   return std::nullopt;
 }
 

@@ -41,15 +41,20 @@ class PllPlane {
     d_xi = pll_.ki * q;
   }
 
+  // A bound on the magnitude of the linearised system's eigenvalues anywhere on the table,
+  // |K_p·U_cq'| + sqrt(K_i·|U_cq'|) (1/s): a fixed-step integrator needs steps below ~1/this.
+  double rate_bound() const;
+
   // Equilibria (U_cq = 0) in one period [δ_s − π, δ_s + π), with their type.
   std::vector<PlaneEquilibrium> equilibria() const;
 
   // Forward classification of an initial state: the index k of the stable equilibrium
   // δ_s + 2πk the trajectory settles at (k = 0: the pre-fault one), or nullopt when it does not
   // settle within t_max_s or enters a region without solution. A trajectory more than 1.5 turns
-  // away from δ_s is reported as k = ±99 (slipping).
-  std::optional<int> settles_at(double delta, double xi, double t_max_s = 20.0,
-                                double dt_s = 1e-3) const;
+  // away from δ_s is reported as k = ±99 (slipping). `timed_out`, when given, tells a
+  // trajectory still moving at t_max_s from one that left the region with a solution.
+  std::optional<int> settles_at(double delta, double xi, double t_max_s = 20.0, double dt_s = 1e-3,
+                                bool* timed_out = nullptr) const;
 
  private:
   double wrap(double delta) const;  // into the table's period

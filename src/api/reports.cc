@@ -11,6 +11,7 @@ nlohmann::json simulation_summary(const Scenario& s, const SimulationResult& r) 
   j["scenario"] = s.name;
   j["converter"] = r.converter;
   j["strategy"] = to_string(s.select_converter(r.converter).lvrt.strategy);
+  j["t_end_s"] = s.simulation.t_end_s;
   j["events"] = r.events;
   j["warnings"] = r.warnings;
   return j;
@@ -50,6 +51,9 @@ nlohmann::json domain_report(const Scenario& s, const DomainResult& r, const std
   else
     j["area_fraction"] = r.area_reverse ? *r.area_reverse : *r.area_grid;
   j["boundary_points"] = domain_boundary_rows(r).size();
+  j["step_s"] = r.step_s;
+  if (r.area_grid) j["t_max_s"] = r.t_max_s;
+  j["notes"] = r.notes;
   return j;
 }
 

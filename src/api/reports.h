@@ -14,7 +14,7 @@
 
 namespace ibrsim {
 
-// summary.json: the §6 metrics, engine, steps, wall_time_s, plus scenario, converter, strategy
+// summary.json: the §6 metrics, engine, steps, plus scenario, converter, strategy
 // and the located events.
 nlohmann::json simulation_summary(const Scenario& s, const SimulationResult& r);
 

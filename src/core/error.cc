@@ -5,13 +5,17 @@
 
 #include <fmt/format.h>
 
+#include "core/text.h"
+
 namespace ibrsim {
 
 std::string InputLocation::to_string() const {
-  if (!override_text.empty()) return fmt::format("--set {}", override_text);
+  // Control characters (a line break in a file name or a --set) are written as \xNN: one error,
+  // one line.
+  if (!override_text.empty()) return fmt::format("--set {}", printable(override_text, 4096));
   if (file.empty()) return {};
-  if (line > 0) return fmt::format("{}:{}", file, line);
-  return file;
+  if (line > 0) return fmt::format("{}:{}", printable(file, 4096), line);
+  return printable(file, 4096);
 }
 
 namespace {
@@ -19,7 +23,7 @@ std::string compose(const InputLocation& where, const std::string& key, const st
   std::string out;
   std::string loc = where.to_string();
   if (!loc.empty()) out += loc + ": ";
-  if (!key.empty()) out += key + ": ";
+  if (!key.empty()) out += printable(key, 200) + ": ";
   return out + msg;
 }
 }  // namespace

@@ -1,6 +1,7 @@
 // The error channels of DESIGN.md: InputError for anything a user wrote (exit code 2),
-// NumericalError for a solver that could not proceed (exit code 3), and IBRSIM_CHECK for
-// internal invariants (abort with a message). Loss of synchronism is a result, not an error.
+// NumericalError for a solver that could not proceed (exit code 3), OutputError for a result
+// that could not be written (exit code 4), and IBRSIM_CHECK for internal invariants (abort with
+// a message). Loss of synchronism is a result, not an error.
 #pragma once
 
 #include <stdexcept>
@@ -11,6 +12,7 @@ namespace ibrsim {
 inline constexpr int kExitOk = 0;
 inline constexpr int kExitInputError = 2;
 inline constexpr int kExitNumericalError = 3;
+inline constexpr int kExitOutputError = 4;
 
 // Where a user's value came from: "file.toml:12" or "--set a.b=c". Empty when unknown.
 struct InputLocation {
@@ -53,6 +55,14 @@ class NumericalError : public std::runtime_error {
   double time_s_;
   std::string state_;
   Kind kind_;
+};
+
+// An output that could not be written (a full disk, a path that is not a folder, a closed
+// stream): exit code 4, with the path and the reason. Nothing is reported as written that was not.
+class OutputError : public std::runtime_error {
+ public:
+  OutputError(const std::string& path, const std::string& reason)
+      : std::runtime_error(path + ": " + reason) {}
 };
 
 [[noreturn]] void check_failed(const char* expr, const char* file, int line,

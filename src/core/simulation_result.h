@@ -15,13 +15,13 @@ struct SimulationResult {
   std::string engine;     // "rms" | "emt"
   std::string converter;  // the converter of the top-level metrics and unprefixed columns
   TimeSeries series;
-  nlohmann::json summary;             // SPEC.md §6 metrics + engine, steps, wall_time_s
+  nlohmann::json summary;             // SPEC.md §6 metrics + engine, steps
   std::vector<std::string> events;    // "t = 0.100000 s: fault f1 applied", ...
   std::vector<std::string> warnings;  // what the user should know about the run's validity
   TimeSeries waveforms;  // EMT only, on request: t_s, the converter's bus v_a..v_c and its
                          // injected i_a..i_c (instantaneous pu)
   long steps = 0;
-  double wall_time_s = 0.0;
+  double wall_time_s = 0.0;  // not in `summary`: the same input gives byte-identical files
 };
 
 }  // namespace ibrsim

@@ -11,7 +11,10 @@ int edit_distance(std::string_view a, std::string_view b) {
   for (size_t i = 1; i <= a.size(); ++i) {
     cur[0] = static_cast<int>(i);
     for (size_t j = 1; j <= b.size(); ++j) {
-      int sub = prev[j - 1] + (std::tolower(a[i - 1]) == std::tolower(b[j - 1]) ? 0 : 1);
+      int sub = prev[j - 1] + (std::tolower(static_cast<unsigned char>(a[i - 1])) ==
+                                       std::tolower(static_cast<unsigned char>(b[j - 1]))
+                                   ? 0
+                                   : 1);
       cur[j] = std::min({prev[j] + 1, cur[j - 1] + 1, sub});
     }
     std::swap(prev, cur);
@@ -39,6 +42,40 @@ std::string join(std::span<const std::string> items, std::string_view sep) {
   for (size_t i = 0; i < items.size(); ++i) {
     if (i) out += sep;
     out += items[i];
+  }
+  return out;
+}
+
+std::string option_name(OptionNaming naming, std::string_view dashed) {
+  if (naming == OptionNaming::kCli) return "--" + std::string(dashed);
+  std::string out(dashed);
+  std::replace(out.begin(), out.end(), '-', '_');
+  return out;
+}
+
+bool is_plain_name(std::string_view name) {
+  if (name.empty() || name.size() > 200) return false;
+  for (char c : name)
+    if (!(std::isalnum(static_cast<unsigned char>(c)) || c == '_' || c == '-')) return false;
+  return true;
+}
+
+std::string printable(std::string_view text, std::size_t max_chars) {
+  std::string out;
+  for (char c : text) {
+    if (out.size() >= max_chars) {
+      out += "...";
+      break;
+    }
+    const auto u = static_cast<unsigned char>(c);
+    if (u >= 0x20 && u != 0x7f) {
+      out += c;
+    } else {
+      static const char* hex = "0123456789abcdef";
+      out += "\\x";
+      out += hex[u >> 4];
+      out += hex[u & 15];
+    }
   }
   return out;
 }

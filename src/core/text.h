@@ -17,4 +17,18 @@ std::string closest_match(std::string_view word, std::span<const std::string> ca
 // "a, b, c".
 std::string join(std::span<const std::string> items, std::string_view sep = ", ");
 
+// How a study's options are named in its error messages: as the command line's --omega-max or
+// as the Python keyword omega_max.
+enum class OptionNaming { kCli, kPython };
+// `dashed` ("omega-max") as "--omega-max" or "omega_max".
+std::string option_name(OptionNaming naming, std::string_view dashed);
+
+// A name a user can address with --set and that every output writes as is: one or more ASCII
+// letters, digits, '_' and '-' (no dots, spaces, separators or control characters).
+bool is_plain_name(std::string_view name);
+
+// `text` for a message: control characters written as \xNN (UTF-8 kept), at most `max_chars`
+// characters.
+std::string printable(std::string_view text, std::size_t max_chars = 80);
+
 }  // namespace ibrsim

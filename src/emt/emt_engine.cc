@@ -201,7 +201,7 @@ void check_step(const Scenario& s, double h, const std::vector<EmtStepLimit>& li
                 const std::string& what, std::vector<std::string>& warnings) {
   for (const EmtStepLimit& lim : limits) {
     if (h > lim.max_step_s)
-      throw InputError({s.file, 0, {}}, "simulation.step_s",
+      throw InputError(s.where("simulation.step_s"), "simulation.step_s",
                        fmt::format("the EMT step {:.3g} s is too coarse for {}: {}; use at most "
                                    "{:.3g} s",
                                    h, what, lim.reason, lim.max_step_s));
@@ -252,6 +252,13 @@ SimulationResult simulate_emt(const Scenario& s, const EmtOptions& options) {
   const SimulationParams& sim = s.simulation;
   const double w0 = s.base.omega0_rad_s(), h = sim.step_s;
 
+  // A run of more steps than any EMT study needs is refused (an RMS run of the same scenario is
+  // not: the limit is this engine's).
+  if (sim.t_end_s / h > kMaxEmtSteps)
+    throw InputError(s.where("simulation.t_end_s"), "simulation.t_end_s",
+                     fmt::format("{:.3g} EMT steps of {} s: expected at most {:.0e} (shorten "
+                                 "t_end_s or lengthen step_s)",
+                                 sim.t_end_s / h, h, kMaxEmtSteps));
   std::vector<std::string> warnings;
   // The fundamental: at least about 60 steps per cycle (ω0·h ≤ 0.1).
   check_step(s, h, {{0.1 / w0, "the fundamental frequency (ω0·h ≤ 0.1)"}}, "the network", warnings);
@@ -272,7 +279,13 @@ SimulationResult simulate_emt(const Scenario& s, const EmtOptions& options) {
     a.step_s = h;
     a.s_base_mva = s.base.s_base_mva;
     a.topologies = topology_views(s, devices.all[i]->bus());
-    devices.all[i]->emt_validate(a);
+    try {
+      devices.all[i]->emt_validate(a);
+    } catch (const InputError& e) {
+      // A device knows the key it refuses; the scenario knows where that key was written.
+      if (!e.where().file.empty() || !e.where().override_text.empty()) throw;
+      throw InputError(s.where(e.key()), e.key(), e.message());
+    }
     std::vector<EmtStepLimit> limits = devices.all[i]->emt_step_limits(a);
     check_step(s, h, limits, fmt::format("{} '{}'", devices.all[i]->kind(), devices.all[i]->name()),
                warnings);
@@ -626,7 +639,6 @@ SimulationResult simulate_emt(const Scenario& s, const EmtOptions& options) {
       "u_pu, p_mw, q_mvar: one-cycle moving averages of the PLL-frame dq quantities; the other "
       "columns: instantaneous PLL-frame values";
   res.summary["steps"] = res.steps;
-  res.summary["wall_time_s"] = res.wall_time_s;
   return res;
 }
 

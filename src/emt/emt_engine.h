@@ -17,6 +17,9 @@
 
 namespace ibrsim {
 
+// The most steps an EMT run may take (t_end_s / step_s).
+inline constexpr double kMaxEmtSteps = 1e10;
+
 struct EmtOptions {
   std::string converter;   // whose quantities go into the series (default: the first)
   bool waveforms = false;  // also fill SimulationResult::waveforms (PCC v_abc, i_abc)

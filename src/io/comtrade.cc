@@ -3,24 +3,26 @@
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
-#include <fstream>
+#include <sstream>
 
 #include <fmt/format.h>
 
 #include "core/error.h"
-#include "io/csv.h"
+#include "io/output.h"
 
 namespace ibrsim {
 
 namespace {
-// Channel names may not contain commas.
+// A .cfg field: no commas (the separator) and no control characters (a line break would end the
+// line).
 std::string clean(std::string s) {
-  std::replace(s.begin(), s.end(), ',', ' ');
+  for (char& c : s)
+    if (c == ',' || static_cast<unsigned char>(c) < 0x20 || c == 0x7f) c = ' ';
   return s;
 }
 }  // namespace
 
-void write_comtrade(const std::string& stem, const ComtradeRecord& r) {
+ComtradeText comtrade_text(const ComtradeRecord& r) {
   const std::size_t n = r.t_s.size();
   for (const auto& a : r.analog)
     IBRSIM_CHECK(a.values.size() == n, "COMTRADE analog channel length");
@@ -31,7 +33,7 @@ void write_comtrade(const std::string& stem, const ComtradeRecord& r) {
   constexpr double kMax = 99999.0;
 
   std::vector<double> scale(r.analog.size());
-  std::ofstream cfg = open_output_file(stem + ".cfg");
+  std::ostringstream cfg, dat;
   cfg << clean(r.station) << "," << clean(r.device) << ",1999\r\n";
   cfg << r.analog.size() + r.digital.size() << "," << r.analog.size() << "A," << r.digital.size()
       << "D\r\n";
@@ -53,9 +55,7 @@ void write_comtrade(const std::string& stem, const ComtradeRecord& r) {
   cfg << "01/01/2026,00:00:00.000000\r\n";  // trigger
   cfg << "ASCII\r\n";
   cfg << "1\r\n";  // time multiplier: timestamps in µs
-  if (!cfg) throw InputError({stem + ".cfg", 0, {}}, "", "failed while writing the COMTRADE file");
 
-  std::ofstream dat = open_output_file(stem + ".dat");
   for (std::size_t k = 0; k < n; ++k) {
     dat << k + 1 << "," << std::llround((r.t_s[k] - r.t_s.front()) * 1e6);
     for (std::size_t i = 0; i < r.analog.size(); ++i)
@@ -63,7 +63,13 @@ void write_comtrade(const std::string& stem, const ComtradeRecord& r) {
     for (const auto& d : r.digital) dat << "," << (d.values[k] ? 1 : 0);
     dat << "\r\n";
   }
-  if (!dat) throw InputError({stem + ".dat", 0, {}}, "", "failed while writing the COMTRADE file");
+  return {cfg.str(), dat.str()};
+}
+
+void write_comtrade(const std::string& stem, const ComtradeRecord& record) {
+  const ComtradeText text = comtrade_text(record);
+  write_file_atomically(stem + ".cfg", text.cfg);
+  write_file_atomically(stem + ".dat", text.dat);
 }
 
 }  // namespace ibrsim

@@ -30,8 +30,14 @@ struct ComtradeRecord {
   std::vector<ComtradeDigital> digital;
 };
 
-// Writes `<path_stem>.cfg` and `<path_stem>.dat`. Throws InputError when a file cannot be
-// written; IBRSIM_CHECK on inconsistent channel lengths.
+struct ComtradeText {
+  std::string cfg, dat;
+};
+// The two files' contents. IBRSIM_CHECK on inconsistent channel lengths.
+ComtradeText comtrade_text(const ComtradeRecord& record);
+
+// Writes `<path_stem>.cfg` and `<path_stem>.dat` (each atomically, io/output.h). Throws
+// OutputError when a file cannot be written.
 void write_comtrade(const std::string& path_stem, const ComtradeRecord& record);
 
 }  // namespace ibrsim

@@ -6,6 +6,8 @@
 
 #include <fmt/format.h>
 
+#include "core/text.h"
+
 namespace ibrsim {
 
 namespace {
@@ -28,6 +30,13 @@ bool is_key_part(const std::string& s) {
 
 void apply_override(toml::table& root, const std::string& argument, ReadContext& ctx) {
   const InputLocation where{ctx.file, 0, argument};
+  // One line, one setting: a line break would let TOML read a second key from the value that
+  // is then silently dropped.
+  for (char c : argument)
+    if (static_cast<unsigned char>(c) < 0x20 && c != '\t')
+      throw InputError(where, "",
+                       "malformed --set: a control character (line break) in KEY=VALUE; give "
+                       "one --set per setting");
   const auto eq = argument.find('=');
   if (eq == std::string::npos)
     throw InputError(where, "",
@@ -56,16 +65,26 @@ void apply_override(toml::table& root, const std::string& argument, ReadContext&
                                c0 == '-' || c0 == '.' || c0 == '[' || c0 == '{' || c0 == '"' ||
                                c0 == '\'' || value == "true" || value == "false" ||
                                value == "inf" || value == "nan";
+  // Parsed as `v = VALUE`.
+  const std::string text = "v = " + value;
+  std::string cannot_read;
   try {
-    parsed = toml::parse("v = " + value);
+    parsed = toml::parse(text);
   } catch (const toml::parse_error& e) {
+    cannot_read = std::string(e.description());
+  }
+  if (!cannot_read.empty()) {
     if (looks_like_toml)
-      throw InputError(
-          where, key,
-          fmt::format("malformed --set: cannot read the value '{}' ({})", value, e.description()));
+      throw InputError(where, key,
+                       fmt::format("malformed --set: cannot read the value '{}' ({})",
+                                   printable(value), cannot_read));
     parsed = toml::table{};
     parsed.insert("v", value);
   }
+  if (parsed.size() != 1 || !parsed.get("v"))
+    throw InputError(
+        where, key,
+        fmt::format("malformed --set: the value '{}' is not one TOML value", printable(value)));
 
   toml::table* t = &root;
   for (std::size_t i = 0; i + 1 < parts.size(); ++i) {

@@ -6,6 +6,7 @@
 #include <fstream>
 #include <map>
 #include <memory>
+#include <optional>
 #include <sstream>
 #include <tuple>
 
@@ -36,6 +37,18 @@ const GflConverterParams& Scenario::select_converter(const std::string& wanted,
       fmt::format("no converter named \"{}\"; the scenario has: {}", wanted, join(names)));
 }
 
+InputLocation Scenario::where(const std::string& key) const {
+  if (locations) {
+    for (std::string k = key;;) {
+      if (auto it = locations->find(k); it != locations->end()) return it->second;
+      const auto dot = k.rfind('.');
+      if (dot == std::string::npos) break;
+      k.resize(dot);
+    }
+  }
+  return {file, 0, {}};
+}
+
 const FaultParams* Scenario::find_fault(std::string_view wanted) const {
   for (const auto& f : faults)
     if (f.name == wanted) return &f;
@@ -58,14 +71,18 @@ std::string fault_event_text(const Scenario& s, const FaultParams& f, bool appli
 namespace {
 
 // Reads `<stem>_pu` or `<stem>_ohm` (exactly one) as a system-base impedance.
+// Without either key: `default_pu` when given, else a missing-key error.
 Complex read_impedance(TableReader& t, const SystemBase& base, const std::string& stem,
-                       bool allow_zero) {
+                       bool allow_zero, std::optional<Complex> default_pu = std::nullopt) {
   const std::string pu = stem + "_pu", ohm = stem + "_ohm";
   const bool has_pu = t.has(pu), has_ohm = t.has(ohm);
   t.accept(pu);
   t.accept(ohm);
   if (has_pu && has_ohm) t.fail(ohm, fmt::format("give {} or {}, not both", pu, ohm));
-  if (!has_pu && !has_ohm) t.fail(pu, fmt::format("missing required key (or {})", ohm));
+  if (!has_pu && !has_ohm) {
+    if (default_pu) return *default_pu;
+    t.fail(pu, fmt::format("missing required key (or {})", ohm));
+  }
   const std::string key = has_pu ? pu : ohm;
   const Complex z = has_pu ? t.complex(pu) : base.ohm_to_pu(t.complex(ohm));
   if (!std::isfinite(z.real()) || !std::isfinite(z.imag()) || std::abs(z) > 1e12)
@@ -141,9 +158,6 @@ class ScenarioReader {
              fmt::format("t_end_s / output_step_s = {:.3g} rows: expected at most 10 million "
                          "(raise output_step_s)",
                          p.t_end_s / p.output_step_s));
-    if (p.t_end_s / p.step_s > 1e10)
-      t.fail("t_end_s", fmt::format("{:.3g} EMT steps of {} s: expected at most 1e10",
-                                    p.t_end_s / p.step_s, p.step_s));
     if (t.has("max_steps")) {
       const double m = t.positive("max_steps");
       if (m != std::floor(m) || m < 1e3 || m > 1e9)
@@ -186,6 +200,9 @@ class ScenarioReader {
   std::size_t define_bus(Scenario& s, TableReader& t, const std::string& key) {
     const std::string name = t.string(key);
     if (explicit_buses_) return lookup_bus(s, t, key);
+    if (!is_plain_name(name))
+      t.fail(key, fmt::format("expected a bus name of letters, digits, '_' and '-', got \"{}\"",
+                              printable(name)));
     if (!s.network.find_bus(name)) where_named_[name] = t.location_of(key);
     return s.network.add_bus(name);
   }
@@ -194,6 +211,10 @@ class ScenarioReader {
     const std::string name = t.string(key);
     if (auto i = s.network.find_bus(name)) return *i;
     const auto names = s.network.bus_names();
+    if (!is_plain_name(name))
+      t.fail(key, fmt::format("unknown bus \"{}\": a bus name is letters, digits, '_' and '-'; "
+                              "known buses: {}",
+                              printable(name), names.empty() ? "(none)" : join(names)));
     const std::string hint = closest_match(name, names);
     t.fail(key, fmt::format("unknown bus \"{}\"{}; known buses: {}{}", name,
                             hint.empty() ? "" : fmt::format(" (did you mean \"{}\"?)", hint),
@@ -219,6 +240,15 @@ class ScenarioReader {
         t.fail(t.has("z_pu") ? "z_pu" : "z_ohm",
                "expected a non-negative reactance: a source's internal impedance is resistive or "
                "inductive");
+      // Two ideal sources at one bus fix it to two voltages (or short-circuit each other).
+      if (std::abs(src.z_pu) <= kZeroImpedancePu)
+        for (const auto& other : s.network.sources)
+          if (other.bus == src.bus && std::abs(other.z_pu) <= kZeroImpedancePu &&
+              std::abs(other.u_pu - src.u_pu) > 1e-12)
+            t.fail("u_pu", fmt::format("bus '{}' already has the ideal source '{}' at a different "
+                                       "voltage: two ideal sources at one bus conflict (give one "
+                                       "an impedance z_pu)",
+                                       s.network.buses[src.bus].name, other.name));
       t.finish();
       s.network.sources.push_back(src);
     }
@@ -286,13 +316,13 @@ class ScenarioReader {
         t.fail("i_q_ref_pu",
                fmt::format("expected |i_d_ref + j i_q_ref| <= i_max_pu = {}", c.refs.i_max_pu));
 
-      TableReader pll = t.table("pll");
+      TableReader pll = t.table_or_empty("pll");
       c.pll.kp = pll.non_negative_or("kp", c.pll.kp);
       c.pll.ki = pll.non_negative_or("ki", c.pll.ki);
       if (c.pll.kp == 0.0 && c.pll.ki == 0.0) pll.fail("kp", "kp and ki cannot both be zero");
       pll.finish();
 
-      TableReader lv = t.table("lvrt");
+      TableReader lv = t.table_or_empty("lvrt");
       LvrtParams& l = c.lvrt;
       const std::string strategy =
           lv.choice("strategy", {"traditional", "decoupled", "none"}, "traditional");
@@ -401,6 +431,8 @@ class ScenarioReader {
       if (t.has("z_s_pu")) {
         m.z_s_pu = t.complex("z_s_pu");
         if (m.z_s_pu.real() < 0.0) t.fail("z_s_pu", "expected a non-negative resistance");
+        if (m.z_s_pu.imag() < 0.0)
+          t.fail("z_s_pu", "expected a non-negative stator leakage reactance (second element)");
       } else {
         t.accept("z_s_pu");
       }
@@ -421,6 +453,12 @@ class ScenarioReader {
         t.accept("torque");
       }
       m.p_mw = t.positive("p_mw");
+      // A motor at a millionth of its rating has a slip below 1e-8: beyond what its steady
+      // state resolves, and no load anyone models.
+      if (m.p_mw < 1e-6 * m.s_mva)
+        t.fail("p_mw", fmt::format("expected at least 1e-6·s_mva = {:.3g} MW (a motor that is "
+                                   "loaded at all), got {} MW",
+                                   1e-6 * m.s_mva, m.p_mw));
       if (m.p_mw > 1.5 * m.s_mva)
         t.fail("p_mw", fmt::format("expected at most 1.5·s_mva = {} MW (the motor would stall)",
                                    1.5 * m.s_mva));
@@ -434,10 +472,20 @@ class ScenarioReader {
       FaultParams f;
       f.name = name;
       f.bus = lookup_bus(s, t, "bus");
-      f.z_pu = read_impedance(t, s.base, "z", /*allow_zero=*/true);
+      // Without z_pu / z_ohm: a bolted fault.
+      f.z_pu = read_impedance(t, s.base, "z", /*allow_zero=*/true, Complex{0.0, 0.0});
       if (f.z_pu.imag() < 0.0)
         t.fail(t.has("z_pu") ? "z_pu" : "z_ohm",
                "expected a non-negative reactance: a fault is resistive or inductive");
+      if (std::abs(f.z_pu) <= kZeroImpedancePu)
+        for (const auto& src : s.network.sources)
+          if (src.bus == f.bus && std::abs(src.z_pu) <= kZeroImpedancePu)
+            t.fail(t.has("z_pu")    ? "z_pu"
+                   : t.has("z_ohm") ? "z_ohm"
+                                    : "bus",
+                   fmt::format("a bolted fault at bus '{}' short-circuits the ideal source '{}' "
+                               "(infinite current): give the fault or the source an impedance",
+                               s.network.buses[f.bus].name, src.name));
       f.start_s = t.non_negative_or("start_s", f.start_s);
       f.duration_s = t.positive_or("duration_s", f.duration_s);
       if (f.duration_s < 1e-4)
@@ -531,7 +579,13 @@ Scenario parse_with_context(std::string_view text, const std::string& file_label
   for (const auto& o : overrides) apply_override(root, o, *ctx);
   Scenario s = ScenarioReader(root, ctx).read();
   s.file = file_label;
+  s.locations = std::make_shared<const std::map<std::string, InputLocation>>(std::move(ctx->seen));
+  // The name heads every output (the folder out/NAME, the COMTRADE station): a control
+  // character in a file name becomes '_'.
   s.name = std::filesystem::path(file_label).stem().string();
+  for (char& c : s.name)
+    if (static_cast<unsigned char>(c) < 0x20 || c == 0x7f) c = '_';
+  if (s.name.empty() || s.name == "." || s.name == "..") s.name = "scenario";
   return s;
 }
 
@@ -539,19 +593,35 @@ Scenario parse_with_context(std::string_view text, const std::string& file_label
 
 Scenario parse_scenario(std::string_view toml_text, const std::string& file_label,
                         const std::vector<std::string>& overrides) {
+  if (toml_text.size() > kMaxScenarioBytes)
+    throw InputError({file_label, 0, {}}, "",
+                     fmt::format("the scenario is larger than {} MiB", kMaxScenarioBytes >> 20));
   return parse_with_context(toml_text, file_label, overrides);
 }
 
 Scenario load_scenario(const std::string& path, const std::vector<std::string>& overrides) {
+  if (path.find('\0') != std::string::npos)
+    throw InputError({printable(path), 0, {}}, "", "a file name cannot contain a NUL character");
+  if (path.empty()) throw InputError({}, "scenario", "the scenario file name is empty");
   std::error_code ec;
   if (std::filesystem::is_directory(path, ec))
     throw InputError({path, 0, {}}, "", "is a directory, expected a scenario file (.toml)");
   std::ifstream in(path, std::ios::binary);
   if (!in) throw InputError({path, 0, {}}, "", "cannot open the scenario file for reading");
-  std::ostringstream ss;
-  ss << in.rdbuf();
+  // Read at most kMaxScenarioBytes (+1 to tell a longer input): /dev/zero or a FIFO that never
+  // ends is refused, not read into memory without bound.
+  std::string text;
+  char buf[65536];
+  while (in.read(buf, sizeof buf) || in.gcount() > 0) {
+    text.append(buf, static_cast<std::size_t>(in.gcount()));
+    if (text.size() > kMaxScenarioBytes)
+      throw InputError({path, 0, {}}, "",
+                       fmt::format("the scenario file is larger than {} MiB: expected a TOML "
+                                   "scenario, not this",
+                                   kMaxScenarioBytes >> 20));
+  }
   if (in.bad()) throw InputError({path, 0, {}}, "", "cannot read the scenario file");
-  return parse_with_context(ss.str(), path, overrides);
+  return parse_with_context(text, path, overrides);
 }
 
 }  // namespace ibrsim

@@ -3,11 +3,14 @@
 // (docs/SCENARIOS.md); they are extended, never renamed.
 #pragma once
 
+#include <map>
+#include <memory>
 #include <optional>
 #include <string>
 #include <string_view>
 #include <vector>
 
+#include "core/error.h"
 #include "core/per_unit.h"
 #include "devices/fault.h"
 #include "devices/gfl_converter/gfl_control.h"
@@ -40,6 +43,12 @@ struct Scenario {
   std::vector<InductionMotorParams> motors;
   std::vector<FaultParams> faults;
   SimulationParams simulation;
+  // Where each key read was written (file:line or its --set argument), by dotted key.
+  std::shared_ptr<const std::map<std::string, InputLocation>> locations;
+
+  // Where `key` ("simulation.step_s") was written; for a key left at its default, where its
+  // nearest enclosing table was; else the file alone. For checks made after reading.
+  InputLocation where(const std::string& key) const;
 
   // By name; nullptr when absent.
   const GflConverterParams* find_converter(std::string_view wanted) const;
@@ -59,6 +68,9 @@ std::string tripped_branches_text(const Scenario& s, const FaultParams& f);
 // The event log's words for a fault's application or clearing: "fault f1 applied",
 // "fault f1 cleared, branch l2 opened" (every engine logs the same).
 std::string fault_event_text(const Scenario& s, const FaultParams& f, bool applied);
+
+// The largest scenario read (16 MiB): a 2 383-bus network is about 1 MiB of TOML.
+inline constexpr std::size_t kMaxScenarioBytes = std::size_t{16} << 20;
 
 // Reads and validates a scenario file, applying `overrides` ("key=value") first. Throws
 // InputError naming the file, line and key for anything it refuses.

@@ -44,7 +44,14 @@ InputLocation TableReader::location_of(std::string_view key) const {
     if (k == fk) return {ctx_->file, 0, text};
   const toml::node* node = key.empty() ? table_ : get(key);
   if (!node) node = table_;
-  return {ctx_->file, static_cast<int>(node->source().begin.line), {}};
+  const int line = static_cast<int>(node->source().begin.line);
+  // A table that only a --set created has no line: it is located by that --set argument.
+  if (line == 0 && !path_.empty())
+    for (const auto& [k, text] : ctx_->overrides)
+      if (k.size() > path_.size() && k.compare(0, path_.size(), path_) == 0 &&
+          k[path_.size()] == '.')
+        return {ctx_->file, 0, text};
+  return {ctx_->file, line, {}};
 }
 
 void TableReader::fail(std::string_view key, const std::string& message) const {
@@ -63,9 +70,14 @@ const toml::node* TableReader::get(std::string_view key) const {
   return table_->get(key);
 }
 
+void TableReader::record(std::string_view key) const {
+  ctx_->seen[full_key(key)] = location_of(key);
+}
+
 const toml::node& TableReader::require(std::string_view key) {
   known_.emplace_back(key);
   const toml::node* node = get(key);
+  if (node) record(key);
   if (!node) {
     // A misspelt required key is reported as the typo it most likely is.
     std::vector<std::string> present;
@@ -94,6 +106,7 @@ double TableReader::number(std::string_view key) {
 double TableReader::number_or(std::string_view key, double default_value) {
   known_.emplace_back(key);
   const toml::node* node = get(key);
+  if (node) record(key);
   return node ? as_number(key, *node) : default_value;
 }
 
@@ -175,13 +188,25 @@ TableReader TableReader::table(std::string_view key) {
   return TableReader(*node.as_table(), full_key(key), ctx_);
 }
 
+TableReader TableReader::table_or_empty(std::string_view key) {
+  if (has(key)) return table(key);
+  known_.emplace_back(key);
+  static const toml::table empty;
+  return TableReader(empty, full_key(key), ctx_);
+}
+
 std::vector<std::pair<std::string, TableReader>> TableReader::named_tables() {
   std::vector<std::pair<std::string, TableReader>> out;
   for (auto&& [k, v] : *table_) {
     const std::string name(k.str());
     known_.push_back(name);
+    if (!is_plain_name(name))
+      fail(name, fmt::format("expected a name of letters, digits, '_' and '-' for [{}.NAME], got "
+                             "\"{}\"",
+                             path_, printable(name)));
     if (!v.is_table())
       fail(name, fmt::format("expected a table [{}.{}], got {}", path_, name, describe_type(v)));
+    record(name);
     out.emplace_back(name, TableReader(*v.as_table(), full_key(name), ctx_));
   }
   return out;

@@ -23,6 +23,8 @@ struct ReadContext {
   std::string file;
   std::map<std::string, std::string>
       overrides;  // "converter.gfl.pll.ki" -> "converter.gfl.pll.ki=200"
+  // Where every key read was written, by dotted key: for the checks made after reading.
+  mutable std::map<std::string, InputLocation> seen;
 };
 
 class TableReader {
@@ -47,10 +49,13 @@ class TableReader {
   // An array of strings (possibly empty).
   std::vector<std::string> string_array(std::string_view key);
 
-  // A required or optional sub-table (inline or standard).
+  // A required sub-table (inline or standard).
   TableReader table(std::string_view key);
+  // A sub-table whose keys all have defaults: an empty one when absent.
+  TableReader table_or_empty(std::string_view key);
   bool has_table(std::string_view key) const;
   // The sub-tables of this table keyed by name, in file order: for [converter.NAME] groups.
+  // Every NAME must be a plain name (core/text.h).
   std::vector<std::pair<std::string, TableReader>> named_tables();
 
   // Marks a key as known without reading it (read elsewhere).
@@ -65,6 +70,7 @@ class TableReader {
  private:
   const toml::node* get(std::string_view key) const;
   const toml::node& require(std::string_view key);
+  void record(std::string_view key) const;
   std::string full_key(std::string_view key) const;
   double as_number(std::string_view key, const toml::node& node) const;
 

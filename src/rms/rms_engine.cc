@@ -428,7 +428,6 @@ SimulationResult simulate_rms(const Scenario& s, const RmsOptions& options) {
   res.summary["engine"] = "rms";
   if (stopped_at) res.summary["stopped_early_s"] = *stopped_at;
   res.summary["steps"] = res.steps;
-  res.summary["wall_time_s"] = res.wall_time_s;
   return res;
 }
 

@@ -103,6 +103,22 @@ ClearingState clearing_by_rms(const Scenario& s, const GflConverterParams& conv,
 }  // namespace
 
 AnalysisResult analyze(const Scenario& s, const AnalyzeOptions& opt) {
+  // PLL angles a user asked for: finite and within a few turns (one period is 360°).
+  auto check_angle = [&](double d, const char* dashed) {
+    if (!(std::fabs(d) <= 3600.0))
+      throw InputError({}, option_name(opt.naming, dashed),
+                       fmt::format("expected a PLL angle between -3600 and 3600 deg, got {}", d));
+  };
+  for (double d : opt.delta_degs) check_angle(d, "delta-deg");
+  if (opt.phase_delta_deg) check_angle(*opt.phase_delta_deg, "phase-delta-deg");
+  const SurfaceGrid& sg = opt.grid;
+  if (!(sg.u_points >= 2 && sg.u_points <= 10001 && sg.theta_points >= 2 &&
+        sg.theta_points <= 10001 && std::isfinite(sg.u_min_pu) && std::isfinite(sg.u_max_pu) &&
+        sg.u_min_pu >= 0.0 && sg.u_max_pu > sg.u_min_pu && std::isfinite(sg.theta_min_deg) &&
+        std::isfinite(sg.theta_max_deg) && sg.theta_max_deg > sg.theta_min_deg))
+    throw InputError({}, option_name(opt.naming, "surface"),
+                     "expected a surface grid of 2 to 10001 points per axis over finite, "
+                     "increasing ranges with u >= 0");
   const GflConverterParams& conv = s.select_converter(opt.converter);
   const FaultParams* fault = pick_fault(s, opt.fault);
   AnalysisResult result;

@@ -7,6 +7,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "core/text.h"
 #include "io/scenario.h"
 
 namespace ibrsim {
@@ -28,6 +29,7 @@ struct AnalyzeOptions {
   // Draw the post-fault vectors at this PLL angle instead of the computed clearing angle (the
   // paper's figures are drawn at stated angles: 130°, −80°, −156.01°).
   std::optional<double> phase_delta_deg;
+  OptionNaming naming = OptionNaming::kCli;  // how errors name the options
 };
 
 struct AnalysisResult {

@@ -97,11 +97,14 @@ CctResult critical_clearing_time(const Scenario& s, const CctOptions& opt) {
   curve_of(opt.criterion);  // validate before any run
   check_engine_name(opt.engine);
   const std::size_t fi = fault_index(s, opt.fault);
-  if (!(opt.tol_s >= 1e-6))
-    throw InputError({}, "--tol-s", "expected a tolerance of at least 1e-6 s");
-  if (!(opt.max_s <= 100.0)) throw InputError({}, "--max-s", "expected at most 100 s");
+  const std::string tol = option_name(opt.naming, "tol-s"), max = option_name(opt.naming, "max-s");
+  if (!(opt.tol_s >= 1e-6 && opt.tol_s <= 100.0))
+    throw InputError({}, tol,
+                     fmt::format("expected a tolerance of 1e-6 to 100 s, got {}", opt.tol_s));
+  if (!(opt.max_s <= 100.0))
+    throw InputError({}, max, fmt::format("expected at most 100 s, got {}", opt.max_s));
   if (!(opt.max_s > opt.tol_s))
-    throw InputError({}, "--max-s", "expected --max-s larger than --tol-s");
+    throw InputError({}, max, fmt::format("expected {} larger than {}", max, tol));
   CctResult r;
   r.criterion = opt.criterion;
   r.engine = opt.engine;

@@ -11,6 +11,7 @@
 #include <string>
 #include <vector>
 
+#include "core/text.h"
 #include "io/scenario.h"
 
 namespace ibrsim {
@@ -24,6 +25,7 @@ struct CctOptions {
   double max_s = 1.0;
   int threads = 0;  // 0: every core (at most 2 probes per round are used)
   std::function<void(int done, int total_estimate)> progress;
+  OptionNaming naming = OptionNaming::kCli;  // how errors name the options
 };
 
 struct CctResult {

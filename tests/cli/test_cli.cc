@@ -14,53 +14,11 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
+#include "cli/cli_run.h"
+
 namespace {
 
-namespace fs = std::filesystem;
-
-struct CliRun {
-  int code = -1;
-  std::string out, err;
-};
-
-std::string slurp(const fs::path& p) {
-  std::ifstream in(p);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
-
-fs::path temp_dir() {
-  static fs::path dir = [] {
-    fs::path d = fs::temp_directory_path() / ("ibrsim_cli_" + std::to_string(::getpid()));
-    fs::create_directories(d);
-    return d;
-  }();
-  return dir;
-}
-
-// Runs `ibrsim ARGS` through the shell (ARGS already quoted as needed).
-CliRun ibrsim(const std::string& args) {
-  const fs::path out = temp_dir() / "stdout", err = temp_dir() / "stderr";
-  const std::string cmd = std::string("'") + IBRSIM_BINARY + "' " + args + " >'" + out.string() +
-                          "' 2>'" + err.string() + "' </dev/null";
-  const int status = std::system(cmd.c_str());
-  CliRun r;
-  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
-  r.out = slurp(out);
-  r.err = slurp(err);
-  return r;
-}
-
-std::string paper(const std::string& name) {
-  return std::string("'") + IBRSIM_SOURCE_DIR + "/cases/paper/" + name + ".toml'";
-}
-
-fs::path write_scenario(const std::string& name, const std::string& text) {
-  const fs::path p = temp_dir() / name;
-  std::ofstream(p) << text;
-  return p;
-}
+using namespace cli;
 
 TEST(Cli, AnalyzePrintsOneJsonObject) {
   const CliRun r = ibrsim("analyze " + paper("case1") + " --delta-deg 0 --delta-deg -30");
@@ -197,7 +155,7 @@ TEST(Cli, SimulateWritesTheSeriesAndTheSummary) {
   for (const char* k :
        {"max_voltage_pu_post", "min_voltage_pu_post", "max_q_mvar_post", "min_q_mvar_post",
         "min_p_mw_post", "q_zero_time_s", "delta_change_on_fault_deg", "recovery_time_s",
-        "synchronism", "max_udc_pu", "engine", "steps", "wall_time_s"})
+        "synchronism", "max_udc_pu", "engine", "steps"})
     EXPECT_TRUE(j.contains(k)) << k;
   EXPECT_EQ(j["engine"], "rms");
   // 1 s at 1 ms: 1001 rows plus the header.

@@ -47,10 +47,9 @@ def test_simulate_equals_the_cli_summary_and_series(tmp_out):
     assert p.returncode == 0, p.stderr
     with open(os.path.join(cli_json_dir, "summary.json")) as f:
         summary = json.load(f)
-    for k in ("wall_time_s",):
-        summary.pop(k)
+    assert "wall_time_s" not in summary  # reproducible: the wall time is r.wall_time_s
+    assert r.wall_time_s > 0
     got = dict(r.summary)
-    got.pop("wall_time_s")
     close(got, summary)
     path = os.path.join(cli_json_dir, "timeseries.csv")
     with open(path) as f:
@@ -120,6 +119,35 @@ def test_input_errors_are_exceptions_with_the_cli_message():
         s.simulate(engine="pscad")
     with pytest.raises(ValueError):  # InputError is a ValueError
         s.domain(method="fast")
+
+
+def test_study_options_are_checked_as_on_the_command_line():
+    # The library checks them, for the CLI and for Python alike, naming the Python keyword.
+    s = ibrsim.load(case("fig12"))
+    with pytest.raises(ibrsim.InputError, match="grid_points: expected 3 to 5001"):
+        s.domain(method="grid", grid_points=0)
+    with pytest.raises(ibrsim.InputError, match="omega_max: expected an omega window"):
+        s.domain(omega_max=-1)
+    with pytest.raises(ibrsim.InputError, match="delta_half_width_deg: "):
+        s.domain(delta_half_width_deg=float("nan"))
+    with pytest.raises(ibrsim.InputError, match="delta_deg: expected a PLL angle"):
+        ibrsim.load(case("case1")).analyze(delta_deg=[float("nan")])
+    with pytest.raises(ibrsim.InputError, match="tol_s: "):
+        ibrsim.load(case("case1")).cct(tol_s=float("inf"))
+
+
+def test_a_path_with_a_nul_is_refused():
+    with pytest.raises(ibrsim.InputError, match="NUL"):
+        ibrsim.load(case("case1") + "\0.toml")
+
+
+def test_a_string_with_a_line_break_stays_one_value():
+    # Python strings are written as TOML strings: the line break is inside the value, and the
+    # value is refused for what it is, not half applied.
+    s = ibrsim.load(case("case1"))
+    with pytest.raises(ibrsim.InputError, match="unknown value"):
+        s.set("converter.gfl.lvrt.strategy", "decoupled\nconverter.gfl.pll.kp = 1e5")
+    assert s.overrides == []
 
 
 def test_numerical_failure_is_an_exception():

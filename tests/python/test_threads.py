@@ -28,7 +28,6 @@ def test_first_simulate_calls_from_several_threads_do_not_deadlock(threads):
             s = ibrsim.load({case("case1")!r})
             barrier.wait()
             summary = dict(s.simulate().summary)
-            summary.pop("wall_time_s")
             summaries[i] = summary
         workers = [threading.Thread(target=work, args=(i,)) for i in range(n)]
         for t in workers:
@@ -108,12 +107,6 @@ def same(a, b):
     return type(a) is type(b) and a == b
 
 
-def strip_wall_time(summary):
-    summary = dict(summary)
-    summary.pop("wall_time_s", None)
-    return summary
-
-
 def in_threads(fn, n):
     """fn(i) in n threads started together; the results in order, or the first exception."""
     barrier = threading.Barrier(n)
@@ -139,7 +132,7 @@ def in_threads(fn, n):
 
 def assert_same_simulation(a, b):
     assert (a.engine, a.converter, a.events) == (b.engine, b.converter, b.events)
-    assert same(strip_wall_time(a.summary), strip_wall_time(b.summary))
+    assert same(dict(a.summary), dict(b.summary))
     assert same(a.columns, b.columns)
     assert same(a.waveforms, b.waveforms)
 
@@ -171,7 +164,7 @@ def test_concurrent_analyses_equal_sequential_ones_exactly():
         lambda: ibrsim.load(case("case1")).analyze(delta_deg=[0.0, -30.0]),
         lambda: ibrsim.load(case("fig12")).cct(tol_s=1e-3),
         lambda: ibrsim.load(case("fig12")).domain(method="reverse", grid_points=41),
-        lambda: strip_wall_time(ibrsim.load(case("case2")).set("converter.gfl.pll.kp", 20)
+        lambda: dict(ibrsim.load(case("case2")).set("converter.gfl.pll.kp", 20)
                                 .cct(tol_s=1e-3, max_s=0.5, engine="emt")),
     ]
 

@@ -97,6 +97,20 @@ Complex GflConverter::steady_equations(Complex v, const double* x, double* r) co
 }
 
 void GflConverter::set_operating_point(Complex v, const double* x) {
+  // U_cq = 0 also holds with the PLL frame opposite the voltage (U_cd < 0, θ_v = ±180°): an
+  // equilibrium the PLL's negative gain there makes unstable, which no converter operates at.
+  // Refused as analyze refuses it (eqs. 2-3 have no aligned solution).
+  if (!((v * unit_phasor(-x[0])).real() > 0.0))
+    throw NumericalError(
+        0.0,
+        fmt::format("converter '{}': U_c = {:.4g} pu at {:.1f} deg, the PLL at "
+                    "{:.1f} deg",
+                    p_.name, std::abs(v), rad_to_deg(std::arg(v)), rad_to_deg(x[0])),
+        "no pre-fault operating point: the only steady state has the PLL "
+        "frame opposite the voltage (theta_v = 180 deg); the reference current "
+        "cannot be injected into this network (eqs. 2-3 have no aligned "
+        "solution)",
+        NumericalError::Kind::kNoSolution);
   v0_ = v;
   delta0_ = x[0];
   const double u = std::abs(v);

@@ -1,0 +1,151 @@
+#include "io/output.h"
+
+#include <fcntl.h>
+#include <sys/file.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <atomic>
+#include <cerrno>
+#include <cstdio>
+#include <cstring>
+#include <filesystem>
+
+#include <fmt/format.h>
+
+#include "core/error.h"
+
+namespace ibrsim {
+
+namespace {
+
+std::string reason() {
+  return std::strerror(errno);
+}
+
+void create_parent(const std::string& path) {
+  const auto parent = std::filesystem::path(path).parent_path();
+  if (parent.empty()) return;
+  std::error_code ec;
+  std::filesystem::create_directories(parent, ec);
+  if (ec) throw OutputError(parent.string(), "cannot create the output folder: " + ec.message());
+  if (!std::filesystem::is_directory(parent, ec))
+    throw OutputError(parent.string(), "exists and is not a folder");
+}
+
+std::atomic<unsigned> temp_counter{0};
+
+constexpr const char* kManifest = ".ibrsim.files";
+
+bool plain_name(const std::string& name) {
+  return !name.empty() && name != "." && name != ".." && name.find('/') == std::string::npos &&
+         name.find('\0') == std::string::npos;
+}
+
+// Writes to an open stream, checking the write, the flush and the close.
+void write_checked(std::FILE* f, const std::string& path, const std::string& content,
+                   const std::string& tmp) {
+  const bool written = std::fwrite(content.data(), 1, content.size(), f) == content.size();
+  const int write_errno = errno;
+  const bool flushed = written && std::fflush(f) == 0;
+  const int flush_errno = errno;
+  const bool closed = std::fclose(f) == 0;
+  if (!written || !flushed || !closed) {
+    const int e = !written ? write_errno : !flushed ? flush_errno : errno;
+    if (!tmp.empty()) std::remove(tmp.c_str());
+    throw OutputError(path, fmt::format("writing failed: {}", std::strerror(e)));
+  }
+}
+
+}  // namespace
+
+void write_file_atomically(const std::string& path, const std::string& content) {
+  if (path.empty()) throw OutputError("(empty)", "an output file name is empty");
+  // A device or a pipe (/dev/stdout, /dev/full, a FIFO) is written in place: it cannot be
+  // replaced, and a temporary file beside it would land in /dev.
+  struct stat st {};
+  if (::stat(path.c_str(), &st) == 0 && !S_ISREG(st.st_mode)) {
+    if (S_ISDIR(st.st_mode)) throw OutputError(path, "is a folder, expected a file name");
+    std::FILE* f = std::fopen(path.c_str(), "wb");
+    if (!f) throw OutputError(path, "cannot open for writing: " + reason());
+    write_checked(f, path, content, "");
+    return;
+  }
+  create_parent(path);
+  const std::string tmp =
+      fmt::format("{}.tmp.{}.{}", path, static_cast<long>(::getpid()), temp_counter++);
+  std::FILE* f = std::fopen(tmp.c_str(), "wb");
+  if (!f) throw OutputError(path, "cannot open for writing: " + reason());
+  write_checked(f, path, content, tmp);
+  if (std::rename(tmp.c_str(), path.c_str()) != 0) {
+    const std::string why = reason();
+    std::remove(tmp.c_str());
+    throw OutputError(path, "cannot replace the file: " + why);
+  }
+}
+
+OutputFolder::OutputFolder(std::string dir, const std::vector<std::string>& owned)
+    : dir_(std::move(dir)) {
+  std::error_code ec;
+  if (std::filesystem::exists(dir_, ec) && !std::filesystem::is_directory(dir_, ec))
+    throw OutputError(dir_, "exists and is not a folder");
+  std::filesystem::create_directories(dir_, ec);
+  if (ec) throw OutputError(dir_, "cannot create the output folder: " + ec.message());
+  if (!std::filesystem::is_directory(dir_, ec))
+    throw OutputError(dir_, "exists and is not a folder");
+  const std::string lock = dir_ + "/.ibrsim.lock";
+  lock_fd_ = ::open(lock.c_str(), O_CREAT | O_RDWR | O_CLOEXEC, 0644);
+  if (lock_fd_ < 0) throw OutputError(lock, "cannot open the folder's lock: " + reason());
+  while (::flock(lock_fd_, LOCK_EX) != 0) {
+    if (errno == EINTR) continue;
+    const std::string why = reason();
+    ::close(lock_fd_);
+    throw OutputError(lock, "cannot lock the folder: " + why);
+  }
+  // The previous run's list: plain names only (a list edited to name "../x" removes nothing
+  // outside the folder).
+  std::vector<std::string> remove = owned;
+  if (std::FILE* f = std::fopen(path(kManifest).c_str(), "rb")) {
+    char line[4096];
+    while (std::fgets(line, sizeof line, f)) {
+      std::string name(line);
+      while (!name.empty() && (name.back() == '\n' || name.back() == '\r')) name.pop_back();
+      if (plain_name(name)) remove.push_back(name);
+    }
+    std::fclose(f);
+  }
+  remove.push_back(kManifest);
+  for (const auto& name : remove) {
+    std::filesystem::remove(path(name), ec);
+    if (ec) {
+      unlock();
+      throw OutputError(path(name), "cannot remove the previous run's file: " + ec.message());
+    }
+  }
+}
+
+OutputFolder::~OutputFolder() {
+  unlock();
+}
+
+void OutputFolder::unlock() {
+  if (lock_fd_ >= 0) {
+    ::flock(lock_fd_, LOCK_UN);
+    ::close(lock_fd_);
+    lock_fd_ = -1;
+  }
+}
+
+void OutputFolder::write(const std::string& name, const std::string& content) {
+  IBRSIM_CHECK(plain_name(name), "an output file name without a folder");
+  write_file_atomically(path(name), content);
+  written_.push_back(name);
+}
+
+void OutputFolder::commit() {
+  std::string list;
+  for (const auto& name : written_) list += name + "\n";
+  write_file_atomically(path(kManifest), list);
+}
+
+}  // namespace ibrsim

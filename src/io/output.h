@@ -1,0 +1,43 @@
+// Output that is never lost or mixed in silence.
+//  - Every file is written to a temporary name beside it, each write, the flush and the close
+//    checked, then renamed over the target: a reader sees the old file or the new one whole,
+//    never a part. A failure is an OutputError (exit code 4) with the path and the reason.
+//  - A run's folder is locked (flock on DIR/.ibrsim.lock) while the run writes its files. The run
+//    first removes the files the previous run listed in DIR/.ibrsim.files and the names it may
+//    write itself, and lists its own when it is done: two runs into one folder leave one run's
+//    complete set, never a mixture of both.
+#pragma once
+
+#include <string>
+#include <vector>
+
+namespace ibrsim {
+
+// Writes `content` to `path` atomically, creating parent folders.
+void write_file_atomically(const std::string& path, const std::string& content);
+
+class OutputFolder {
+ public:
+  // Creates `dir`, waits for and takes its lock, removes the previous run's files and every file
+  // of `owned` (the names a run of this kind may write), so that none of another run's remains
+  // beside this run's. Throws OutputError.
+  OutputFolder(std::string dir, const std::vector<std::string>& owned);
+  ~OutputFolder();
+  OutputFolder(const OutputFolder&) = delete;
+  OutputFolder& operator=(const OutputFolder&) = delete;
+
+  const std::string& dir() const { return dir_; }
+  std::string path(const std::string& name) const { return dir_ + "/" + name; }
+  // Writes DIR/name atomically; `name` is a plain file name. Throws OutputError.
+  void write(const std::string& name, const std::string& content);
+  // Lists the files written in DIR/.ibrsim.files, for the next run to remove. Throws OutputError.
+  void commit();
+
+ private:
+  void unlock();
+  std::string dir_;
+  std::vector<std::string> written_;
+  int lock_fd_ = -1;
+};
+
+}  // namespace ibrsim

@@ -1,0 +1,72 @@
+// Running the ibrsim program as a user does, for the CLI suites: through the shell, with its
+// exit code, stdout and stderr.
+#pragma once
+
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+
+namespace cli {
+
+namespace fs = std::filesystem;
+
+struct CliRun {
+  int code = -1;
+  std::string out, err;
+};
+
+inline std::string slurp(const fs::path& p) {
+  std::ifstream in(p);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+inline fs::path temp_dir() {
+  static fs::path dir = [] {
+    fs::path d = fs::temp_directory_path() / ("ibrsim_cli_" + std::to_string(::getpid()));
+    fs::create_directories(d);
+    return d;
+  }();
+  return dir;
+}
+
+// The program's path, quoted for the shell.
+inline std::string binary() {
+  return std::string("'") + IBRSIM_BINARY + "'";
+}
+
+// Runs a shell command line with its stdout and stderr captured (unless it redirects them).
+inline CliRun shell(const std::string& command) {
+  const fs::path out = temp_dir() / "stdout", err = temp_dir() / "stderr";
+  const std::string cmd =
+      "{ " + command + "; } >'" + out.string() + "' 2>'" + err.string() + "' </dev/null";
+  const int status = std::system(cmd.c_str());
+  CliRun r;
+  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+  r.out = slurp(out);
+  r.err = slurp(err);
+  return r;
+}
+
+// Runs `ibrsim ARGS` through the shell (ARGS already quoted as needed).
+inline CliRun ibrsim(const std::string& args) {
+  return shell(binary() + " " + args);
+}
+
+inline std::string paper(const std::string& name) {
+  return std::string("'") + IBRSIM_SOURCE_DIR + "/cases/paper/" + name + ".toml'";
+}
+
+inline fs::path write_scenario(const std::string& name, const std::string& text) {
+  const fs::path p = temp_dir() / name;
+  std::ofstream(p) << text;
+  return p;
+}
+
+}  // namespace cli
