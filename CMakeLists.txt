@@ -19,6 +19,7 @@ set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
 list(APPEND CMAKE_MODULE_PATH ${CMAKE_SOURCE_DIR}/cmake)
 include(Warnings)
 include(Sanitizers)
+include(Fuzz)
 include(Dependencies)
 
 add_subdirectory(src)
@@ -38,4 +39,9 @@ if(IBRSIM_BUILD_TESTS)
 endif()
 if(IBRSIM_BUILD_BENCH)
   add_subdirectory(bench)
+endif()
+# The libFuzzer programs (IBRSIM_FUZZ, cmake/Fuzz.cmake); the normal build gets tests/fuzz's
+# regression test through tests/.
+if(IBRSIM_FUZZ)
+  add_subdirectory(tests/fuzz)
 endif()

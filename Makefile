@@ -10,7 +10,17 @@ PYTHON ?= /usr/bin/python3
 IBRSIM := $(BUILD_DIR)/bin/ibrsim
 PAPER_CASES := $(wildcard cases/paper/*.toml)
 
-.PHONY: all deps configure build run validate figures test test-sanitize bench format clean
+# Fuzzing (tests/fuzz/README.md): clang with libFuzzer, ASan and UBSan in a build of its own.
+FUZZ_BUILD_DIR ?= $(BUILD_DIR)-fuzz
+FUZZ_TARGETS ?= reader analyze overrides
+FUZZ_SECONDS ?= 600
+FUZZ_CI_SECONDS ?= 60
+FUZZ_TIMEOUT_S ?= 30
+FUZZ_RSS_MB ?= 2048
+FUZZ_ENV = FUZZ_JOBS=$(JOBS) FUZZ_TIMEOUT_S=$(FUZZ_TIMEOUT_S) FUZZ_RSS_MB=$(FUZZ_RSS_MB)
+
+.PHONY: all deps configure build run validate figures test test-sanitize bench format clean \
+        fuzz-build fuzz fuzz-ci
 
 all: build
 
@@ -60,8 +70,26 @@ bench: deps
 	@cmake --build $(BUILD_DIR) -j $(JOBS) --target ibrsim_bench
 	@$(BUILD_DIR)/bin/ibrsim_bench $(BENCH_ARGS)
 
+# The fuzz programs (tests/fuzz/fuzz_*.cc), Debug (asserts on) at -O1.
+fuzz-build: deps
+	@CC=clang CXX=clang++ cmake -S . -B $(FUZZ_BUILD_DIR) -G Ninja -DCMAKE_BUILD_TYPE=Debug \
+	  -DCMAKE_CXX_FLAGS_DEBUG= -DIBRSIM_FUZZ=ON -DIBRSIM_BUILD_PYTHON=OFF \
+	  -DIBRSIM_BUILD_BENCH=OFF -DIBRSIM_BUILD_TESTS=OFF >/dev/null
+	@cmake --build $(FUZZ_BUILD_DIR) -j $(JOBS) --target ibrsim_fuzz
+
+# The long campaign: FUZZ_SECONDS per target, JOBS targets at once, going on after findings;
+# new inputs kept in tests/fuzz/corpus/<target>/, findings in $(FUZZ_BUILD_DIR)/fuzz/artifacts/.
+fuzz: fuzz-build
+	@$(FUZZ_ENV) tests/fuzz/run.sh campaign $(FUZZ_BUILD_DIR) $(FUZZ_SECONDS) $(FUZZ_TARGETS)
+
+# CI's short run: FUZZ_CI_SECONDS per target, all at once, from a scratch copy of the corpus;
+# fails on a finding (crash, sanitizer report, input slower than FUZZ_TIMEOUT_S, more than
+# FUZZ_RSS_MB MB).
+fuzz-ci: fuzz-build
+	@$(FUZZ_ENV) FUZZ_JOBS=$(words $(FUZZ_TARGETS)) tests/fuzz/run.sh ci $(FUZZ_BUILD_DIR) $(FUZZ_CI_SECONDS) $(FUZZ_TARGETS)
+
 format:
 	@clang-format -i $$(git ls-files '*.cc' '*.h')
 
 clean:
-	rm -rf $(BUILD_DIR) $(BUILD_DIR)-sanitize
+	rm -rf $(BUILD_DIR) $(BUILD_DIR)-sanitize $(FUZZ_BUILD_DIR)

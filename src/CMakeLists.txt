@@ -26,6 +26,7 @@ add_library(ibrsim_model STATIC
   io/toml_reader.cc
   io/overrides.cc
   io/scenario.cc
+  io/toml_guard.cc
   io/output.cc
   io/csv.cc
   io/comtrade.cc

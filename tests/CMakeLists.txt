@@ -63,3 +63,4 @@ gtest_discover_tests(ibrsim_robustness_tests NO_PRETTY_VALUES TEST_PREFIX "robus
 add_test(NAME layers.include_order
          COMMAND ${Python_EXECUTABLE} -m pytest -q -p no:cacheprovider ${CMAKE_SOURCE_DIR}/tests/layers)
 set_tests_properties(layers.include_order PROPERTIES LABELS "layers;quick")
+add_subdirectory(fuzz)

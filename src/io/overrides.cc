@@ -7,6 +7,7 @@
 #include <fmt/format.h>
 
 #include "core/text.h"
+#include "io/toml_guard.h"
 
 namespace ibrsim {
 
@@ -65,11 +66,14 @@ void apply_override(toml::table& root, const std::string& argument, ReadContext&
                                c0 == '-' || c0 == '.' || c0 == '[' || c0 == '{' || c0 == '"' ||
                                c0 == '\'' || value == "true" || value == "false" ||
                                value == "inf" || value == "nan";
-  // Parsed as `v = VALUE`.
+  // Parsed as `v = VALUE`; what toml++ 3.3 cannot read safely is refused first (toml_guard.h).
   const std::string text = "v = " + value;
   std::string cannot_read;
   try {
+    check_toml_text(text, where, false);
     parsed = toml::parse(text);
+  } catch (const InputError& e) {
+    cannot_read = e.message();
   } catch (const toml::parse_error& e) {
     cannot_read = std::string(e.description());
   }

@@ -14,6 +14,7 @@
 
 #include "core/text.h"
 #include "io/overrides.h"
+#include "io/toml_guard.h"
 #include "io/toml_reader.h"
 
 namespace ibrsim {
@@ -570,6 +571,7 @@ Scenario parse_with_context(std::string_view text, const std::string& file_label
   auto ctx = std::make_shared<ReadContext>();
   ctx->file = file_label;
   toml::table root;
+  check_toml_text(text, {file_label, 0, {}});
   try {
     root = toml::parse(text, file_label);
   } catch (const toml::parse_error& e) {

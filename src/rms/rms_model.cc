@@ -21,7 +21,7 @@ void append(std::string& what, const std::string& device, const std::string& tex
 }  // namespace
 
 RmsModel::RmsModel(const Scenario& s, DeviceSet& devices, PortNetwork& ports, const SteadyState& ss)
-    : s_(&s), devices_(&devices), ports_(&ports) {
+    : devices_(&devices), ports_(&ports) {
   const int np = static_cast<int>(ports.size());
   int off = 2 * np;
   for (const auto& d : devices.all) {

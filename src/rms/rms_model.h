@@ -69,7 +69,6 @@ class RmsModel {
   std::string describe(const double* y) const;
 
  private:
-  const Scenario* s_;
   DeviceSet* devices_;
   PortNetwork* ports_;
   int n_ = 0;

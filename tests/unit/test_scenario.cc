@@ -223,6 +223,56 @@ TEST(ScenarioErrors, SyntaxErrorNamesTheLine) {
   EXPECT_NE(m.find("case.toml:7: not valid TOML"), std::string::npos) << m;
 }
 
+// What toml++ 3.3.0 cannot read safely (its asserts are assumptions in a release build) is
+// refused before it parses, with the line (io/toml_guard.h; the fuzzing's findings); what TOML
+// allows around it still reads.
+TEST(ScenarioErrors, TextTomlppCannotReadIsRefusedFirst) {
+  const std::string header = refusal(kCase1 + std::string("[>\n"));
+  EXPECT_NE(header.find("case.toml:32: not valid TOML: a table header must be followed by a name"),
+            std::string::npos)
+      << header;
+  EXPECT_NE(refusal(kCase1 + std::string("[[ .x]]\n")).find("a table header must be followed"),
+            std::string::npos);
+  EXPECT_NE(refusal(kCase1 + std::string("[a. >]\n")).find("a '.' in a table header"),
+            std::string::npos);
+  const std::string omega = refusal(replace(kCase1, "u_pu = 1.03", "u_pu = 1.03 \xce\xa9"));
+  EXPECT_NE(omega.find("case.toml:7: not valid TOML: a character outside ASCII outside a string"),
+            std::string::npos)
+      << omega;
+  EXPECT_NE(refusal(kCase1 + std::string("[extra]\nc = 6\"\xcf\x80\n")).find("outside ASCII"),
+            std::string::npos);
+  EXPECT_NE(refusal(kCase1 + std::string("[extra]\nx = [1, }\n")).find("a '}' closes an array"),
+            std::string::npos);
+  EXPECT_NE(refusal(kCase1 + std::string("[extra]\nd = 1979-05-27 2 # x\n"))
+                .find("case.toml:33: not valid TOML: a date followed by a space and one digit"),
+            std::string::npos);
+  // U+00A1 after a line-ending backslash in a multi-line string (its line: 34).
+  const std::string ml =
+      refusal(kCase1 + std::string("[extra]\nx = \"\"\"a\\  \n \xc2\xa1\"\"\"\n"));
+  EXPECT_NE(ml.find("case.toml:34: not valid TOML: after a backslash in a multi-line string"),
+            std::string::npos)
+      << ml;
+  // The same characters in strings and comments, an ideographic space after a line-ending
+  // backslash, and an escaped backslash before U+00A1 pass the check (the unknown table is
+  // what is refused).
+  for (const char* ok :
+       {"[extra] # \xce\xa9\nx = \"\xce\xa9\" # \xc2\xa1\n", "[extra]\nx = '''\xce\xa9 [> '''\n",
+        "[extra]\nx = \"\"\"\\\\\xc2\xa1\"\"\"\n",
+        "[\"extra\"]\nx = \"\"\"a\\\n \xe3\x80\x80"
+        "b\"\"\"\n",
+        "[ extra . 'y' ]\n",
+        "[extra]\nx = [{a = [1, {b = 2}]}, [3]] # ]}\nd = 1979-05-27 07:32:00\n"}) {
+    const std::string m = refusal(kCase1 + std::string(ok));
+    EXPECT_NE(m.find("unknown"), std::string::npos) << ok << " -> " << m;
+  }
+  // In a --set value: a bare word outside ASCII is a string; a TOML value is checked.
+  const std::string bare = refusal(kCase1, {"converter.gfl.bus=\xce\xa9"});
+  EXPECT_NE(bare.find("converter.gfl.bus"), std::string::npos) << bare;
+  EXPECT_EQ(bare.find("not valid TOML"), std::string::npos) << bare;
+  EXPECT_NE(refusal(kCase1, {"converter.gfl.s_mva=1 \xce\xa9"}).find("cannot read the value"),
+            std::string::npos);
+}
+
 TEST(ScenarioErrors, NonsensicalValues) {
   std::string m = refusal(kCase1, {"converter.gfl.lvrt.strategy=decoupeld"});
   EXPECT_NE(m.find("unknown value \"decoupeld\" (did you mean \"decoupled\"?); expected one of: "
