@@ -19,6 +19,7 @@
 #include "studies/analyze.h"
 #include "studies/cct.h"
 #include "studies/simulate.h"
+#include "studies/sweep.h"
 
 namespace py = pybind11;
 using namespace ibrsim;
@@ -474,6 +475,35 @@ PYBIND11_MODULE(_ibrsim, m) {
            << " override(s)>";
         return os.str();
       });
+
+  m.def(
+      "_sweep",
+      [](const std::string& path, const std::string& out_dir, int threads, bool resume,
+         const std::vector<std::string>& overrides) {
+        if (threads < 0)
+          throw InputError({}, "threads",
+                           "expected 0 (every core) or more, got " + std::to_string(threads));
+        const SweepSummary r = without_gil([&] {
+          const SweepSpec spec = load_sweep(path, overrides);
+          SweepOptions o;
+          o.threads = threads;
+          o.resume = resume;
+          return run_sweep(spec, out_dir, o);
+        });
+        py::dict d;
+        d["points"] = r.points;
+        d["computed"] = r.computed;
+        d["resumed"] = r.resumed;
+        d["rows"] = r.written;
+        d["failed"] = r.failed;
+        d["lost"] = r.lost;
+        d["threads"] = r.threads;
+        d["table"] = out_dir + "/results.csv";
+        return d;
+      },
+      py::arg("path"), py::arg("out_dir"), py::arg("threads") = 0, py::arg("resume") = false,
+      py::arg("overrides") = std::vector<std::string>{},
+      "Runs a sweep file into out_dir/results.csv (as `ibrsim sweep`); ibrsim.sweep() wraps it.");
 
   m.def(
       "load", [](const std::string& path) { return PyScenario(path); }, py::arg("path"),

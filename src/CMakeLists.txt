@@ -50,6 +50,7 @@ add_library(ibrsim_studies STATIC
   studies/analyze.cc
   studies/simulate.cc
   studies/cct.cc
+  studies/sweep.cc
   api/reports.cc
 )
 foreach(t ibrsim_core ibrsim_model ibrsim_engines ibrsim_studies)

@@ -11,6 +11,7 @@ add_executable(ibrsim_unit_tests
   unit/test_analysis.cc
   unit/test_devices.cc
   unit/test_rms.cc
+  unit/test_sweep.cc
 )
 target_link_libraries(ibrsim_unit_tests PRIVATE ibrsim_lib GTest::gtest_main)
 target_compile_definitions(ibrsim_unit_tests PRIVATE
@@ -34,7 +35,7 @@ ibrsim_set_warnings(ibrsim_regression_tests)
 gtest_discover_tests(ibrsim_regression_tests NO_PRETTY_VALUES TEST_PREFIX "regression." PROPERTIES LABELS "regression;quick")
 
 # The command-line program as a user runs it: exit codes and messages.
-add_executable(ibrsim_cli_tests cli/test_cli.cc cli/test_hostile_input.cc)
+add_executable(ibrsim_cli_tests cli/test_cli.cc cli/test_hostile_input.cc cli/test_sweep_cli.cc)
 target_link_libraries(ibrsim_cli_tests PRIVATE GTest::gtest_main nlohmann_json::nlohmann_json)
 target_compile_definitions(ibrsim_cli_tests PRIVATE
   IBRSIM_BINARY="$<TARGET_FILE:ibrsim>"

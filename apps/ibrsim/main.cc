@@ -4,9 +4,12 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <cmath>
+#include <csignal>
 #include <cstdio>
+#include <filesystem>
 #include <iostream>
 #include <string>
 #include <vector>
@@ -24,6 +27,7 @@
 #include "studies/analyze.h"
 #include "studies/cct.h"
 #include "studies/simulate.h"
+#include "studies/sweep.h"
 
 namespace {
 
@@ -219,6 +223,46 @@ int run_cct(const CommonArgs& common, CctOptions opt) {
   return kExitOk;
 }
 
+struct SweepArgs {
+  CommonArgs common;  // the sweep file; --set applies to every point
+  std::string out_dir;
+  SweepOptions opt;
+};
+
+// Ctrl-C during a sweep: the running points finish and are written, then the sweep stops.
+std::atomic<bool> g_interrupted{false};
+extern "C" void on_interrupt(int) {
+  g_interrupted.store(true);
+}
+
+int run_sweep(SweepArgs& a) {
+  const SweepSpec spec = load_sweep(a.common.scenario, a.common.overrides);
+  const std::string dir =
+      a.out_dir.empty()
+          ? "out/" + std::filesystem::path(a.common.scenario).stem().string() + "-sweep"
+          : a.out_dir;
+  Progress progress("sweep points");
+  a.opt.progress = [&](long done, long total) { progress(done, total); };
+  a.opt.stop = &g_interrupted;
+  std::signal(SIGINT, on_interrupt);
+  const SweepSummary r = run_sweep(spec, dir, a.opt);
+  std::signal(SIGINT, SIG_DFL);
+  print(
+      fmt::format("sweep {} ({} on {}): {} points, {} threads\n"
+                  "  rows written            {} ({} computed now, {} kept by --resume)\n"
+                  "  lost synchronism        {}\n"
+                  "  failed (see message)    {}\n"
+                  "  table                   {}/results.csv\n",
+                  spec.file, spec.study, spec.scenario_file, r.points, r.threads, r.written,
+                  r.computed, r.resumed, r.lost, r.failed, dir));
+  if (r.interrupted) {
+    std::cerr << "ibrsim: interrupted: " << r.written << " of " << r.points
+              << " rows written; run again with --resume to compute the rest" << std::endl;
+    return 130;
+  }
+  return kExitOk;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -307,6 +351,21 @@ int main(int argc, char** argv) {
   cct_cmd->add_option("--fault", cct_opt.fault, "Fault whose duration is varied (default: first)");
   cct_cmd->add_option("--converter", cct_opt.converter, "Converter (default: first)");
 
+  SweepArgs sweep_args;
+  CLI::App* sweep_cmd = app.add_subcommand(
+      "sweep", "One study at every point of a parameter space (a sweep file, docs/CLI.md)");
+  sweep_cmd->add_option("sweep", sweep_args.common.scenario, "Sweep file (TOML)")->required();
+  sweep_cmd
+      ->add_option("--set", sweep_args.common.overrides,
+                   "Override a scenario value at every point, KEY=VALUE; repeatable")
+      ->type_name("KEY=VALUE");
+  sweep_cmd->add_option("--out", sweep_args.out_dir,
+                        "Output folder (default: out/<sweep file name>-sweep)");
+  sweep_cmd->add_option("--threads", sweep_args.opt.threads, "Threads (0: every core)")
+      ->capture_default_str();
+  sweep_cmd->add_flag("--resume", sweep_args.opt.resume,
+                      "Keep the rows of an earlier, interrupted run and compute the rest");
+
   // Help and version text that did not arrive is an output error too.
   auto printed = [](int code) {
     std::cout.flush();
@@ -333,6 +392,7 @@ int main(int argc, char** argv) {
     if (simulate_cmd->parsed()) return run_simulate(simulate_args, sim_opt);
     if (domain_cmd->parsed()) return run_domain(domain_args, dom);
     if (cct_cmd->parsed()) return run_cct(cct_args, cct_opt);
+    if (sweep_cmd->parsed()) return run_sweep(sweep_args);
   } catch (const InputError& e) {
     std::cerr << "ibrsim: error: " << e.what() << std::endl;
     return kExitInputError;

@@ -11,11 +11,50 @@ times of Sun et al., "A Novel Decoupled LVRT Control Strategy ...".
     s.analyze(delta_deg=[130.0])      # the same keys as `ibrsim analyze`
     s.cct(criterion="synchronism")    # as `ibrsim cct`
     s.domain(method="both")           # as `ibrsim domain`
+    t = ibrsim.sweep("cases/studies/case2_cct_pll.toml")   # as `ibrsim sweep`: a table
 
 Errors arrive as ibrsim.InputError (bad input, a ValueError) and ibrsim.NumericalError
 (a solver that cannot proceed, a RuntimeError), with the command line's messages.
 """
-from ._ibrsim import InputError, NumericalError, Scenario, SimulationResult, load
+import csv as _csv
+import os as _os
 
-__all__ = ["InputError", "NumericalError", "Scenario", "SimulationResult", "load"]
+from ._ibrsim import InputError, NumericalError, Scenario, SimulationResult, _sweep, load
+
+__all__ = ["InputError", "NumericalError", "Scenario", "SimulationResult", "load", "sweep"]
+
+
+def sweep(path, out=None, threads=0, resume=False, set=()):
+    """Run a sweep file (as `ibrsim sweep`) and return its table, one row per point.
+
+    The table is written to OUT/results.csv (default: out/<file name>-sweep), streamed as the
+    points finish; `resume=True` keeps the rows of an interrupted run and computes the rest;
+    `set` is a list of "KEY=VALUE" overrides for every point. Returns a pandas DataFrame when
+    pandas is installed, otherwise a dict of numpy arrays (numbers as float, text as str),
+    one entry per column. A failing point is a row whose `status` says why (`input_error`,
+    `numerical_error`); a point that lost synchronism has status `lost`.
+    """
+    if out is None:
+        out = _os.path.join("out", _os.path.splitext(_os.path.basename(path))[0] + "-sweep")
+    summary = _sweep(str(path), str(out), int(threads), bool(resume), [str(s) for s in set])
+    with open(summary["table"], newline="") as f:
+        rows = list(_csv.reader(f))
+    header, body = rows[0], rows[1:]
+    columns = {}
+    for k, name in enumerate(header):
+        values = [r[k] for r in body]
+        try:
+            columns[name] = [float(v) if v != "" else float("nan") for v in values]
+        except ValueError:
+            columns[name] = values
+    try:
+        import pandas
+
+        table = pandas.DataFrame(columns, columns=header)
+        table.attrs["sweep"] = summary
+        return table
+    except ImportError:
+        import numpy
+
+        return {name: numpy.asarray(v) for name, v in columns.items()}
 __version__ = "0.1.0"

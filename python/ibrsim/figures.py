@@ -3,7 +3,8 @@
     python3 -m ibrsim.figures OUT_DIR [--only fig13 fig15 ...] [--cases DIR]
 
 writes OUT_DIR/figNN.png and OUT_DIR/figNN.svg for Figs. 3, 6, 7, 8, 12, 13, 14 and 15
-(Fig. 17 needs the modified IEEE 9-bus case, not built yet). Where the paper shows both LVRT
+(Fig. 17 needs the modified IEEE 9-bus case, not built yet), and the heat maps of the sweeps in
+cases/studies (sweep_case2_cct, sweep_case1_peak). Where the paper shows both LVRT
 strategies, both are drawn; the paper's stated values are marked where it states them.
 """
 import argparse
@@ -292,6 +293,62 @@ def fig15(cases, out_dir):
     return _save(fig, out_dir, "fig15")
 
 
+# ---------------------------------------------------------------- sweeps (issue #13)
+
+
+def _tick(a):
+    return "%.3g" % a if isinstance(a, float) else str(a)
+
+
+def _heat_maps(cases, out_dir, sweep, name, x_key, y_key, value, title, label, y_labels=None):
+    """Both LVRT laws side by side: `value` over (x_key, y_key) from a sweep in cases/studies."""
+    from . import sweep as run_sweep
+
+    studies = os.path.join(os.path.dirname(cases), "studies")
+    t = run_sweep(os.path.join(studies, sweep), out=os.path.join(out_dir, name + "-sweep"))
+    get = (lambda k: np.asarray(t[k])) if isinstance(t, dict) else (lambda k: t[k].to_numpy())
+    strategy, x, y, v = get("converter.gfl.lvrt.strategy"), get(x_key), get(y_key), get(value)
+    v = np.asarray(v, dtype=float)
+    xs = sorted(set(x.tolist()))
+    ys = list(dict.fromkeys(y.tolist()))
+    finite = v[np.isfinite(v)]
+    vmin, vmax = (finite.min(), finite.max()) if finite.size else (0.0, 1.0)
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4.5), sharey=True)
+    for ax, st in zip(axes, ("traditional", "decoupled")):
+        grid = np.full((len(ys), len(xs)), np.nan)
+        for xi, yi, vi, si in zip(x, y, v, strategy):
+            if si == st:
+                grid[ys.index(yi), xs.index(xi)] = vi
+        im = ax.imshow(grid, origin="lower", aspect="auto", vmin=vmin, vmax=vmax, cmap="viridis")
+        for (r, c), val in np.ndenumerate(grid):
+            ax.text(c, r, "-" if np.isnan(val) else "%.3g" % val, ha="center", va="center",
+                    fontsize=7, color="white")
+        ax.set_xticks(range(len(xs)), [_tick(a) for a in xs])
+        ax.set_yticks(range(len(ys)), y_labels or [_tick(a) for a in ys])
+        ax.set_xlabel(x_key)
+        ax.set_title("%s LVRT" % st)
+    axes[0].set_ylabel(y_key)
+    fig.colorbar(im, ax=axes, label=label)
+    fig.suptitle(title, fontsize=10)
+    return _save(fig, out_dir, name)
+
+
+def sweep_case2_cct(cases, out_dir):
+    """Case 2's CCT over the PLL gains (cases/studies/case2_cct_pll.toml)."""
+    return _heat_maps(cases, out_dir, "case2_cct_pll.toml", "sweep_case2_cct",
+                      "converter.gfl.pll.kp", "converter.gfl.pll.ki", "cct_s",
+                      "Case 2: critical clearing time (s) over K_p and K_i (RMS, synchronism)",
+                      "CCT (s)")
+
+
+def sweep_case1_peak(cases, out_dir):
+    """Case 1's peak post-fault voltage over X_c and K_q (cases/studies/case1_peak_voltage.toml)."""
+    return _heat_maps(cases, out_dir, "case1_peak_voltage.toml", "sweep_case1_peak",
+                      "converter.gfl.lvrt.k_q", "branch.zc.z_pu", "max_voltage_pu_post",
+                      "Case 1: max U_c after clearing (pu) over K_q and Z_c (RMS)",
+                      "max U_c post (pu)")
+
+
 FIGURES = {
     "fig3": fig3,
     "fig6": fig6,
@@ -301,6 +358,8 @@ FIGURES = {
     "fig13": fig13,
     "fig14": fig14,
     "fig15": fig15,
+    "sweep_case2_cct": sweep_case2_cct,
+    "sweep_case1_peak": sweep_case1_peak,
 }
 
 

@@ -84,7 +84,8 @@ void write_file_atomically(const std::string& path, const std::string& content) 
   }
 }
 
-OutputFolder::OutputFolder(std::string dir, const std::vector<std::string>& owned)
+OutputFolder::OutputFolder(std::string dir, const std::vector<std::string>& owned,
+                           bool keep_previous)
     : dir_(std::move(dir)) {
   std::error_code ec;
   if (std::filesystem::exists(dir_, ec) && !std::filesystem::is_directory(dir_, ec))
@@ -102,6 +103,7 @@ OutputFolder::OutputFolder(std::string dir, const std::vector<std::string>& owne
     ::close(lock_fd_);
     throw OutputError(lock, "cannot lock the folder: " + why);
   }
+  if (keep_previous) return;
   // The previous run's list: plain names only (a list edited to name "../x" removes nothing
   // outside the folder).
   std::vector<std::string> remove = owned;

@@ -20,8 +20,9 @@ class OutputFolder {
  public:
   // Creates `dir`, waits for and takes its lock, removes the previous run's files and every file
   // of `owned` (the names a run of this kind may write), so that none of another run's remains
-  // beside this run's. Throws OutputError.
-  OutputFolder(std::string dir, const std::vector<std::string>& owned);
+  // beside this run's; with `keep_previous` (a sweep that resumes) it only locks. Throws
+  // OutputError.
+  OutputFolder(std::string dir, const std::vector<std::string>& owned, bool keep_previous = false);
   ~OutputFolder();
   OutputFolder(const OutputFolder&) = delete;
   OutputFolder& operator=(const OutputFolder&) = delete;
@@ -30,6 +31,8 @@ class OutputFolder {
   std::string path(const std::string& name) const { return dir_ + "/" + name; }
   // Writes DIR/name atomically; `name` is a plain file name. Throws OutputError.
   void write(const std::string& name, const std::string& content);
+  // Lists a file the run wrote by other means (a table streamed row by row).
+  void adopt(const std::string& name) { written_.push_back(name); }
   // Lists the files written in DIR/.ibrsim.files, for the next run to remove. Throws OutputError.
   void commit();
 

@@ -601,15 +601,15 @@ Scenario parse_scenario(std::string_view toml_text, const std::string& file_labe
   return parse_with_context(toml_text, file_label, overrides);
 }
 
-Scenario load_scenario(const std::string& path, const std::vector<std::string>& overrides) {
+std::string read_input_file(const std::string& path, const std::string& what) {
   if (path.find('\0') != std::string::npos)
     throw InputError({printable(path), 0, {}}, "", "a file name cannot contain a NUL character");
-  if (path.empty()) throw InputError({}, "scenario", "the scenario file name is empty");
+  if (path.empty()) throw InputError({}, "", "the " + what + " name is empty");
   std::error_code ec;
   if (std::filesystem::is_directory(path, ec))
-    throw InputError({path, 0, {}}, "", "is a directory, expected a scenario file (.toml)");
+    throw InputError({path, 0, {}}, "", "is a directory, expected a " + what + " (.toml)");
   std::ifstream in(path, std::ios::binary);
-  if (!in) throw InputError({path, 0, {}}, "", "cannot open the scenario file for reading");
+  if (!in) throw InputError({path, 0, {}}, "", "cannot open the " + what + " for reading");
   // Read at most kMaxScenarioBytes (+1 to tell a longer input): /dev/zero or a FIFO that never
   // ends is refused, not read into memory without bound.
   std::string text;
@@ -618,12 +618,16 @@ Scenario load_scenario(const std::string& path, const std::vector<std::string>& 
     text.append(buf, static_cast<std::size_t>(in.gcount()));
     if (text.size() > kMaxScenarioBytes)
       throw InputError({path, 0, {}}, "",
-                       fmt::format("the scenario file is larger than {} MiB: expected a TOML "
-                                   "scenario, not this",
+                       fmt::format("the {} is larger than {} MiB: expected TOML, not this", what,
                                    kMaxScenarioBytes >> 20));
   }
-  if (in.bad()) throw InputError({path, 0, {}}, "", "cannot read the scenario file");
-  return parse_with_context(text, path, overrides);
+  if (in.bad()) throw InputError({path, 0, {}}, "", "cannot read the " + what);
+  return text;
+}
+
+Scenario load_scenario(const std::string& path, const std::vector<std::string>& overrides) {
+  if (path.empty()) throw InputError({}, "scenario", "the scenario file name is empty");
+  return parse_with_context(read_input_file(path, "scenario file"), path, overrides);
 }
 
 }  // namespace ibrsim

@@ -75,6 +75,9 @@ inline constexpr std::size_t kMaxScenarioBytes = std::size_t{16} << 20;
 // Reads and validates a scenario file, applying `overrides` ("key=value") first. Throws
 // InputError naming the file, line and key for anything it refuses.
 Scenario load_scenario(const std::string& path, const std::vector<std::string>& overrides = {});
+// The text of an input file (`what`: "scenario file", "sweep file"), at most kMaxScenarioBytes.
+// Throws InputError naming the path when it is a folder, unreadable or larger.
+std::string read_input_file(const std::string& path, const std::string& what);
 
 // The same from TOML text; `file_label` stands for the file name in messages.
 Scenario parse_scenario(std::string_view toml_text, const std::string& file_label,

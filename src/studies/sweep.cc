@@ -1,0 +1,649 @@
+#include "studies/sweep.h"
+
+#include <algorithm>
+#include <cerrno>
+#include <chrono>
+#include <cmath>
+#include <condition_variable>
+#include <cstdio>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <limits>
+#include <map>
+#include <mutex>
+#include <sstream>
+#include <thread>
+#include <tuple>
+
+#include <fmt/format.h>
+#include <toml++/toml.h>
+
+#include "analysis/domain.h"
+#include "core/error.h"
+#include "core/text.h"
+#include "io/output.h"
+#include "io/toml_guard.h"
+#include "io/toml_reader.h"
+#include "studies/analyze.h"
+#include "studies/simulate.h"
+
+namespace ibrsim {
+namespace {
+
+namespace fs = std::filesystem;
+
+const std::vector<std::string> kSimulateColumns = {"delta_change_on_fault_deg",
+                                                   "max_voltage_pu_post",
+                                                   "min_voltage_pu_post",
+                                                   "max_q_mvar_post",
+                                                   "min_q_mvar_post",
+                                                   "min_p_mw_post",
+                                                   "q_zero_time_s",
+                                                   "recovery_time_s",
+                                                   "max_udc_pu",
+                                                   "synchronism"};
+
+// A number as the shortest text that reads back to the same double.
+std::string number_text(double v) {
+  return fmt::format("{}", v);
+}
+
+// A TOML value as --set value text (and as the table shows it).
+std::string value_text(const toml::node& n, const std::string& file, const std::string& key) {
+  const int line = static_cast<int>(n.source().begin.line);
+  if (const auto* i = n.as_integer()) return fmt::format("{}", i->get());
+  if (const auto* d = n.as_floating_point()) {
+    if (!std::isfinite(d->get()))
+      throw InputError({file, line, {}}, key, "expected a finite number");
+    return number_text(d->get());
+  }
+  if (const auto* b = n.as_boolean()) return b->get() ? "true" : "false";
+  if (const auto* s = n.as_string()) {
+    std::string out = "\"";
+    for (char c : s->get()) {
+      if (static_cast<unsigned char>(c) < 0x20 || c == 0x7f)
+        throw InputError({file, line, {}}, key, "a value with a control character");
+      if (c == '"' || c == '\\') out.push_back('\\');
+      out.push_back(c);
+    }
+    return out + "\"";
+  }
+  if (const auto* a = n.as_array()) {
+    std::string out = "[";
+    for (std::size_t k = 0; k < a->size(); ++k) {
+      if (k) out += ", ";
+      out += value_text(*a->get(k), file, key);
+    }
+    return out + "]";
+  }
+  throw InputError({file, line, {}}, key,
+                   "expected a list of values or a range { from, to, num [, scale] }");
+}
+
+// A value of the table's CSV: quoted when it holds a separator, a quote or a line break.
+std::string csv_field(const std::string& v) {
+  if (v.find_first_of(",\"\n\r") == std::string::npos) return v;
+  std::string out = "\"";
+  for (char c : v) {
+    if (c == '"') out.push_back('"');
+    out.push_back(c == '\n' || c == '\r' ? ' ' : c);
+  }
+  return out + "\"";
+}
+
+// The fields of one CSV line (as csv_field writes them).
+std::vector<std::string> csv_fields(const std::string& line) {
+  std::vector<std::string> out(1);
+  bool quoted = false;
+  for (std::size_t i = 0; i < line.size(); ++i) {
+    const char c = line[i];
+    if (quoted) {
+      if (c == '"' && i + 1 < line.size() && line[i + 1] == '"') {
+        out.back().push_back('"');
+        ++i;
+      } else if (c == '"') {
+        quoted = false;
+      } else {
+        out.back().push_back(c);
+      }
+    } else if (c == '"') {
+      quoted = true;
+    } else if (c == ',') {
+      out.emplace_back();
+    } else {
+      out.back().push_back(c);
+    }
+  }
+  return out;
+}
+
+std::string join_csv(const std::vector<std::string>& fields) {
+  std::string out;
+  for (std::size_t i = 0; i < fields.size(); ++i) {
+    if (i) out += ',';
+    out += csv_field(fields[i]);
+  }
+  return out;
+}
+
+// The table shows a string value without its quotes.
+std::string shown(const std::string& set_value) {
+  if (set_value.size() >= 2 && set_value.front() == '"' && set_value.back() == '"') {
+    std::string out;
+    for (std::size_t i = 1; i + 1 < set_value.size(); ++i) {
+      if (set_value[i] == '\\' && i + 2 < set_value.size()) ++i;
+      out.push_back(set_value[i]);
+    }
+    return out;
+  }
+  return set_value;
+}
+
+// splitmix64: a counter-based generator, so that every point's sample is computed on its own
+// (the same whatever the thread that computes it).
+std::uint64_t mix(std::uint64_t x) {
+  x += 0x9E3779B97F4A7C15ull;
+  x = (x ^ (x >> 30)) * 0xBF58476D1CE4E5B9ull;
+  x = (x ^ (x >> 27)) * 0x94D049BB133111EBull;
+  return x ^ (x >> 31);
+}
+double unit(std::uint64_t seed, std::uint64_t a, std::uint64_t b) {
+  const std::uint64_t r = mix(mix(mix(seed) ^ a) ^ (b * 0xD1B54A32D192ED03ull));
+  return static_cast<double>(r >> 11) * 0x1.0p-53;  // [0, 1)
+}
+
+double from_unit(const SweepAxis& a, double u) {
+  if (a.log_scale) return a.from * std::pow(a.to / a.from, u);
+  return a.from + u * (a.to - a.from);
+}
+
+// A range axis { from, to, num [, scale] }, or under sampling { from, to [, scale] }.
+void read_range(TableReader t, SweepAxis& axis, bool sampled) {
+  axis.from = t.number("from");
+  axis.to = t.number("to");
+  const std::string scale = t.choice("scale", {"linear", "log"}, "linear");
+  axis.log_scale = scale == "log";
+  if (axis.log_scale && !(axis.from > 0.0 && axis.to > 0.0))
+    t.fail("from", "a log range needs from > 0 and to > 0");
+  if (sampled) {
+    if (t.has("num"))
+      t.fail("num", "a sampled sweep draws its points ([sampling] points); remove num");
+    t.finish();
+    return;
+  }
+  const double num = t.number("num");
+  if (!(num >= 1.0 && num <= 1e7 && num == std::floor(num)))
+    t.fail("num", fmt::format("expected a whole number of levels from 1 to 1e7, got {}", num));
+  t.finish();
+  const long n = static_cast<long>(num);
+  if (n == 1 && axis.from != axis.to)
+    t.fail("num", "one level of a range from != to: give num >= 2, or a list");
+  // Level k of n: from + k·(to − from)/(n − 1) (exact at both ends and, for round steps,
+  // between), or the same in log space.
+  for (long k = 0; k < n; ++k) {
+    double v = axis.to;
+    if (k < n - 1) {
+      const double kk = static_cast<double>(k), nn = static_cast<double>(n - 1);
+      v = axis.log_scale ? axis.from * std::pow(axis.to / axis.from, kk / nn)
+                         : axis.from + (axis.to - axis.from) * kk / nn;
+    }
+    if (k == 0) v = axis.from;
+    axis.values.push_back(number_text(v));
+  }
+}
+
+// The axes, flattening dotted keys written unquoted ([axes] converter.gfl.pll.kp = ...): a
+// table with `from` is a range, any other table a level of the key.
+void read_axes(const toml::table& table, const std::string& prefix, const std::string& file,
+               const std::shared_ptr<ReadContext>& ctx, bool sampled, std::vector<SweepAxis>& out) {
+  for (const auto& [k, node] : table) {
+    const std::string key =
+        prefix.empty() ? std::string(k.str()) : prefix + "." + std::string(k.str());
+    const int line = static_cast<int>(node.source().begin.line);
+    if (const auto* t = node.as_table()) {
+      if (!t->contains("from")) {
+        read_axes(*t, key, file, ctx, sampled, out);
+        continue;
+      }
+      SweepAxis axis;
+      axis.key = key;
+      axis.line = line;
+      axis.column = static_cast<int>(node.source().begin.column);
+      read_range(TableReader(*t, "axes." + key, ctx), axis, sampled);
+      out.push_back(std::move(axis));
+      continue;
+    }
+    const auto* a = node.as_array();
+    if (!a)
+      throw InputError({file, line, {}}, "axes." + key,
+                       "expected a list of values or a range { from, to, num [, scale] }");
+    if (sampled)
+      throw InputError({file, line, {}}, "axes." + key,
+                       "a sampled sweep needs ranges { from, to [, scale] }, not a list");
+    if (a->empty()) throw InputError({file, line, {}}, "axes." + key, "an empty list of values");
+    SweepAxis axis;
+    axis.key = key;
+    axis.line = line;
+    axis.column = static_cast<int>(node.source().begin.column);
+    for (const auto& v : *a) axis.values.push_back(value_text(v, file, "axes." + key));
+    out.push_back(std::move(axis));
+  }
+}
+
+std::vector<std::string> point_overrides(const SweepSpec& spec, long index) {
+  std::vector<std::string> o = spec.fixed_overrides;
+  const auto values = sweep_point_values(spec, index);
+  for (std::size_t a = 0; a < spec.axes.size(); ++a)
+    o.push_back(spec.axes[a].key + "=" + values[a]);
+  return o;
+}
+
+std::vector<std::string> result_columns(const SweepSpec& spec) {
+  if (spec.study == "simulate") return kSimulateColumns;
+  if (spec.study == "cct") return {"cct_s", "lo_s", "hi_s", "simulations"};
+  if (spec.study == "domain") {
+    if (spec.domain_method == "both") return {"area_reverse", "area_grid"};
+    return {"area_fraction"};
+  }
+  return {"fault_class", "tendency", "delta_change_deg"};  // analyze
+}
+
+std::string json_field(const nlohmann::json& j) {
+  if (j.is_null()) return "";
+  if (j.is_string()) return j.get<std::string>();
+  if (j.is_number_float()) return number_text(j.get<double>());
+  if (j.is_boolean()) return j.get<bool>() ? "true" : "false";
+  return j.dump();
+}
+
+// The study's result fields at one scenario, and whether synchronism was lost.
+std::vector<std::string> run_study(const SweepSpec& spec, const Scenario& s, bool& lost) {
+  std::vector<std::string> out;
+  if (spec.study == "simulate") {
+    SimulateOptions o;
+    o.engine = spec.engine;
+    o.converter = spec.converter;
+    const SimulationResult r = simulate(s, o);
+    for (const auto& k : kSimulateColumns)
+      out.push_back(r.summary.contains(k) ? json_field(r.summary[k]) : "");
+    lost = r.summary.value("synchronism", "") == "lost";
+  } else if (spec.study == "cct") {
+    CctOptions o = spec.cct;
+    o.threads = 1;  // the pool is the sweep's (the probes are the same either way)
+    const CctResult r = critical_clearing_time(s, o);
+    out = {r.cct_s ? number_text(*r.cct_s) : "", number_text(r.lo_s), number_text(r.hi_s),
+           fmt::format("{}", r.simulations)};
+  } else if (spec.study == "domain") {
+    DomainOptions o;
+    o.converter = spec.converter;
+    o.method = spec.domain_method == "grid"   ? DomainMethod::kGrid
+               : spec.domain_method == "both" ? DomainMethod::kBoth
+                                              : DomainMethod::kReverse;  // read as a choice
+    o.grid_points = spec.domain_grid_points;
+    o.threads = 1;
+    const DomainResult r = stability_domain(s, o);
+    if (r.area_reverse) out.push_back(number_text(*r.area_reverse));
+    if (r.area_grid) out.push_back(number_text(*r.area_grid));
+  } else {
+    AnalyzeOptions o;
+    o.converter = spec.converter;
+    o.fault = spec.fault;
+    const AnalysisResult r = analyze(s, o);
+    const nlohmann::json& f = r.report["fault"];
+    out = {f.is_object() ? json_field(f.value("class", nlohmann::json())) : "",
+           json_field(r.report.value("tendency", nlohmann::json())),
+           f.is_object() ? json_field(f.value("delta_change_deg", nlohmann::json())) : ""};
+  }
+  return out;
+}
+
+}  // namespace
+
+SweepSpec load_sweep(const std::string& path, const std::vector<std::string>& overrides) {
+  SweepSpec spec;
+  spec.file = path;
+  const std::string text = read_input_file(path, "sweep file");
+  check_toml_text(text, {path, 0, {}});
+  toml::table root;
+  try {
+    root = toml::parse(text, path);
+  } catch (const toml::parse_error& e) {
+    throw InputError({path, static_cast<int>(e.source().begin.line), {}}, "",
+                     fmt::format("not valid TOML: {}", e.description()));
+  }
+  auto ctx = std::make_shared<ReadContext>();
+  ctx->file = path;
+  TableReader r(root, "", ctx);
+  const std::string scenario = r.string("scenario");
+  spec.study = r.choice("study", {"simulate", "cct", "domain", "analyze"}, "simulate");
+  spec.zip = r.choice("combine", {"product", "zip"}, "product") == "zip";
+  if (r.has("set")) spec.fixed_overrides = r.string_array("set");
+  spec.fixed_overrides.insert(spec.fixed_overrides.end(), overrides.begin(), overrides.end());
+  r.accept("axes");
+  r.accept("sampling");
+  r.accept("options");
+  if (r.has_table("sampling")) {
+    TableReader t = r.table("sampling");
+    spec.sampling = t.choice("method", {"random", "lhs"}, "random");
+    const double n = t.number("points");
+    if (!(n >= 1.0 && n <= 1e7 && n == std::floor(n)))
+      t.fail("points", fmt::format("expected a whole number from 1 to 1e7, got {}", n));
+    spec.samples = static_cast<long>(n);
+    const double seed = t.number_or("seed", 1.0);
+    if (!(seed >= 0.0 && seed <= 9e15 && seed == std::floor(seed)))
+      t.fail("seed", fmt::format("expected a whole number from 0 to 9e15, got {}", seed));
+    spec.seed = static_cast<std::uint64_t>(seed);
+    t.finish();
+  }
+  if (r.has_table("options")) {
+    TableReader t = r.table("options");
+    spec.engine = t.choice("engine", {"rms", "emt"}, "rms");
+    spec.converter = t.string_or("converter", "");
+    spec.fault = t.string_or("fault", "");
+    spec.cct.engine = spec.engine;
+    spec.cct.converter = spec.converter;
+    spec.cct.fault = spec.fault;
+    spec.cct.criterion = t.string_or("criterion", spec.cct.criterion);
+    spec.cct.tol_s = t.positive_or("tol_s", spec.cct.tol_s);
+    spec.cct.max_s = t.positive_or("max_s", spec.cct.max_s);
+    spec.cct.naming = OptionNaming::kPython;  // named as the keys of [options]
+    spec.domain_method = t.choice("method", {"reverse", "grid", "both"}, "reverse");
+    const double gp = t.number_or("grid_points", 201.0);
+    if (!(gp >= 3.0 && gp <= 5001.0 && gp == std::floor(gp)))
+      t.fail("grid_points", fmt::format("expected a whole number from 3 to 5001, got {}", gp));
+    spec.domain_grid_points = static_cast<int>(gp);
+    t.finish();
+  }
+  r.finish();
+
+  const toml::table* axes = root["axes"].as_table();
+  if (!axes || axes->empty())
+    throw InputError({path, 0, {}}, "axes",
+                     "a sweep needs an [axes] table with at least one key, e.g. "
+                     "\"converter.gfl.pll.kp\" = { from = 10.0, to = 40.0, num = 4 }");
+  read_axes(*axes, "", path, ctx, !spec.sampling.empty(), spec.axes);
+  // toml++ keeps a table's keys sorted; the axes keep the file's order.
+  std::stable_sort(spec.axes.begin(), spec.axes.end(), [](const SweepAxis& a, const SweepAxis& b) {
+    return std::tie(a.line, a.column) < std::tie(b.line, b.column);
+  });
+  for (const auto& a : spec.axes) {
+    if (std::count_if(spec.axes.begin(), spec.axes.end(),
+                      [&](const SweepAxis& b) { return b.key == a.key; }) > 1)
+      throw InputError({path, 0, {}}, "axes." + a.key, "the key is swept twice");
+  }
+  if (spec.sampling.empty()) {
+    if (spec.zip) {
+      for (const auto& a : spec.axes)
+        if (a.values.size() != spec.axes.front().values.size())
+          throw InputError({path, 0, {}}, "axes." + a.key,
+                           fmt::format("combine = \"zip\" needs axes of one length: {} has {} "
+                                       "values, {} has {}",
+                                       spec.axes.front().key, spec.axes.front().values.size(),
+                                       a.key, a.values.size()));
+    } else {
+      double n = 1.0;
+      for (const auto& a : spec.axes) n *= static_cast<double>(a.values.size());
+      if (n > static_cast<double>(kMaxSweepPoints))
+        throw InputError({path, 0, {}}, "axes",
+                         fmt::format("{:.3g} points: at most {:.0e} in one sweep", n,
+                                     static_cast<double>(kMaxSweepPoints)));
+    }
+  } else if (spec.sampling == "lhs") {
+    // Latin hypercube: per axis a permutation of the strata, by Fisher-Yates on the counter
+    // generator (the same on every platform).
+    const auto n = static_cast<std::uint32_t>(spec.samples);
+    for (std::size_t a = 0; a < spec.axes.size(); ++a) {
+      std::vector<std::uint32_t> p(n);
+      for (std::uint32_t k = 0; k < n; ++k) p[k] = k;
+      for (std::uint32_t k = n; k > 1; --k) {
+        const auto j = static_cast<std::uint32_t>(unit(spec.seed, 0xA5A5 + a, k) * k);
+        std::swap(p[k - 1], p[std::min(j, k - 1)]);
+      }
+      spec.lhs_strata.push_back(std::move(p));
+    }
+  }
+
+  // The base scenario, beside the sweep file; its first point must read (a misspelt axis key
+  // is refused here, not at every row).
+  const fs::path base = fs::path(path).parent_path() / scenario;
+  spec.scenario_file = base.lexically_normal().string();
+  spec.scenario_text = read_input_file(spec.scenario_file, "scenario file");
+  try {
+    (void)parse_scenario(spec.scenario_text, spec.scenario_file, point_overrides(spec, 0));
+  } catch (const InputError& e) {
+    throw InputError(e.where(), e.key(),
+                     e.message() + fmt::format(" (the first point of the sweep {})", path));
+  }
+  return spec;
+}
+
+long sweep_size(const SweepSpec& spec) {
+  if (!spec.sampling.empty()) return spec.samples;
+  if (spec.zip) return static_cast<long>(spec.axes.front().values.size());
+  long n = 1;
+  for (const auto& a : spec.axes) n *= static_cast<long>(a.values.size());
+  return n;
+}
+
+std::vector<std::string> sweep_point_values(const SweepSpec& spec, long index) {
+  std::vector<std::string> out(spec.axes.size());
+  if (!spec.sampling.empty()) {
+    for (std::size_t a = 0; a < spec.axes.size(); ++a) {
+      const double jitter = unit(spec.seed, a, static_cast<std::uint64_t>(index));
+      const double u = spec.sampling == "lhs"
+                           ? (spec.lhs_strata[a][static_cast<std::size_t>(index)] + jitter) /
+                                 static_cast<double>(spec.samples)
+                           : jitter;
+      out[a] = number_text(from_unit(spec.axes[a], u));
+    }
+    return out;
+  }
+  if (spec.zip) {
+    for (std::size_t a = 0; a < spec.axes.size(); ++a)
+      out[a] = spec.axes[a].values[static_cast<std::size_t>(index)];
+    return out;
+  }
+  long rest = index;
+  for (std::size_t a = spec.axes.size(); a-- > 0;) {
+    const long n = static_cast<long>(spec.axes[a].values.size());
+    out[a] = spec.axes[a].values[static_cast<std::size_t>(rest % n)];
+    rest /= n;
+  }
+  return out;
+}
+
+std::vector<std::string> sweep_columns(const SweepSpec& spec) {
+  std::vector<std::string> c = {"point"};
+  for (const auto& a : spec.axes) c.push_back(a.key);
+  for (const auto& r : result_columns(spec)) c.push_back(r);
+  c.insert(c.end(), {"status", "message", "run_time_s"});
+  return c;
+}
+
+SweepRow run_sweep_point(const SweepSpec& spec, long index) {
+  SweepRow row;
+  row.index = index;
+  row.fields.push_back(fmt::format("{}", index));
+  for (const auto& v : sweep_point_values(spec, index)) row.fields.push_back(shown(v));
+  const std::size_t n_results = result_columns(spec).size();
+  const auto t0 = std::chrono::steady_clock::now();
+  std::vector<std::string> results;
+  std::string message;
+  try {
+    const Scenario s =
+        parse_scenario(spec.scenario_text, spec.scenario_file, point_overrides(spec, index));
+    bool lost = false;
+    results = run_study(spec, s, lost);
+    row.status = lost ? "lost" : "ok";
+  } catch (const InputError& e) {
+    row.status = "input_error";
+    message = e.what();
+  } catch (const NumericalError& e) {
+    row.status = "numerical_error";
+    message = e.what();
+  } catch (const std::exception& e) {
+    row.status = "internal_error";
+    message = e.what();
+  }
+  const double dt = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  results.resize(n_results);
+  row.fields.insert(row.fields.end(), results.begin(), results.end());
+  row.fields.push_back(row.status);
+  row.fields.push_back(printable(message, 2000));
+  row.fields.push_back(fmt::format("{:.6f}", dt));
+  return row;
+}
+
+SweepSummary run_sweep(const SweepSpec& spec, const std::string& out_dir,
+                       const SweepOptions& options) {
+  SweepSummary sum;
+  sum.points = sweep_size(spec);
+  const std::vector<std::string> columns = sweep_columns(spec);
+  const std::string header = join_csv(columns);
+  OutputFolder folder(out_dir, {"results.csv", "sweep.json"}, options.resume);
+  const std::string table = folder.path("results.csv");
+
+  // --resume: keep the complete rows of this sweep, in point order, and drop a torn last line.
+  long start = 0;
+  std::uintmax_t keep_bytes = 0;
+  bool have_table = false;
+  if (options.resume) {
+    std::ifstream in(table, std::ios::binary);
+    if (in) {
+      have_table = true;
+      std::string line;
+      std::uintmax_t offset = 0;
+      bool first = true;
+      while (std::getline(in, line)) {
+        if (in.eof()) break;  // no line break: torn by an interruption
+        offset += line.size() + 1;
+        if (first) {
+          if (line != header)
+            throw InputError({table, 1, {}}, "",
+                             "--resume: the table holds another sweep's columns; remove it or "
+                             "use another --out");
+          first = false;
+          keep_bytes = offset;
+          continue;
+        }
+        const auto f = csv_fields(line);
+        std::vector<std::string> expect = {fmt::format("{}", start)};
+        for (const auto& v : sweep_point_values(spec, start)) expect.push_back(shown(v));
+        if (start >= sum.points || f.size() != columns.size() ||
+            !std::equal(expect.begin(), expect.end(), f.begin()))
+          throw InputError({table, static_cast<int>(start) + 2, {}}, "",
+                           fmt::format("--resume: row {} is not point {} of this sweep (its "
+                                       "axes changed?); remove the table or use another --out",
+                                       start + 2, start));
+        ++start;
+        keep_bytes = offset;
+      }
+      if (first) have_table = false;  // empty or torn header
+    }
+    sum.resumed = start;
+  }
+  std::FILE* f = nullptr;
+  if (have_table) {
+    std::error_code ec;
+    fs::resize_file(table, keep_bytes, ec);
+    if (ec) throw OutputError(table, "cannot truncate the torn last row: " + ec.message());
+    f = std::fopen(table.c_str(), "ab");
+  } else {
+    f = std::fopen(table.c_str(), "wb");
+  }
+  if (!f) throw OutputError(table, std::string("cannot open for writing: ") + std::strerror(errno));
+  auto write_line = [&](const std::string& line) {
+    const bool ok = std::fwrite(line.data(), 1, line.size(), f) == line.size() &&
+                    std::fputc('\n', f) != EOF && std::fflush(f) == 0;
+    if (!ok) {
+      const std::string why = std::strerror(errno);
+      std::fclose(f);
+      f = nullptr;
+      throw OutputError(table, "writing failed: " + why);
+    }
+  };
+  if (!have_table) write_line(header);
+  folder.adopt("results.csv");
+
+  unsigned hw = std::max(1u, std::thread::hardware_concurrency());
+  int threads = options.threads > 0 ? options.threads : static_cast<int>(hw);
+  threads = static_cast<int>(std::min<long>(threads, std::max<long>(1, sum.points - start)));
+  sum.threads = threads;
+
+  // Workers take the next point (a work queue: CCT points differ tenfold in cost) within a
+  // window ahead of the first row not yet written, so that rows wait in memory only there.
+  const long window = 16L * threads;
+  std::mutex m;
+  std::condition_variable cv_work, cv_done;
+  long next = start, written = start;
+  std::map<long, SweepRow> done;
+  bool stopping = false;
+  std::exception_ptr failure;
+  auto stop_requested = [&] { return stopping || (options.stop && options.stop->load()); };
+  auto worker = [&] {
+    for (;;) {
+      long i;
+      {
+        std::unique_lock<std::mutex> lock(m);
+        cv_work.wait(lock, [&] {
+          return stop_requested() || next >= sum.points || next < written + window;
+        });
+        if (stop_requested() || next >= sum.points) return;
+        i = next++;
+      }
+      SweepRow row = run_sweep_point(spec, i);
+      {
+        std::lock_guard<std::mutex> lock(m);
+        done.emplace(i, std::move(row));
+      }
+      cv_done.notify_one();
+    }
+  };
+  std::vector<std::thread> pool;
+  for (int k = 0; k < threads; ++k) pool.emplace_back(worker);
+  try {
+    std::unique_lock<std::mutex> lock(m);
+    while (written < sum.points) {
+      cv_done.wait_for(lock, std::chrono::milliseconds(100), [&] {
+        return done.count(written) > 0 || (stop_requested() && written == next);
+      });
+      while (done.count(written)) {
+        SweepRow row = std::move(done[written]);
+        done.erase(written);
+        ++written;
+        lock.unlock();
+        write_line(join_csv(row.fields));
+        ++sum.computed;
+        if (row.status == "lost") ++sum.lost;
+        if (row.status != "ok" && row.status != "lost") ++sum.failed;
+        if (options.progress) options.progress(written, sum.points);
+        cv_work.notify_all();
+        lock.lock();
+      }
+      if (stop_requested() && written == next) break;  // the running points are written
+    }
+    if (written < sum.points) sum.interrupted = true;
+  } catch (...) {
+    failure = std::current_exception();
+  }
+  {
+    std::lock_guard<std::mutex> lock(m);
+    stopping = true;
+  }
+  cv_work.notify_all();
+  for (auto& t : pool) t.join();
+  if (f && std::fclose(f) != 0 && !failure)
+    failure = std::make_exception_ptr(OutputError(table, "closing failed"));
+  if (failure) std::rethrow_exception(failure);
+  sum.written = written;
+  nlohmann::json j = {{"sweep", spec.file},  {"scenario", spec.scenario_file},
+                      {"study", spec.study}, {"points", sum.points},
+                      {"rows", sum.written}, {"complete", !sum.interrupted},
+                      {"columns", columns}};
+  folder.write("sweep.json", j.dump(2) + "\n");
+  folder.commit();
+  return sum;
+}
+
+}  // namespace ibrsim

@@ -1,0 +1,110 @@
+// `ibrsim sweep`: one study (simulate, cct, domain or analyze) at every point of a parameter
+// space, each point a set of `--set` overrides on a base scenario, run on a pool of threads.
+// The result is one table, a row per point in point order, streamed to DIR/results.csv as the
+// points finish (memory does not grow with the number of points); a failing point is a row with
+// its status and message, never the end of the sweep. The numbers of the table are the same
+// whatever the thread count or completion order (`run_time_s` is a wall time, and differs).
+//
+// A sweep file (docs/CLI.md "Sweeps"):
+//   scenario = "../paper/case2.toml"   # relative to the sweep file
+//   study = "cct"                       # simulate | cct | domain | analyze
+//   combine = "product"                 # or "zip" (every axis the same length)
+//   set = ["converter.gfl.lvrt.strategy=decoupled"]   # fixed overrides (optional)
+//   [axes]
+//   "converter.gfl.pll.kp" = { from = 10.0, to = 40.0, num = 4 }            # linear
+//   "branch.zc.z_pu" = [[0.1, 0.1], [0.1, 0.2]]                             # a list of values
+//   "converter.gfl.pll.ki" = { from = 100.0, to = 400.0, num = 3, scale = "log" }
+//   [sampling]                          # optional: random points instead of a grid
+//   method = "lhs"                      # or "random"; every axis then { from, to [, scale] }
+//   points = 200
+//   seed = 1
+//   [options]                           # the study's options (optional)
+//   engine = "rms"  tol_s = 1e-4  max_s = 1.0  criterion = "synchronism"  fault = ""  ...
+#pragma once
+
+#include <atomic>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "studies/cct.h"
+
+namespace ibrsim {
+
+struct SweepAxis {
+  std::string key;                  // the dotted --set key
+  std::vector<std::string> values;  // a grid axis: each level as --set value text
+  // A sampled axis (sampling.method random or lhs): the interval, linear or logarithmic.
+  double from = 0.0, to = 0.0;
+  bool log_scale = false;
+  int line = 0, column = 0;  // where the file gives it: axes keep the file's order
+};
+
+struct SweepSpec {
+  std::string file;           // the sweep file, as given
+  std::string scenario_file;  // the base scenario, resolved against the sweep file's folder
+  std::string scenario_text;  // read once
+  std::string study;          // simulate | cct | domain | analyze
+  bool zip = false;           // axes advance together instead of as a product
+  std::string sampling;       // "" (a grid), "random" or "lhs"
+  long samples = 0;           // points of a sampled sweep
+  std::uint64_t seed = 1;
+  std::vector<SweepAxis> axes;
+  std::vector<std::string> fixed_overrides;  // `set`, applied before each point's
+  // Study options ([options]).
+  std::string engine = "rms";
+  std::string converter, fault;
+  CctOptions cct;
+  std::string domain_method = "reverse";
+  int domain_grid_points = 201;
+  std::vector<std::vector<std::uint32_t>> lhs_strata;  // per axis, the stratum of each point
+};
+
+// The largest sweep: points are numbered with a long, and each is a row.
+inline constexpr long kMaxSweepPoints = 100'000'000;
+
+// Reads and checks a sweep file (InputError with file, line and key), and the base scenario
+// with the first point's overrides (so that a misspelt axis key fails here, not at every row).
+SweepSpec load_sweep(const std::string& path, const std::vector<std::string>& overrides = {});
+
+long sweep_size(const SweepSpec& spec);
+// The --set value text of each axis at point `index` (0-based, in point order: a product
+// varies the last axis fastest).
+std::vector<std::string> sweep_point_values(const SweepSpec& spec, long index);
+
+// The table's columns: `point`, one per axis (named as its key), the study's results, `status`,
+// `message`, `run_time_s`.
+std::vector<std::string> sweep_columns(const SweepSpec& spec);
+
+struct SweepRow {
+  long index = 0;
+  std::vector<std::string> fields;  // as sweep_columns, formatted for the CSV
+  std::string status;               // ok | lost | input_error | numerical_error | internal_error
+};
+// Runs the study at one point. Never throws for the point's own failures: they are its status.
+SweepRow run_sweep_point(const SweepSpec& spec, long index);
+
+struct SweepOptions {
+  int threads = 0;      // 0: every core
+  bool resume = false;  // keep the rows of DIR/results.csv and compute only the missing points
+  std::function<void(long done, long total)> progress;  // from the calling thread
+  const std::atomic<bool>* stop = nullptr;  // set (e.g. by SIGINT): finish the running points
+};
+
+struct SweepSummary {
+  long points = 0;    // in the sweep
+  long computed = 0;  // by this run
+  long resumed = 0;   // rows kept from an earlier run
+  long written = 0;   // rows in the table now (a prefix of the points when interrupted)
+  long failed = 0;    // rows of this run whose status is an error
+  long lost = 0;      // rows of this run that lost synchronism
+  bool interrupted = false;
+  int threads = 1;
+};
+
+// Runs the sweep into DIR/results.csv (the folder locked while it runs). Throws OutputError
+// when the table cannot be written, InputError when --resume finds a table of another sweep.
+SweepSummary run_sweep(const SweepSpec& spec, const std::string& out_dir,
+                       const SweepOptions& options);
+
+}  // namespace ibrsim
