@@ -15,3 +15,13 @@ endif()
 if(IBRSIM_BUILD_BENCH)
   find_package(benchmark REQUIRED)
 endif()
+# Optional: the sweep over MPI ranks (apps/ibrsim/mpi_sweep.h; Debian's libopenmpi-dev) and its
+# test (tests/mpi) when mpiexec is there too.
+option(IBRSIM_MPI "Build the sweep over MPI when MPI is found" ON)
+if(IBRSIM_MPI)
+  find_package(MPI COMPONENTS CXX QUIET)
+endif()
+# Optional: the HDF5 copy of a sweep's table (io/hdf5_table.h; Debian: libhdf5-dev).
+# (FindHDF5 test-compiles C.)
+enable_language(C)
+find_package(HDF5 COMPONENTS C QUIET)

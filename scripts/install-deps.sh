@@ -8,6 +8,7 @@ packages=(
   libsundials-dev libsuitesparse-dev
   libgtest-dev libgmock-dev libbenchmark-dev
   pybind11-dev python3-dev python3-numpy python3-matplotlib python3-pytest python3-pandas
+  libopenmpi-dev openmpi-bin libhdf5-dev
   clang libclang-rt-14-dev llvm
 )
 missing=()

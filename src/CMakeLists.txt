@@ -30,6 +30,7 @@ add_library(ibrsim_model STATIC
   io/output.cc
   io/csv.cc
   io/comtrade.cc
+  io/hdf5_table.cc
   analysis/coupling.cc
   analysis/metrics.cc
   analysis/pll_plane.cc
@@ -63,6 +64,13 @@ target_link_libraries(ibrsim_core PUBLIC Eigen3::Eigen fmt::fmt nlohmann_json::n
 target_link_libraries(ibrsim_model PUBLIC ibrsim_core tomlplusplus::tomlplusplus
                                    PRIVATE ${KLU_LIBRARY})
 target_include_directories(ibrsim_model SYSTEM PRIVATE ${KLU_INCLUDE_DIR})
+if(HDF5_FOUND)
+  target_link_libraries(ibrsim_model PRIVATE HDF5::HDF5)
+  set_source_files_properties(io/hdf5_table.cc PROPERTIES COMPILE_DEFINITIONS IBRSIM_HAVE_HDF5=1)
+  message(STATUS "ibrsim: HDF5 copies of sweep tables (${HDF5_VERSION})")
+else()
+  message(STATUS "ibrsim: HDF5 not found, sweep tables are CSV only")
+endif()
 target_link_libraries(ibrsim_engines PUBLIC ibrsim_model
                                      PRIVATE SUNDIALS::ida_shared SUNDIALS::nvecserial_shared
                                              SUNDIALS::sunmatrixdense_shared

@@ -12,11 +12,17 @@ add_executable(ibrsim_unit_tests
   unit/test_devices.cc
   unit/test_rms.cc
   unit/test_sweep.cc
+  unit/test_hdf5_table.cc
 )
 target_link_libraries(ibrsim_unit_tests PRIVATE ibrsim_lib GTest::gtest_main)
 target_compile_definitions(ibrsim_unit_tests PRIVATE
   IBRSIM_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 ibrsim_set_warnings(ibrsim_unit_tests)
+if(HDF5_FOUND)
+  target_link_libraries(ibrsim_unit_tests PRIVATE HDF5::HDF5)
+  set_source_files_properties(unit/test_hdf5_table.cc PROPERTIES COMPILE_DEFINITIONS
+                                                                 IBRSIM_HAVE_HDF5=1)
+endif()
 gtest_discover_tests(ibrsim_unit_tests NO_PRETTY_VALUES TEST_PREFIX "unit." PROPERTIES LABELS "unit;quick")
 
 # Analytic reference problems and the paper's cases (RMS engine).
@@ -65,3 +71,11 @@ add_test(NAME layers.include_order
          COMMAND ${Python_EXECUTABLE} -m pytest -q -p no:cacheprovider ${CMAKE_SOURCE_DIR}/tests/layers)
 set_tests_properties(layers.include_order PROPERTIES LABELS "layers;quick")
 add_subdirectory(fuzz)
+
+# The sweep over MPI ranks, with mpirun -n 2 on this machine (not under the sanitizers).
+if(MPI_CXX_FOUND AND MPIEXEC_EXECUTABLE)
+  add_test(NAME mpi.sweep_two_ranks
+           COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/mpi/test_mpi_sweep.sh $<TARGET_FILE:ibrsim>
+                   ${MPIEXEC_EXECUTABLE} ${CMAKE_SOURCE_DIR})
+  set_tests_properties(mpi.sweep_two_ranks PROPERTIES LABELS "mpi" TIMEOUT 900)
+endif()

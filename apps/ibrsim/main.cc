@@ -28,6 +28,9 @@
 #include "studies/cct.h"
 #include "studies/simulate.h"
 #include "studies/sweep.h"
+#ifdef IBRSIM_HAVE_MPI
+#include "mpi_sweep.h"
+#endif
 
 namespace {
 
@@ -235,8 +238,30 @@ extern "C" void on_interrupt(int) {
   g_interrupted.store(true);
 }
 
-int run_sweep(SweepArgs& a) {
+// The message and exit code of an exception that ends a command.
+int report_failure(const std::exception_ptr& failure) {
+  try {
+    std::rethrow_exception(failure);
+  } catch (const InputError& e) {
+    std::cerr << "ibrsim: error: " << e.what() << std::endl;
+    return kExitInputError;
+  } catch (const NumericalError& e) {
+    std::cerr << "ibrsim: numerical failure: " << e.what() << std::endl;
+    return kExitNumericalError;
+  } catch (const OutputError& e) {
+    std::cerr << "ibrsim: output error: " << e.what() << std::endl;
+    return kExitOutputError;
+  } catch (const std::exception& e) {
+    std::cerr << "ibrsim: internal error: " << e.what() << std::endl;
+  } catch (...) {
+    std::cerr << "ibrsim: internal error" << std::endl;
+  }
+  return 1;
+}
+
+int run_sweep(SweepArgs& a, SweepRemote* remote = nullptr) {
   const SweepSpec spec = load_sweep(a.common.scenario, a.common.overrides);
+  a.opt.remote = remote;
   const std::string dir =
       a.out_dir.empty()
           ? "out/" + std::filesystem::path(a.common.scenario).stem().string() + "-sweep"
@@ -245,16 +270,17 @@ int run_sweep(SweepArgs& a) {
   a.opt.progress = [&](long done, long total) { progress(done, total); };
   a.opt.stop = &g_interrupted;
   std::signal(SIGINT, on_interrupt);
-  const SweepSummary r = run_sweep(spec, dir, a.opt);
+  const SweepSummary r = ibrsim::run_sweep(spec, dir, a.opt);
   std::signal(SIGINT, SIG_DFL);
   print(
-      fmt::format("sweep {} ({} on {}): {} points, {} threads\n"
+      fmt::format("sweep {} ({} on {}): {} points, {} threads{}\n"
                   "  rows written            {} ({} computed now, {} kept by --resume)\n"
                   "  lost synchronism        {}\n"
                   "  failed (see message)    {}\n"
                   "  table                   {}/results.csv\n",
-                  spec.file, spec.study, spec.scenario_file, r.points, r.threads, r.written,
-                  r.computed, r.resumed, r.lost, r.failed, dir));
+                  spec.file, spec.study, spec.scenario_file, r.points, r.threads,
+                  r.remote_workers ? fmt::format(" and {} MPI ranks", r.remote_workers) : "",
+                  r.written, r.computed, r.resumed, r.lost, r.failed, dir));
   if (r.interrupted) {
     std::cerr << "ibrsim: interrupted: " << r.written << " of " << r.points
               << " rows written; run again with --resume to compute the rest" << std::endl;
@@ -392,19 +418,25 @@ int main(int argc, char** argv) {
     if (simulate_cmd->parsed()) return run_simulate(simulate_args, sim_opt);
     if (domain_cmd->parsed()) return run_domain(domain_args, dom);
     if (cct_cmd->parsed()) return run_cct(cct_args, cct_opt);
+#ifdef IBRSIM_HAVE_MPI
+    // Under mpirun: rank 0 runs the sweep, the others compute its points (mpi_sweep.h). Each
+    // rank computes with one thread unless --threads says otherwise.
+    if (sweep_cmd->parsed() && launched_by_mpi()) {
+      if (sweep_args.opt.threads == 0) sweep_args.opt.threads = 1;
+      return run_mpi(
+          argc, argv,
+          [&](int rank, int size) {
+            if (size < 2) return run_sweep(sweep_args);
+            if (rank == 0) return run_sweep(sweep_args, &mpi_remote());
+            mpi_sweep_worker(load_sweep(sweep_args.common.scenario, sweep_args.common.overrides));
+            return kExitOk;
+          },
+          report_failure);
+    }
+#endif
     if (sweep_cmd->parsed()) return run_sweep(sweep_args);
-  } catch (const InputError& e) {
-    std::cerr << "ibrsim: error: " << e.what() << std::endl;
-    return kExitInputError;
-  } catch (const NumericalError& e) {
-    std::cerr << "ibrsim: numerical failure: " << e.what() << std::endl;
-    return kExitNumericalError;
-  } catch (const OutputError& e) {
-    std::cerr << "ibrsim: output error: " << e.what() << std::endl;
-    return kExitOutputError;
-  } catch (const std::exception& e) {
-    std::cerr << "ibrsim: internal error: " << e.what() << std::endl;
-    return 1;
+  } catch (...) {
+    return report_failure(std::current_exception());
   }
   return kExitOk;
 }

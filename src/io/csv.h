@@ -18,4 +18,12 @@ void write_csv(const std::string& path, const std::vector<std::string>& header,
 // Writes `text` to `path`, creating parent folders. Throws OutputError when it cannot.
 void write_text_file(const std::string& path, const std::string& text);
 
+// One CSV field: quoted when it holds a separator, a quote or a line break (a line break
+// becomes a space: one row, one line).
+std::string csv_field(const std::string& value);
+// The fields of one CSV line, as csv_field writes them.
+std::vector<std::string> csv_fields(const std::string& line);
+// A row of fields, each through csv_field.
+std::string join_csv(const std::vector<std::string>& fields);
+
 }  // namespace ibrsim

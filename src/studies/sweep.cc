@@ -6,6 +6,7 @@
 #include <cmath>
 #include <condition_variable>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
@@ -22,6 +23,8 @@
 #include "analysis/domain.h"
 #include "core/error.h"
 #include "core/text.h"
+#include "io/csv.h"
+#include "io/hdf5_table.h"
 #include "io/output.h"
 #include "io/toml_guard.h"
 #include "io/toml_reader.h"
@@ -79,52 +82,6 @@ std::string value_text(const toml::node& n, const std::string& file, const std::
   }
   throw InputError({file, line, {}}, key,
                    "expected a list of values or a range { from, to, num [, scale] }");
-}
-
-// A value of the table's CSV: quoted when it holds a separator, a quote or a line break.
-std::string csv_field(const std::string& v) {
-  if (v.find_first_of(",\"\n\r") == std::string::npos) return v;
-  std::string out = "\"";
-  for (char c : v) {
-    if (c == '"') out.push_back('"');
-    out.push_back(c == '\n' || c == '\r' ? ' ' : c);
-  }
-  return out + "\"";
-}
-
-// The fields of one CSV line (as csv_field writes them).
-std::vector<std::string> csv_fields(const std::string& line) {
-  std::vector<std::string> out(1);
-  bool quoted = false;
-  for (std::size_t i = 0; i < line.size(); ++i) {
-    const char c = line[i];
-    if (quoted) {
-      if (c == '"' && i + 1 < line.size() && line[i + 1] == '"') {
-        out.back().push_back('"');
-        ++i;
-      } else if (c == '"') {
-        quoted = false;
-      } else {
-        out.back().push_back(c);
-      }
-    } else if (c == '"') {
-      quoted = true;
-    } else if (c == ',') {
-      out.emplace_back();
-    } else {
-      out.back().push_back(c);
-    }
-  }
-  return out;
-}
-
-std::string join_csv(const std::vector<std::string>& fields) {
-  std::string out;
-  for (std::size_t i = 0; i < fields.size(); ++i) {
-    if (i) out += ',';
-    out += csv_field(fields[i]);
-  }
-  return out;
 }
 
 // The table shows a string value without its quotes.
@@ -453,6 +410,26 @@ std::vector<std::string> sweep_point_values(const SweepSpec& spec, long index) {
   return out;
 }
 
+std::vector<bool> sweep_numeric_columns(const SweepSpec& spec) {
+  std::vector<bool> out = {true};
+  for (const auto& a : spec.axes) {
+    bool number = a.values.empty();  // a sampled axis
+    if (!number) {
+      number = true;
+      for (const auto& v : a.values) {
+        char* end = nullptr;
+        std::strtod(v.c_str(), &end);
+        number = number && !v.empty() && *end == '\0';
+      }
+    }
+    out.push_back(number);
+  }
+  for (const auto& r : result_columns(spec))
+    out.push_back(r != "synchronism" && r != "fault_class" && r != "tendency");
+  out.insert(out.end(), {false, false, true});
+  return out;
+}
+
 std::vector<std::string> sweep_columns(const SweepSpec& spec) {
   std::vector<std::string> c = {"point"};
   for (const auto& a : spec.axes) c.push_back(a.key);
@@ -495,13 +472,38 @@ SweepRow run_sweep_point(const SweepSpec& spec, long index) {
   return row;
 }
 
+std::string encode_sweep_row(const SweepRow& row) {
+  std::string out = fmt::format("{}\x1f{}", row.index, row.status);
+  for (const auto& f : row.fields) {
+    out.push_back('\x1f');
+    out += f;
+  }
+  return out;
+}
+
+SweepRow decode_sweep_row(const std::string& text) {
+  std::vector<std::string> parts(1);
+  for (char c : text) {
+    if (c == '\x1f')
+      parts.emplace_back();
+    else
+      parts.back().push_back(c);
+  }
+  IBRSIM_CHECK(parts.size() >= 2, "a sweep row from another process without its status");
+  SweepRow row;
+  row.index = std::stol(parts[0]);
+  row.status = parts[1];
+  row.fields.assign(parts.begin() + 2, parts.end());
+  return row;
+}
+
 SweepSummary run_sweep(const SweepSpec& spec, const std::string& out_dir,
                        const SweepOptions& options) {
   SweepSummary sum;
   sum.points = sweep_size(spec);
   const std::vector<std::string> columns = sweep_columns(spec);
   const std::string header = join_csv(columns);
-  OutputFolder folder(out_dir, {"results.csv", "sweep.json"}, options.resume);
+  OutputFolder folder(out_dir, {"results.csv", "results.h5", "sweep.json"}, options.resume);
   const std::string table = folder.path("results.csv");
 
   // --resume: keep the complete rows of this sweep, in point order, and drop a torn last line.
@@ -570,10 +572,12 @@ SweepSummary run_sweep(const SweepSpec& spec, const std::string& out_dir,
   int threads = options.threads > 0 ? options.threads : static_cast<int>(hw);
   threads = static_cast<int>(std::min<long>(threads, std::max<long>(1, sum.points - start)));
   sum.threads = threads;
+  SweepRemote* remote = options.remote;
+  sum.remote_workers = remote ? remote->workers() : 0;
 
   // Workers take the next point (a work queue: CCT points differ tenfold in cost) within a
   // window ahead of the first row not yet written, so that rows wait in memory only there.
-  const long window = 16L * threads;
+  const long window = 16L * (threads + sum.remote_workers);
   std::mutex m;
   std::condition_variable cv_work, cv_done;
   long next = start, written = start;
@@ -604,8 +608,21 @@ SweepSummary run_sweep(const SweepSpec& spec, const std::string& out_dir,
   for (int k = 0; k < threads; ++k) pool.emplace_back(worker);
   try {
     std::unique_lock<std::mutex> lock(m);
+    // The remote workers' share of the queue (called with the lock held).
+    const std::function<long()> take = [&]() -> long {
+      if (stop_requested() || next >= sum.points) return -2;
+      if (next >= written + window) return -1;
+      return next++;
+    };
+    std::vector<SweepRow> arrived;
     while (written < sum.points) {
-      cv_done.wait_for(lock, std::chrono::milliseconds(100), [&] {
+      if (remote) {
+        remote->poll(take, arrived);
+        for (auto& row : arrived) done.emplace(row.index, std::move(row));
+        arrived.clear();
+      }
+      // Remote workers are polled every millisecond; local ones notify.
+      cv_done.wait_for(lock, std::chrono::milliseconds(remote ? 1 : 100), [&] {
         return done.count(written) > 0 || (stop_requested() && written == next);
       });
       while (done.count(written)) {
@@ -633,13 +650,32 @@ SweepSummary run_sweep(const SweepSpec& spec, const std::string& out_dir,
   }
   cv_work.notify_all();
   for (auto& t : pool) t.join();
+  if (remote) {
+    try {
+      remote->finish();
+    } catch (...) {
+      if (!failure) failure = std::current_exception();
+    }
+  }
   if (f && std::fclose(f) != 0 && !failure)
     failure = std::make_exception_ptr(OutputError(table, "closing failed"));
   if (failure) std::rethrow_exception(failure);
   sum.written = written;
-  nlohmann::json j = {{"sweep", spec.file},  {"scenario", spec.scenario_file},
-                      {"study", spec.study}, {"points", sum.points},
-                      {"rows", sum.written}, {"complete", !sum.interrupted},
+  // The columnar copy of a complete table (rebuilt from the CSV, which stays the record).
+  const bool h5 = !sum.interrupted && hdf5_available();
+  std::error_code ec;
+  fs::remove(folder.path("results.h5"), ec);
+  if (h5) {
+    csv_to_hdf5(table, folder.path("results.h5"), sweep_numeric_columns(spec));
+    folder.adopt("results.h5");
+  }
+  nlohmann::json j = {{"hdf5", h5 ? nlohmann::json("results.h5") : nlohmann::json(nullptr)},
+                      {"sweep", spec.file},
+                      {"scenario", spec.scenario_file},
+                      {"study", spec.study},
+                      {"points", sum.points},
+                      {"rows", sum.written},
+                      {"complete", !sum.interrupted},
                       {"columns", columns}};
   folder.write("sweep.json", j.dump(2) + "\n");
   folder.commit();

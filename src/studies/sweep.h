@@ -72,6 +72,9 @@ long sweep_size(const SweepSpec& spec);
 // varies the last axis fastest).
 std::vector<std::string> sweep_point_values(const SweepSpec& spec, long index);
 
+// Which columns hold numbers (the others text): for the HDF5 copy of the table.
+std::vector<bool> sweep_numeric_columns(const SweepSpec& spec);
+
 // The table's columns: `point`, one per axis (named as its key), the study's results, `status`,
 // `message`, `run_time_s`.
 std::vector<std::string> sweep_columns(const SweepSpec& spec);
@@ -84,11 +87,32 @@ struct SweepRow {
 // Runs the study at one point. Never throws for the point's own failures: they are its status.
 SweepRow run_sweep_point(const SweepSpec& spec, long index);
 
+// A row as one string and back: how it travels between processes (fields hold no control
+// characters, so a unit separator joins them).
+std::string encode_sweep_row(const SweepRow& row);
+SweepRow decode_sweep_row(const std::string& text);
+
+// Other processes that compute points (MPI ranks: apps/ibrsim/mpi_sweep.cc). run_sweep's writer
+// polls them besides its own threads: they take points from the same queue and window, and
+// their rows join the same ordered table.
+class SweepRemote {
+ public:
+  virtual ~SweepRemote() = default;
+  virtual int workers() const = 0;
+  // Without blocking: appends the rows that arrived to `rows`, and gives every idle worker the
+  // point take() returns (-1: none may be taken yet, the worker stays idle; -2: none are left,
+  // the worker is told to stop).
+  virtual void poll(const std::function<long()>& take, std::vector<SweepRow>& rows) = 0;
+  // Waits for the points still out, then tells every worker to stop.
+  virtual void finish() = 0;
+};
+
 struct SweepOptions {
   int threads = 0;      // 0: every core
   bool resume = false;  // keep the rows of DIR/results.csv and compute only the missing points
   std::function<void(long done, long total)> progress;  // from the calling thread
   const std::atomic<bool>* stop = nullptr;  // set (e.g. by SIGINT): finish the running points
+  SweepRemote* remote = nullptr;            // other processes computing points, if any
 };
 
 struct SweepSummary {
@@ -100,6 +124,7 @@ struct SweepSummary {
   long lost = 0;      // rows of this run that lost synchronism
   bool interrupted = false;
   int threads = 1;
+  int remote_workers = 0;
 };
 
 // Runs the sweep into DIR/results.csv (the folder locked while it runs). Throws OutputError

@@ -13,6 +13,7 @@
 
 #include "common.h"
 #include "core/error.h"
+#include "io/hdf5_table.h"
 #include "studies/sweep.h"
 
 namespace ibrsim {
@@ -229,6 +230,7 @@ TEST(Sweep, InterruptedThenResumedEqualsOneRun) {
   EXPECT_GE(first.written, 3);
   EXPECT_LT(first.written, 18);
   EXPECT_EQ(lines_of(part / "results.csv").size(), static_cast<std::size_t>(first.written) + 1);
+  EXPECT_FALSE(fs::exists(part / "results.h5"));  // the columnar copy is of complete tables
   // Tear the last line, as a kill in the middle of a write would.
   {
     const auto size = fs::file_size(part / "results.csv");
@@ -241,6 +243,7 @@ TEST(Sweep, InterruptedThenResumedEqualsOneRun) {
   EXPECT_EQ(second.computed, 18 - second.resumed);
   EXPECT_FALSE(second.interrupted);
   EXPECT_EQ(numbers_of(part / "results.csv"), numbers_of(whole / "results.csv"));
+  EXPECT_EQ(fs::exists(part / "results.h5"), hdf5_available());
   // A table of another sweep is not resumed into.
   const SweepSpec other = load_sweep(sweep_file("other", R"(study = "analyze"
 [axes]

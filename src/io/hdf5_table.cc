@@ -1,0 +1,169 @@
+#include "io/hdf5_table.h"
+
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <limits>
+
+#include "core/error.h"
+#include "io/csv.h"
+
+#ifdef IBRSIM_HAVE_HDF5
+#include <hdf5.h>
+#endif
+
+namespace ibrsim {
+
+#ifndef IBRSIM_HAVE_HDF5
+
+bool hdf5_available() {
+  return false;
+}
+
+void csv_to_hdf5(const std::string&, const std::string& h5_path, const std::vector<bool>&) {
+  throw InputError({h5_path, 0, {}}, "", "this build has no HDF5 (install libhdf5-dev)");
+}
+
+#else
+
+namespace {
+
+constexpr hsize_t kChunkRows = 4096;
+
+// One column: its dataset and the rows waiting to be appended.
+struct Column {
+  hid_t set = -1;
+  bool numeric = false;
+  std::vector<double> numbers;
+  std::vector<std::string> texts;
+};
+
+void check(herr_t status, const std::string& path, const char* what) {
+  if (status < 0) throw OutputError(path, std::string("HDF5: ") + what + " failed");
+}
+
+hid_t string_type() {
+  const hid_t t = H5Tcopy(H5T_C_S1);
+  H5Tset_size(t, H5T_VARIABLE);
+  H5Tset_cset(t, H5T_CSET_UTF8);
+  return t;
+}
+
+}  // namespace
+
+bool hdf5_available() {
+  return true;
+}
+
+void csv_to_hdf5(const std::string& csv_path, const std::string& h5_path,
+                 const std::vector<bool>& numeric) {
+  std::ifstream in(csv_path, std::ios::binary);
+  if (!in) throw OutputError(csv_path, "cannot read the table");
+  std::string line;
+  if (!std::getline(in, line)) throw OutputError(csv_path, "the table has no header");
+  const std::vector<std::string> names = csv_fields(line);
+  if (names.size() != numeric.size())
+    throw OutputError(csv_path, "the table's columns are not the ones expected");
+
+  H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);  // errors are ours to report, not printed
+  const std::string tmp = h5_path + ".tmp";
+  const hid_t file = H5Fcreate(tmp.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT);
+  if (file < 0) throw OutputError(h5_path, "HDF5: cannot create the file");
+  const hid_t str = string_type();
+  std::vector<Column> cols(names.size());
+  hsize_t rows = 0;
+  auto flush = [&] {
+    const hsize_t n = numeric[0] ? cols[0].numbers.size() : cols[0].texts.size();
+    if (n == 0) return;
+    const hsize_t total = rows + n;
+    for (auto& c : cols) {
+      check(H5Dset_extent(c.set, &total), h5_path, "extending a column");
+      const hid_t space = H5Dget_space(c.set);
+      const hsize_t start = rows;
+      H5Sselect_hyperslab(space, H5S_SELECT_SET, &start, nullptr, &n, nullptr);
+      const hid_t mem = H5Screate_simple(1, &n, nullptr);
+      if (c.numeric) {
+        check(H5Dwrite(c.set, H5T_NATIVE_DOUBLE, mem, space, H5P_DEFAULT, c.numbers.data()),
+              h5_path, "writing a column");
+        c.numbers.clear();
+      } else {
+        std::vector<const char*> p;
+        for (const auto& t : c.texts) p.push_back(t.c_str());
+        check(H5Dwrite(c.set, str, mem, space, H5P_DEFAULT, p.data()), h5_path, "writing a column");
+        c.texts.clear();
+      }
+      H5Sclose(mem);
+      H5Sclose(space);
+    }
+    rows = total;
+  };
+  try {
+    for (std::size_t k = 0; k < names.size(); ++k) {
+      const hsize_t zero = 0, unlimited = H5S_UNLIMITED, chunk = kChunkRows;
+      const hid_t space = H5Screate_simple(1, &zero, &unlimited);
+      const hid_t props = H5Pcreate(H5P_DATASET_CREATE);
+      H5Pset_chunk(props, 1, &chunk);
+      if (numeric[k]) H5Pset_deflate(props, 4);
+      const hid_t lcpl = H5Pcreate(H5P_LINK_CREATE);
+      H5Pset_char_encoding(lcpl, H5T_CSET_UTF8);
+      cols[k].numeric = numeric[k];
+      cols[k].set = H5Dcreate2(file, ("/" + names[k]).c_str(), numeric[k] ? H5T_IEEE_F64LE : str,
+                               space, lcpl, props, H5P_DEFAULT);
+      H5Pclose(lcpl);
+      H5Pclose(props);
+      H5Sclose(space);
+      if (cols[k].set < 0) throw OutputError(h5_path, "HDF5: cannot create column " + names[k]);
+    }
+    while (std::getline(in, line)) {
+      const std::vector<std::string> f = csv_fields(line);
+      if (f.size() != names.size()) throw OutputError(csv_path, "a row with other columns");
+      for (std::size_t k = 0; k < f.size(); ++k) {
+        if (!cols[k].numeric) {
+          cols[k].texts.push_back(f[k]);
+          continue;
+        }
+        double v = std::numeric_limits<double>::quiet_NaN();
+        if (!f[k].empty()) {
+          try {
+            v = std::stod(f[k]);
+          } catch (const std::exception&) {
+            throw OutputError(csv_path, "a number column holds '" + f[k] + "'");
+          }
+        }
+        cols[k].numbers.push_back(v);
+      }
+      if ((numeric[0] ? cols[0].numbers.size() : cols[0].texts.size()) >= kChunkRows) flush();
+    }
+    flush();
+    // The column order, as an attribute of the root.
+    std::vector<const char*> p;
+    for (const auto& n : names) p.push_back(n.c_str());
+    const hsize_t n = names.size();
+    const hid_t space = H5Screate_simple(1, &n, nullptr);
+    const hid_t attr = H5Acreate2(file, "columns", str, space, H5P_DEFAULT, H5P_DEFAULT);
+    check(H5Awrite(attr, str, p.data()), h5_path, "writing the column list");
+    H5Aclose(attr);
+    H5Sclose(space);
+  } catch (...) {
+    for (auto& c : cols)
+      if (c.set >= 0) H5Dclose(c.set);
+    H5Tclose(str);
+    H5Fclose(file);
+    std::remove(tmp.c_str());
+    throw;
+  }
+  for (auto& c : cols) H5Dclose(c.set);
+  H5Tclose(str);
+  if (H5Fclose(file) < 0) {
+    std::remove(tmp.c_str());
+    throw OutputError(h5_path, "HDF5: closing the file failed");
+  }
+  if (std::rename(tmp.c_str(), h5_path.c_str()) != 0) {
+    std::remove(tmp.c_str());
+    throw OutputError(h5_path, "cannot rename the finished file into place");
+  }
+}
+
+#endif
+
+}  // namespace ibrsim
