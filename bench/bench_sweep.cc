@@ -1,6 +1,6 @@
 // Sweep benchmarks (issue #13 goals): a 200-point CCT sweep on 1 and 2 threads (speed-up at
 // least 1.8x), the overhead per point beyond the study itself (at most 1 ms), and the peak
-// memory of a cheap sweep (`analyze`) from 1 000 to 20 000 points (flat).
+// memory of a cheap sweep (`analyze`) from 1 000 to 100 000 points (flat).
 #include <chrono>
 #include <filesystem>
 #include <fstream>
@@ -96,7 +96,7 @@ BENCHMARK(BM_SweepCct200)->Arg(1)->Arg(2)->Iterations(1)->UseRealTime()->Unit(be
 BENCHMARK(BM_SweepOverheadPerPoint)->Iterations(1)->UseRealTime()->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_SweepMemory)
     ->Arg(1000)
-    ->Arg(20000)
+    ->Arg(100000)
     ->Iterations(1)
     ->UseRealTime()
     ->Unit(benchmark::kSecond);

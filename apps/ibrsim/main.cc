@@ -182,8 +182,9 @@ class Progress {
         std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
     const double eta =
         done > 0 ? el * static_cast<double>(total - done) / static_cast<double>(done) : 0.0;
-    std::fprintf(stderr, "\r%s: %ld / %ld, %.1f s elapsed, ETA %.1f s   ", what_.c_str(), done,
-                 total, el, eta);
+    const double rate = el > 0.0 ? static_cast<double>(done) / el : 0.0;
+    std::fprintf(stderr, "\r%s: %ld / %ld, %.1f per s, %.1f s elapsed, ETA %.1f s   ",
+                 what_.c_str(), done, total, rate, el, eta);
     shown_ = true;
   }
 

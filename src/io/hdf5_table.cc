@@ -67,7 +67,19 @@ void csv_to_hdf5(const std::string& csv_path, const std::string& h5_path,
 
   H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);  // errors are ours to report, not printed
   const std::string tmp = h5_path + ".tmp";
-  const hid_t file = H5Fcreate(tmp.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT);
+  // A small metadata cache (the variable-length strings' heaps would otherwise fill the
+  // default's up to 32 MB as the table grows): memory stays flat with the number of rows.
+  const hid_t fapl = H5Pcreate(H5P_FILE_ACCESS);
+  H5AC_cache_config_t mdc;
+  mdc.version = H5AC__CURR_CACHE_CONFIG_VERSION;
+  H5Pget_mdc_config(fapl, &mdc);
+  mdc.set_initial_size = true;
+  mdc.initial_size = 256 * 1024;
+  mdc.min_size = 128 * 1024;
+  mdc.max_size = 1024 * 1024;
+  H5Pset_mdc_config(fapl, &mdc);
+  const hid_t file = H5Fcreate(tmp.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, fapl);
+  H5Pclose(fapl);
   if (file < 0) throw OutputError(h5_path, "HDF5: cannot create the file");
   const hid_t str = string_type();
   std::vector<Column> cols(names.size());
@@ -106,9 +118,13 @@ void csv_to_hdf5(const std::string& csv_path, const std::string& h5_path,
       if (numeric[k]) H5Pset_deflate(props, 4);
       const hid_t lcpl = H5Pcreate(H5P_LINK_CREATE);
       H5Pset_char_encoding(lcpl, H5T_CSET_UTF8);
+      // Rows are written a whole chunk at a time: no chunk cache (1 MB per column otherwise).
+      const hid_t dapl = H5Pcreate(H5P_DATASET_ACCESS);
+      H5Pset_chunk_cache(dapl, 0, 0, H5D_CHUNK_CACHE_W0_DEFAULT);
       cols[k].numeric = numeric[k];
       cols[k].set = H5Dcreate2(file, ("/" + names[k]).c_str(), numeric[k] ? H5T_IEEE_F64LE : str,
-                               space, lcpl, props, H5P_DEFAULT);
+                               space, lcpl, props, dapl);
+      H5Pclose(dapl);
       H5Pclose(lcpl);
       H5Pclose(props);
       H5Sclose(space);

@@ -136,18 +136,7 @@ void read_range(TableReader t, SweepAxis& axis, bool sampled) {
   const long n = static_cast<long>(num);
   if (n == 1 && axis.from != axis.to)
     t.fail("num", "one level of a range from != to: give num >= 2, or a list");
-  // Level k of n: from + k·(to − from)/(n − 1) (exact at both ends and, for round steps,
-  // between), or the same in log space.
-  for (long k = 0; k < n; ++k) {
-    double v = axis.to;
-    if (k < n - 1) {
-      const double kk = static_cast<double>(k), nn = static_cast<double>(n - 1);
-      v = axis.log_scale ? axis.from * std::pow(axis.to / axis.from, kk / nn)
-                         : axis.from + (axis.to - axis.from) * kk / nn;
-    }
-    if (k == 0) v = axis.from;
-    axis.values.push_back(number_text(v));
-  }
+  axis.num = n;  // the levels are computed when asked for (axis_level): no list in memory
 }
 
 // The axes, flattening dotted keys written unquoted ([axes] converter.gfl.pll.kp = ...): a
@@ -332,15 +321,15 @@ SweepSpec load_sweep(const std::string& path, const std::vector<std::string>& ov
   if (spec.sampling.empty()) {
     if (spec.zip) {
       for (const auto& a : spec.axes)
-        if (a.values.size() != spec.axes.front().values.size())
+        if (axis_levels(a) != axis_levels(spec.axes.front()))
           throw InputError({path, 0, {}}, "axes." + a.key,
                            fmt::format("combine = \"zip\" needs axes of one length: {} has {} "
                                        "values, {} has {}",
-                                       spec.axes.front().key, spec.axes.front().values.size(),
-                                       a.key, a.values.size()));
+                                       spec.axes.front().key, axis_levels(spec.axes.front()), a.key,
+                                       axis_levels(a)));
     } else {
       double n = 1.0;
-      for (const auto& a : spec.axes) n *= static_cast<double>(a.values.size());
+      for (const auto& a : spec.axes) n *= static_cast<double>(axis_levels(a));
       if (n > static_cast<double>(kMaxSweepPoints))
         throw InputError({path, 0, {}}, "axes",
                          fmt::format("{:.3g} points: at most {:.0e} in one sweep", n,
@@ -375,11 +364,26 @@ SweepSpec load_sweep(const std::string& path, const std::vector<std::string>& ov
   return spec;
 }
 
+long axis_levels(const SweepAxis& a) {
+  return a.values.empty() ? a.num : static_cast<long>(a.values.size());
+}
+
+std::string axis_level(const SweepAxis& a, long k) {
+  if (!a.values.empty()) return a.values[static_cast<std::size_t>(k)];
+  // Level k of n: from + k·(to − from)/(n − 1), exact at both ends (and, for round steps,
+  // between), or from·(to/from)^(k/(n − 1)).
+  if (k == 0) return number_text(a.from);
+  if (k == a.num - 1) return number_text(a.to);
+  const double kk = static_cast<double>(k), nn = static_cast<double>(a.num - 1);
+  return number_text(a.log_scale ? a.from * std::pow(a.to / a.from, kk / nn)
+                                 : a.from + (a.to - a.from) * kk / nn);
+}
+
 long sweep_size(const SweepSpec& spec) {
   if (!spec.sampling.empty()) return spec.samples;
-  if (spec.zip) return static_cast<long>(spec.axes.front().values.size());
+  if (spec.zip) return axis_levels(spec.axes.front());
   long n = 1;
-  for (const auto& a : spec.axes) n *= static_cast<long>(a.values.size());
+  for (const auto& a : spec.axes) n *= axis_levels(a);
   return n;
 }
 
@@ -397,14 +401,13 @@ std::vector<std::string> sweep_point_values(const SweepSpec& spec, long index) {
     return out;
   }
   if (spec.zip) {
-    for (std::size_t a = 0; a < spec.axes.size(); ++a)
-      out[a] = spec.axes[a].values[static_cast<std::size_t>(index)];
+    for (std::size_t a = 0; a < spec.axes.size(); ++a) out[a] = axis_level(spec.axes[a], index);
     return out;
   }
   long rest = index;
   for (std::size_t a = spec.axes.size(); a-- > 0;) {
-    const long n = static_cast<long>(spec.axes[a].values.size());
-    out[a] = spec.axes[a].values[static_cast<std::size_t>(rest % n)];
+    const long n = axis_levels(spec.axes[a]);
+    out[a] = axis_level(spec.axes[a], rest % n);
     rest /= n;
   }
   return out;

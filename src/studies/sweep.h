@@ -33,7 +33,8 @@ namespace ibrsim {
 
 struct SweepAxis {
   std::string key;                  // the dotted --set key
-  std::vector<std::string> values;  // a grid axis: each level as --set value text
+  std::vector<std::string> values;  // a listed axis: each level as --set value text
+  long num = 0;                     // a range axis: its levels (values then empty)
   // A sampled axis (sampling.method random or lhs): the interval, linear or logarithmic.
   double from = 0.0, to = 0.0;
   bool log_scale = false;
@@ -68,6 +69,9 @@ inline constexpr long kMaxSweepPoints = 100'000'000;
 SweepSpec load_sweep(const std::string& path, const std::vector<std::string>& overrides = {});
 
 long sweep_size(const SweepSpec& spec);
+// The levels of a grid axis, and level k as --set value text.
+long axis_levels(const SweepAxis& axis);
+std::string axis_level(const SweepAxis& axis, long k);
 // The --set value text of each axis at point `index` (0-based, in point order: a product
 // varies the last axis fastest).
 std::vector<std::string> sweep_point_values(const SweepSpec& spec, long index);

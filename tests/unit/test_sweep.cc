@@ -72,7 +72,8 @@ TEST(Sweep, AProductVariesTheLastAxisFastestInFileOrder) {
 )"));
   ASSERT_EQ(s.axes.size(), 3u);
   EXPECT_EQ(s.axes[0].key, "converter.gfl.pll.kp");  // the file's order, not toml++'s sorted one
-  EXPECT_EQ(s.axes[0].values, (std::vector<std::string>{"10", "20", "30", "40"}));
+  ASSERT_EQ(axis_levels(s.axes[0]), 4);
+  for (long k = 0; k < 4; ++k) EXPECT_EQ(axis_level(s.axes[0], k), std::to_string(10 * (k + 1)));
   EXPECT_EQ(s.axes[1].values, (std::vector<std::string>{"[0.1, 0.1]", "[0.1, 0.2]"}));
   EXPECT_EQ(sweep_size(s), 16);
   EXPECT_EQ(sweep_point_values(s, 0),
@@ -99,9 +100,9 @@ converter.gfl.pll.kp = [5, 10, 20]
 )"));
   ASSERT_EQ(s.axes.size(), 2u);
   EXPECT_EQ(s.axes[0].key, "converter.gfl.pll.ki");
-  EXPECT_EQ(s.axes[0].values.front(), "100");
-  EXPECT_NEAR(std::stod(s.axes[0].values[1]), 1000.0, 1e-9);
-  EXPECT_EQ(s.axes[0].values.back(), "10000");
+  EXPECT_EQ(axis_level(s.axes[0], 0), "100");
+  EXPECT_EQ(axis_level(s.axes[0], 1), "1000");  // 100·100^(1/2), exact through pow
+  EXPECT_EQ(axis_level(s.axes[0], 2), "10000");
   EXPECT_EQ(sweep_size(s), 3);
   EXPECT_EQ(sweep_point_values(s, 2)[1], "20");
 }
