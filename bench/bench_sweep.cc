@@ -39,14 +39,8 @@ double max_rss_mb() {
 
 // 200 CCTs of Case 2 over (K_p, K_i).
 void BM_SweepCct200(benchmark::State& state) {
-  const SweepSpec spec = load_sweep(sweep_file("cct200", R"(case2.toml"
-study = "cct"
-[options]
-tol_s = 1e-3
-[axes]
-"converter.gfl.pll.kp" = { from = 10.0, to = 40.0, num = 20 }
-"converter.gfl.pll.ki" = { from = 100.0, to = 400.0, num = 10 }
-)"));
+  const SweepSpec spec =
+      load_sweep(std::string(IBRSIM_SOURCE_DIR) + "/cases/studies/bench_case2_cct200.toml");
   SweepOptions o;
   o.threads = static_cast<int>(state.range(0));
   for (auto _ : state) run_sweep(spec, out_dir("cct200"), o);

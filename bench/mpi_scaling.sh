@@ -12,24 +12,16 @@ work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
 export OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 \
   OMPI_MCA_btl_vader_single_copy_mechanism=none
-cat >"$work/s.toml" <<TOML
-scenario = "$PWD/cases/paper/case2.toml"
-study = "cct"
-[options]
-tol_s = 1e-3
-[axes]
-"converter.gfl.pll.kp" = { from = 10.0, to = 40.0, num = 20 }
-"converter.gfl.pll.ki" = { from = 100.0, to = 400.0, num = 10 }
-TOML
+sweep=cases/studies/bench_case2_cct200.toml  # also BM_SweepCct200
 seconds() { local t0 t1; t0=$(date +%s.%N); "$@" >/dev/null; t1=$(date +%s.%N); awk "BEGIN { print $t1 - $t0 }"; }
 # mpirun's own start (about 0.5 s here) is in every MPI time: the speed-up is against one rank
 # under mpirun, and the plain process is shown beside.
-plain=$(seconds "$ibrsim" sweep "$work/s.toml" --out "$work/plain" --threads 1)
+plain=$(seconds "$ibrsim" sweep "$sweep" --out "$work/plain" --threads 1)
 printf 'one process, 1 thread:  %6.2f s (no mpirun)\n' "$plain"
-one=$(seconds mpirun -n 1 "$ibrsim" sweep "$work/s.toml" --out "$work/one")
+one=$(seconds mpirun -n 1 "$ibrsim" sweep "$sweep" --out "$work/one")
 printf 'mpirun -n 1:            %6.2f s\n' "$one"
 for n in $(seq 2 "$max"); do
-  t=$(seconds mpirun -n "$n" --oversubscribe "$ibrsim" sweep "$work/s.toml" --out "$work/mpi$n")
+  t=$(seconds mpirun -n "$n" --oversubscribe "$ibrsim" sweep "$sweep" --out "$work/mpi$n")
   printf 'mpirun -n %d:            %6.2f s  speed-up %.2fx\n' "$n" "$t" "$(awk "BEGIN { print $one / $t }")"
   diff <(sed 's/,[^,]*$//' "$work/one/results.csv") <(sed 's/,[^,]*$//' "$work/mpi$n/results.csv") >/dev/null \
     || { echo "the tables differ" >&2; exit 1; }

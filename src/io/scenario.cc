@@ -14,7 +14,6 @@
 
 #include "core/text.h"
 #include "io/overrides.h"
-#include "io/toml_guard.h"
 #include "io/toml_reader.h"
 
 namespace ibrsim {
@@ -570,14 +569,7 @@ Scenario parse_with_context(std::string_view text, const std::string& file_label
                             const std::vector<std::string>& overrides) {
   auto ctx = std::make_shared<ReadContext>();
   ctx->file = file_label;
-  toml::table root;
-  check_toml_text(text, {file_label, 0, {}});
-  try {
-    root = toml::parse(text, file_label);
-  } catch (const toml::parse_error& e) {
-    throw InputError({file_label, static_cast<int>(e.source().begin.line), {}}, "",
-                     fmt::format("not valid TOML: {}", e.description()));
-  }
+  toml::table root = parse_toml_text(text, file_label);
   for (const auto& o : overrides) apply_override(root, o, *ctx);
   Scenario s = ScenarioReader(root, ctx).read();
   s.file = file_label;

@@ -6,8 +6,19 @@
 #include <fmt/format.h>
 
 #include "core/text.h"
+#include "io/toml_guard.h"
 
 namespace ibrsim {
+
+toml::table parse_toml_text(std::string_view text, const std::string& file_label) {
+  check_toml_text(text, {file_label, 0, {}});
+  try {
+    return toml::parse(text, file_label);
+  } catch (const toml::parse_error& e) {
+    throw InputError({file_label, static_cast<int>(e.source().begin.line), {}}, "",
+                     fmt::format("not valid TOML: {}", e.description()));
+  }
+}
 
 std::string describe_type(const toml::node& node) {
   switch (node.type()) {

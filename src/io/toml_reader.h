@@ -27,6 +27,11 @@ struct ReadContext {
   mutable std::map<std::string, InputLocation> seen;
 };
 
+// Parses a whole TOML text (a scenario or a sweep file): what toml++ cannot read safely is
+// refused first (io/toml_guard.h), and a syntax error is an InputError "not valid TOML" with
+// the file and line.
+toml::table parse_toml_text(std::string_view text, const std::string& file_label);
+
 class TableReader {
  public:
   TableReader(const toml::table& table, std::string path, std::shared_ptr<const ReadContext> ctx);

@@ -26,7 +26,6 @@
 #include "io/csv.h"
 #include "io/hdf5_table.h"
 #include "io/output.h"
-#include "io/toml_guard.h"
 #include "io/toml_reader.h"
 #include "studies/analyze.h"
 #include "studies/simulate.h"
@@ -250,14 +249,7 @@ SweepSpec load_sweep(const std::string& path, const std::vector<std::string>& ov
   SweepSpec spec;
   spec.file = path;
   const std::string text = read_input_file(path, "sweep file");
-  check_toml_text(text, {path, 0, {}});
-  toml::table root;
-  try {
-    root = toml::parse(text, path);
-  } catch (const toml::parse_error& e) {
-    throw InputError({path, static_cast<int>(e.source().begin.line), {}}, "",
-                     fmt::format("not valid TOML: {}", e.description()));
-  }
+  const toml::table root = parse_toml_text(text, path);
   auto ctx = std::make_shared<ReadContext>();
   ctx->file = path;
   TableReader r(root, "", ctx);
