@@ -6,8 +6,6 @@
 #include <fstream>
 #include <string>
 
-#include <sys/resource.h>
-
 #include <benchmark/benchmark.h>
 
 #include "bench_common.h"
@@ -29,12 +27,6 @@ std::string sweep_file(const std::string& name, const std::string& body) {
 
 std::string out_dir(const std::string& name) {
   return (fs::temp_directory_path() / ("ibrsim_bench_" + name)).string();
-}
-
-double max_rss_mb() {
-  rusage u{};
-  getrusage(RUSAGE_SELF, &u);
-  return static_cast<double>(u.ru_maxrss) / 1024.0;
 }
 
 // 200 CCTs of Case 2 over (K_p, K_i).
@@ -81,7 +73,7 @@ study = "analyze"
 [axes]
 "converter.gfl.pll.kp" = { from = 10.0, to = 40.0, num = )" + std::to_string(n) + " }\n"));
   for (auto _ : state) run_sweep(spec, out_dir("memory"), {});
-  state.counters["max_rss_mb"] = max_rss_mb();
+  state.counters["max_rss_mb"] = bench::max_rss_mb();
 }
 
 }  // namespace

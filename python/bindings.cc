@@ -506,6 +506,29 @@ PYBIND11_MODULE(_ibrsim, m) {
       "Runs a sweep file into out_dir/results.csv (as `ibrsim sweep`); ibrsim.sweep() wraps it.");
 
   m.def(
+      "powerflow",
+      [](const std::string& path, bool flat_start, bool q_limits, double tol, int max_iter) {
+        PowerFlowOptions o;
+        o.flat_start = flat_start;
+        o.enforce_q_limits = q_limits;
+        o.tolerance_pu = tol;
+        o.max_iterations = max_iter;
+        o.naming = OptionNaming::kPython;
+        const nlohmann::json report = without_gil([&] {
+          const PowerFlowStudy study = power_flow_study(path, o);
+          if (!study.result.converged) throw_not_converged(study);
+          return powerflow_report(study, o);
+        });
+        return to_python(report);
+      },
+      py::arg("path"), py::arg("flat_start") = false, py::arg("q_limits") = false,
+      py::arg("tol") = PowerFlowOptions{}.tolerance_pu,
+      py::arg("max_iter") = PowerFlowOptions{}.max_iterations,
+      "AC power flow of a MATPOWER case file (as `ibrsim powerflow --json`): a dict with "
+      "'converged', 'iterations', 'buses' [{id, vm_pu, va_deg, ...}], 'generators', 'branches', "
+      "'totals'. A flow that does not converge raises NumericalError with its largest mismatch.");
+
+  m.def(
       "load", [](const std::string& path) { return PyScenario(path); }, py::arg("path"),
       "Read and validate a scenario file: ibrsim.load('cases/paper/case1.toml').");
 }

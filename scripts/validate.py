@@ -3,7 +3,9 @@
 simulator's own output, so that the report can never drift from the code.
 
 Usage: validate.py IBRSIM [--out docs/VALIDATION.md]
-Standard library only. Runs `ibrsim analyze` and `ibrsim simulate` on cases/paper/.
+Runs `ibrsim analyze` and `ibrsim simulate` on cases/paper/ and `ibrsim powerflow` on
+cases/matpower/; the power flow's independent reference (scripts/powerflow_reference.py) needs
+numpy and scipy, the rest the standard library only.
 """
 import json
 import os
@@ -58,6 +60,50 @@ def verdict(paper, ours):
 
 def fmt(x, spec="{:.4g}"):
     return "—" if x is None else spec.format(x)
+
+
+MATPOWER = os.path.join(ROOT, "cases", "matpower")
+# MATPOWER's own printed runpf of case9 (its lib/t/pretty-printing/pp_pf_case9.txt).
+MATPOWER_CASE9 = {"vm": [1.040, 1.025, 1.025, 1.026, 1.013, 1.032, 1.016, 1.026, 0.996],
+                  "va": [0.000, 9.280, 4.665, -2.217, -3.687, 1.967, 0.728, 3.720, -3.989]}
+
+
+def powerflow_section(ibrsim, w):
+    sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+    import powerflow_reference as ref
+
+    w("## AC power flow (`ibrsim powerflow`, Q limits off)")
+    w("")
+    w("Largest differences over all buses. *Independent solver*: `scripts/powerflow_reference.py`,")
+    w("written separately (own reader, rectangular-coordinate Newton–Raphson, SciPy); MATPOWER itself")
+    w("is not in Debian. *MATPOWER*: its printed solution of case9 (three decimals) and the solved")
+    w("state stored in its case39.m (eight digits). The other case files store voltages that are not")
+    w("a solution of their own data (published IEEE values to 3–4 digits, or another operating point).")
+    w("")
+    w("| Case | Buses | Newton iterations | vs independent solver (Vm, Va) | vs MATPOWER (Vm, Va) |")
+    w("|---|---|---|---|---|")
+    for name in ("case9", "case14", "case39", "case118", "case300", "case2383wp"):
+        path = os.path.join(MATPOWER, name + ".m")
+        j = json.loads(run_json([ibrsim, "powerflow", path, "--json", "--tol", "1e-10"]))
+        vm = [b["vm_pu"] for b in j["buses"]]
+        va = [b["va_deg"] for b in j["buses"]]
+        mpc = ref.read_case(path)
+        vm_ref, va_ref, _ = ref.reference_power_flow(mpc)
+        dv = max(abs(a - b) for a, b in zip(vm, vm_ref))
+        da = max(abs(a - b) for a, b in zip(va, va_ref))
+        mp = "—"
+        if name == "case9":
+            mp = "%.1e pu / %.1e° (printed to 1e-3)" % (
+                max(abs(a - b) for a, b in zip(vm, MATPOWER_CASE9["vm"])),
+                max(abs(a - b) for a, b in zip(va, MATPOWER_CASE9["va"])))
+        elif name == "case39":
+            mp = "%.1e pu / %.1e° (stored)" % (
+                max(abs(a - b) for a, b in zip(vm, mpc["bus"][:, 7])),
+                max(abs(a - b) for a, b in zip(va, mpc["bus"][:, 8])))
+        w("| %s | %d | %d | %.1e pu / %.1e° | %s |" % (name, len(vm), j["iterations"], dv, da, mp))
+    w("")
+    w("Goal: 1e-6 pu and 1e-4°. Case9 also equals Anderson & Fouad's published load flow (Fig. 2.19,")
+    w("their bus numbers) at its printed precision (tests/unit/test_powerflow.cc).")
 
 
 def main(argv):
@@ -269,6 +315,8 @@ def main(argv):
         dev = other[0] - (-156.01)
         w("| Fig. 8 δ_c,cr of eq. (7) | −156.01° | %.2f° | %+.2f° (motor rating, inertia and loading are our choice) |"
           % (other[0], dev))
+    w("")
+    powerflow_section(ibrsim, w)
     w("")
     w("## Known reasons for the deviations")
     w("")

@@ -14,6 +14,7 @@ add_library(ibrsim_core STATIC
 add_library(ibrsim_model STATIC
   network/network.cc
   network/thevenin.cc
+  network/powerflow.cc
   network/emt_circuit.cc
   control/lvrt.cc
   control/pll.cc
@@ -30,6 +31,7 @@ add_library(ibrsim_model STATIC
   io/output.cc
   io/csv.cc
   io/comtrade.cc
+  io/matpower.cc
   io/hdf5_table.cc
   analysis/coupling.cc
   analysis/metrics.cc
@@ -52,6 +54,7 @@ add_library(ibrsim_studies STATIC
   studies/simulate.cc
   studies/cct.cc
   studies/sweep.cc
+  studies/powerflow.cc
   api/reports.cc
 )
 foreach(t ibrsim_core ibrsim_model ibrsim_engines ibrsim_studies)

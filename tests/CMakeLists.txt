@@ -13,6 +13,7 @@ add_executable(ibrsim_unit_tests
   unit/test_rms.cc
   unit/test_sweep.cc
   unit/test_hdf5_table.cc
+  unit/test_powerflow.cc
 )
 target_link_libraries(ibrsim_unit_tests PRIVATE ibrsim_lib GTest::gtest_main)
 target_compile_definitions(ibrsim_unit_tests PRIVATE
@@ -41,7 +42,8 @@ ibrsim_set_warnings(ibrsim_regression_tests)
 gtest_discover_tests(ibrsim_regression_tests NO_PRETTY_VALUES TEST_PREFIX "regression." PROPERTIES LABELS "regression;quick")
 
 # The command-line program as a user runs it: exit codes and messages.
-add_executable(ibrsim_cli_tests cli/test_cli.cc cli/test_hostile_input.cc cli/test_sweep_cli.cc)
+add_executable(ibrsim_cli_tests cli/test_cli.cc cli/test_hostile_input.cc cli/test_sweep_cli.cc
+                               cli/test_powerflow_cli.cc)
 target_link_libraries(ibrsim_cli_tests PRIVATE GTest::gtest_main nlohmann_json::nlohmann_json)
 target_compile_definitions(ibrsim_cli_tests PRIVATE
   IBRSIM_BINARY="$<TARGET_FILE:ibrsim>"

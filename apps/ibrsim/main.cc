@@ -26,6 +26,7 @@
 #include "io/scenario.h"
 #include "studies/analyze.h"
 #include "studies/cct.h"
+#include "studies/powerflow.h"
 #include "studies/simulate.h"
 #include "studies/sweep.h"
 #ifdef IBRSIM_HAVE_MPI
@@ -227,6 +228,21 @@ int run_cct(const CommonArgs& common, CctOptions opt) {
   return kExitOk;
 }
 
+struct PowerFlowArgs {
+  std::string path;
+  bool json = false;
+  PowerFlowOptions opt;
+};
+
+// The report (table or JSON) is printed whether or not the flow converged; one that did not is
+// exit code 3 with its largest mismatch.
+int run_powerflow(const PowerFlowArgs& a) {
+  const PowerFlowStudy study = power_flow_study(a.path, a.opt);
+  print(a.json ? powerflow_report(study, a.opt).dump(2) + "\n" : powerflow_text(study, a.opt));
+  if (!study.result.converged) throw_not_converged(study);
+  return kExitOk;
+}
+
 struct SweepArgs {
   CommonArgs common;  // the sweep file; --set applies to every point
   std::string out_dir;
@@ -378,6 +394,23 @@ int main(int argc, char** argv) {
   cct_cmd->add_option("--fault", cct_opt.fault, "Fault whose duration is varied (default: first)");
   cct_cmd->add_option("--converter", cct_opt.converter, "Converter (default: first)");
 
+  PowerFlowArgs pf_args;
+  CLI::App* pf_cmd = app.add_subcommand(
+      "powerflow", "AC power flow (Newton-Raphson) of a MATPOWER case file (version 2)");
+  pf_cmd->add_option("case", pf_args.path, "MATPOWER case file (.m)")->required();
+  pf_cmd->add_flag("--json", pf_args.json, "Print a JSON document instead of the tables");
+  pf_cmd->add_flag("--flat-start", pf_args.opt.flat_start,
+                   "Start from 1 pu, 0 deg (generator buses at their set-points) instead of the "
+                   "case's voltages");
+  pf_cmd->add_flag("--q-limits", pf_args.opt.enforce_q_limits,
+                   "Enforce generator Q limits (a PV bus at a limit becomes PQ)");
+  pf_cmd
+      ->add_option("--tol", pf_args.opt.tolerance_pu,
+                   "Largest power mismatch accepted, pu on the case's base (1e-13 to 1e-2)")
+      ->capture_default_str();
+  pf_cmd->add_option("--max-iter", pf_args.opt.max_iterations, "Newton iterations (1 to 1000)")
+      ->capture_default_str();
+
   SweepArgs sweep_args;
   CLI::App* sweep_cmd = app.add_subcommand(
       "sweep", "One study at every point of a parameter space (a sweep file, docs/CLI.md)");
@@ -419,6 +452,7 @@ int main(int argc, char** argv) {
     if (simulate_cmd->parsed()) return run_simulate(simulate_args, sim_opt);
     if (domain_cmd->parsed()) return run_domain(domain_args, dom);
     if (cct_cmd->parsed()) return run_cct(cct_args, cct_opt);
+    if (pf_cmd->parsed()) return run_powerflow(pf_args);
 #ifdef IBRSIM_HAVE_MPI
     // Under mpirun: rank 0 runs the sweep, the others compute its points (mpi_sweep.h). Each
     // rank computes with one thread unless --threads says otherwise.

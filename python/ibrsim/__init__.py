@@ -12,6 +12,7 @@ times of Sun et al., "A Novel Decoupled LVRT Control Strategy ...".
     s.cct(criterion="synchronism")    # as `ibrsim cct`
     s.domain(method="both")           # as `ibrsim domain`
     t = ibrsim.sweep("cases/studies/case2_cct_pll.toml")   # as `ibrsim sweep`: a table
+    pf = ibrsim.powerflow("cases/matpower/case118.m")       # as `ibrsim powerflow --json`
 
 Errors arrive as ibrsim.InputError (bad input, a ValueError) and ibrsim.NumericalError
 (a solver that cannot proceed, a RuntimeError), with the command line's messages.
@@ -19,9 +20,11 @@ Errors arrive as ibrsim.InputError (bad input, a ValueError) and ibrsim.Numerica
 import csv as _csv
 import os as _os
 
-from ._ibrsim import InputError, NumericalError, Scenario, SimulationResult, _sweep, load
+from ._ibrsim import (InputError, NumericalError, Scenario, SimulationResult, _sweep, load,
+                      powerflow)
 
-__all__ = ["InputError", "NumericalError", "Scenario", "SimulationResult", "load", "sweep"]
+__all__ = ["InputError", "NumericalError", "Scenario", "SimulationResult", "load", "powerflow",
+           "sweep"]
 
 
 def sweep(path, out=None, threads=0, resume=False, set=()):

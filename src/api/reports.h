@@ -11,6 +11,7 @@
 #include "core/simulation_result.h"
 #include "io/scenario.h"
 #include "studies/cct.h"
+#include "studies/powerflow.h"
 
 namespace ibrsim {
 
@@ -25,6 +26,12 @@ std::vector<std::vector<double>> domain_boundary_rows(const DomainResult& r);
 
 // `ibrsim cct`'s stdout.
 nlohmann::json cct_report(const CctResult& r);
+
+// `ibrsim powerflow --json`: converged, iterations, the largest mismatch, buses (the case's own
+// numbers, Vm, Va, type after Q-limit switching), generators, branch flows, totals, notes.
+nlohmann::json powerflow_report(const PowerFlowStudy& s, const PowerFlowOptions& opt);
+// `ibrsim powerflow`'s readable tables: a summary, buses, branches (MATPOWER's units).
+std::string powerflow_text(const PowerFlowStudy& s, const PowerFlowOptions& opt);
 
 // "reverse" | "grid" | "both" -> the method; throws InputError (key `option`) otherwise.
 DomainMethod parse_domain_method(const std::string& name, const std::string& option = "--method");
