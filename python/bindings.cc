@@ -8,6 +8,7 @@
 #include <charconv>
 #include <climits>
 #include <cmath>
+#include <optional>
 #include <sstream>
 #include <utility>
 #include <vector>
@@ -18,6 +19,7 @@
 #include "io/scenario.h"
 #include "studies/analyze.h"
 #include "studies/cct.h"
+#include "studies/powerflow.h"
 #include "studies/simulate.h"
 #include "studies/sweep.h"
 
@@ -507,26 +509,25 @@ PYBIND11_MODULE(_ibrsim, m) {
 
   m.def(
       "powerflow",
-      [](const std::string& path, bool flat_start, bool q_limits, double tol, int max_iter) {
-        PowerFlowOptions o;
-        o.flat_start = flat_start;
-        o.enforce_q_limits = q_limits;
-        o.tolerance_pu = tol;
-        o.max_iterations = max_iter;
-        o.naming = OptionNaming::kPython;
+      [](const std::string& path, std::optional<bool> flat_start, std::optional<bool> q_limits,
+         std::optional<double> tol, std::optional<int> max_iter,
+         const std::vector<std::string>& overrides) {
+        PowerFlowOverrides o{flat_start, q_limits, tol, max_iter, OptionNaming::kPython};
         const nlohmann::json report = without_gil([&] {
-          const PowerFlowStudy study = power_flow_study(path, o);
+          const PowerFlowStudy study = power_flow_study(path, overrides, o);
           if (!study.result.converged) throw_not_converged(study);
-          return powerflow_report(study, o);
+          return powerflow_report(study);
         });
         return to_python(report);
       },
-      py::arg("path"), py::arg("flat_start") = false, py::arg("q_limits") = false,
-      py::arg("tol") = PowerFlowOptions{}.tolerance_pu,
-      py::arg("max_iter") = PowerFlowOptions{}.max_iterations,
-      "AC power flow of a MATPOWER case file (as `ibrsim powerflow --json`): a dict with "
-      "'converged', 'iterations', 'buses' [{id, vm_pu, va_deg, ...}], 'generators', 'branches', "
-      "'totals'. A flow that does not converge raises NumericalError with its largest mismatch.");
+      py::arg("path"), py::arg("flat_start") = py::none(), py::arg("q_limits") = py::none(),
+      py::arg("tol") = py::none(), py::arg("max_iter") = py::none(),
+      py::arg("set") = std::vector<std::string>{},
+      "AC power flow of a MATPOWER case file or a scenario built on one (as `ibrsim powerflow "
+      "--json`): a dict with 'converged', 'iterations', 'buses' [{id, vm_pu, va_deg, ...}], "
+      "'generators', 'branches', 'totals'. Options left at None are the scenario's [powerflow] "
+      "(or the defaults: tol 1e-8, max_iter 30). A flow that does not converge raises "
+      "NumericalError with its largest mismatch.");
 
   m.def(
       "load", [](const std::string& path) { return PyScenario(path); }, py::arg("path"),

@@ -229,16 +229,24 @@ int run_cct(const CommonArgs& common, CctOptions opt) {
 }
 
 struct PowerFlowArgs {
-  std::string path;
-  bool json = false;
-  PowerFlowOptions opt;
+  CommonArgs common;  // a case file or a scenario with [network] matpower
+  bool json = false, flat_start = false, q_limits = false;
+  double tol = PowerFlowOptions{}.tolerance_pu;
+  int max_iter = PowerFlowOptions{}.max_iterations;
+  CLI::Option *flat_start_opt = nullptr, *q_limits_opt = nullptr, *tol_opt = nullptr,
+              *max_iter_opt = nullptr;
 };
 
 // The report (table or JSON) is printed whether or not the flow converged; one that did not is
-// exit code 3 with its largest mismatch.
+// exit code 3 with its largest mismatch. Options given here win over a scenario's [powerflow].
 int run_powerflow(const PowerFlowArgs& a) {
-  const PowerFlowStudy study = power_flow_study(a.path, a.opt);
-  print(a.json ? powerflow_report(study, a.opt).dump(2) + "\n" : powerflow_text(study, a.opt));
+  PowerFlowOverrides o;
+  if (a.flat_start_opt->count()) o.flat_start = a.flat_start;
+  if (a.q_limits_opt->count()) o.q_limits = a.q_limits;
+  if (a.tol_opt->count()) o.tol = a.tol;
+  if (a.max_iter_opt->count()) o.max_iter = a.max_iter;
+  const PowerFlowStudy study = power_flow_study(a.common.scenario, a.common.overrides, o);
+  print(a.json ? powerflow_report(study).dump(2) + "\n" : powerflow_text(study));
   if (!study.result.converged) throw_not_converged(study);
   return kExitOk;
 }
@@ -396,20 +404,33 @@ int main(int argc, char** argv) {
 
   PowerFlowArgs pf_args;
   CLI::App* pf_cmd = app.add_subcommand(
-      "powerflow", "AC power flow (Newton-Raphson) of a MATPOWER case file (version 2)");
-  pf_cmd->add_option("case", pf_args.path, "MATPOWER case file (.m)")->required();
-  pf_cmd->add_flag("--json", pf_args.json, "Print a JSON document instead of the tables");
-  pf_cmd->add_flag("--flat-start", pf_args.opt.flat_start,
-                   "Start from 1 pu, 0 deg (generator buses at their set-points) instead of the "
-                   "case's voltages");
-  pf_cmd->add_flag("--q-limits", pf_args.opt.enforce_q_limits,
-                   "Enforce generator Q limits (a PV bus at a limit becomes PQ)");
+      "powerflow",
+      "AC power flow (Newton-Raphson) of a MATPOWER case file, or of a scenario built on one");
   pf_cmd
-      ->add_option("--tol", pf_args.opt.tolerance_pu,
-                   "Largest power mismatch accepted, pu on the case's base (1e-13 to 1e-2)")
-      ->capture_default_str();
-  pf_cmd->add_option("--max-iter", pf_args.opt.max_iterations, "Newton iterations (1 to 1000)")
-      ->capture_default_str();
+      ->add_option("case", pf_args.common.scenario,
+                   "MATPOWER case file (.m), or a scenario with [network] matpower")
+      ->required();
+  pf_cmd
+      ->add_option("--set", pf_args.common.overrides,
+                   "Override a scenario value, KEY=VALUE (e.g. network.bus.5.pd_mw=120); "
+                   "repeatable")
+      ->type_name("KEY=VALUE");
+  pf_cmd->add_flag("--json", pf_args.json, "Print a JSON document instead of the tables");
+  pf_args.flat_start_opt = pf_cmd->add_flag(
+      "--flat-start", pf_args.flat_start,
+      "Start from 1 pu, 0 deg (generator buses at their set-points) instead of the case's "
+      "voltages");
+  pf_args.q_limits_opt =
+      pf_cmd->add_flag("--q-limits", pf_args.q_limits,
+                       "Enforce generator Q limits (a PV bus at a limit becomes PQ)");
+  pf_args.tol_opt =
+      pf_cmd
+          ->add_option("--tol", pf_args.tol,
+                       "Largest power mismatch accepted, pu on the case's base (1e-13 to 1e-2)")
+          ->capture_default_str();
+  pf_args.max_iter_opt =
+      pf_cmd->add_option("--max-iter", pf_args.max_iter, "Newton iterations (1 to 1000)")
+          ->capture_default_str();
 
   SweepArgs sweep_args;
   CLI::App* sweep_cmd = app.add_subcommand(

@@ -179,6 +179,7 @@ void check_options(const DomainOptions& o) {
 }  // namespace
 
 DomainResult stability_domain(const Scenario& s, const DomainOptions& opt) {
+  s.require_dynamic("domain");
   check_options(opt);
   const GflConverterParams& conv = s.select_converter(opt.converter);
   const std::string pll_key = "converter." + conv.name + ".pll";

@@ -120,7 +120,8 @@ PowerTotals power_totals(const PowerFlowStudy& s) {
 
 }  // namespace
 
-nlohmann::json powerflow_report(const PowerFlowStudy& s, const PowerFlowOptions& opt) {
+nlohmann::json powerflow_report(const PowerFlowStudy& s) {
+  const PowerFlowOptions& opt = s.options;
   const auto& c = s.system;
   const auto& r = s.result;
   nlohmann::json j;
@@ -174,7 +175,8 @@ nlohmann::json powerflow_report(const PowerFlowStudy& s, const PowerFlowOptions&
   return j;
 }
 
-std::string powerflow_text(const PowerFlowStudy& s, const PowerFlowOptions& opt) {
+std::string powerflow_text(const PowerFlowStudy& s) {
+  const PowerFlowOptions& opt = s.options;
   const auto& c = s.system;
   const auto& r = s.result;
   std::string out;

@@ -29,9 +29,9 @@ nlohmann::json cct_report(const CctResult& r);
 
 // `ibrsim powerflow --json`: converged, iterations, the largest mismatch, buses (the case's own
 // numbers, Vm, Va, type after Q-limit switching), generators, branch flows, totals, notes.
-nlohmann::json powerflow_report(const PowerFlowStudy& s, const PowerFlowOptions& opt);
+nlohmann::json powerflow_report(const PowerFlowStudy& s);
 // `ibrsim powerflow`'s readable tables: a summary, buses, branches (MATPOWER's units).
-std::string powerflow_text(const PowerFlowStudy& s, const PowerFlowOptions& opt);
+std::string powerflow_text(const PowerFlowStudy& s);
 
 // "reverse" | "grid" | "both" -> the method; throws InputError (key `option`) otherwise.
 DomainMethod parse_domain_method(const std::string& name, const std::string& option = "--method");

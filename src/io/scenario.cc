@@ -1,6 +1,7 @@
 #include "io/scenario.h"
 
 #include <algorithm>
+#include <charconv>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -13,6 +14,7 @@
 #include <fmt/format.h>
 
 #include "core/text.h"
+#include "io/matpower.h"
 #include "io/overrides.h"
 #include "io/toml_reader.h"
 
@@ -53,6 +55,15 @@ const FaultParams* Scenario::find_fault(std::string_view wanted) const {
   for (const auto& f : faults)
     if (f.name == wanted) return &f;
   return nullptr;
+}
+
+void Scenario::require_dynamic(std::string_view what) const {
+  if (!power_system) return;
+  throw InputError(where("network.matpower"), "network.matpower",
+                   fmt::format("`{}` needs dynamic models, and a scenario built on a MATPOWER "
+                               "case has none yet (synchronous machines are planned): use "
+                               "`ibrsim powerflow` on it",
+                               what));
 }
 
 std::string tripped_branches_text(const Scenario& s, const FaultParams& f) {
@@ -103,6 +114,11 @@ class ScenarioReader {
     root_.accept("description");
     read_system(s);
     read_simulation(s);
+    if (read_power_system(s)) {
+      root_.finish();
+      s.file = root_.location_of("").file;
+      return s;
+    }
     read_buses(s);
     read_sources(s);
     read_branches(s);
@@ -170,6 +186,199 @@ class ScenarioReader {
     }
     if (p.rtol > 0.1) t.fail("rtol", fmt::format("expected at most 0.1, got {}", p.rtol));
     if (p.atol > 0.1) t.fail("atol", fmt::format("expected at most 0.1, got {}", p.atol));
+    t.finish();
+  }
+
+  // `[network] matpower = "case.m"` with its edits and `[powerflow]`; false without [network].
+  bool read_power_system(Scenario& s) {
+    if (!root_.has("network")) {
+      root_.accept("network");
+      root_.accept("powerflow");
+      return false;
+    }
+    TableReader t = root_.table("network");
+    const std::string rel = t.string("matpower");
+    namespace fs = std::filesystem;
+    const std::string file = root_.location_of("").file;
+    const fs::path path =
+        fs::path(rel).is_absolute() ? fs::path(rel) : fs::path(file).parent_path() / rel;
+    PowerSystemCase c = read_matpower_case(path.lexically_normal().string());
+    const double load_scale = t.non_negative_or("load_scale", 1.0);
+    if (load_scale > 100.0)
+      t.fail("load_scale", fmt::format("expected at most 100, got {}", load_scale));
+    for (auto& b : c.buses) {
+      b.pd_mw *= load_scale;
+      b.qd_mvar *= load_scale;
+    }
+    edit_buses(c, t);
+    edit_generators(c, t);
+    edit_branches(c, t);
+    t.finish();
+    for (const char* key : {"bus", "source", "branch", "load", "converter", "motor", "fault"})
+      if (root_.has(key))
+        root_.fail(key, fmt::format("with [network] matpower the network comes from the case "
+                                    "(edit it in [network.bus.N], [network.generator.N], "
+                                    "[network.branch.F-T]); [{}] tables are not read with it: "
+                                    "devices on MATPOWER networks come with synchronous "
+                                    "machines (planned)",
+                                    key));
+    read_powerflow_options(s);
+    s.power_system = std::move(c);
+    return true;
+  }
+
+  // The case's bus `text` ("5"), or a refusal naming the key.
+  static std::size_t case_bus(const PowerSystemCase& c, TableReader& t, const std::string& text,
+                              const std::string& what) {
+    int id = 0;
+    const auto [ptr, ec] = std::from_chars(text.data(), text.data() + text.size(), id);
+    if (ec != std::errc() || ptr != text.data() + text.size())
+      t.fail_table(
+          fmt::format("expected [network.{}.N] with N a bus number of the case, got "
+                      "\"{}\"",
+                      what, text));
+    if (auto i = c.find_bus(id)) return *i;
+    t.fail_table(fmt::format("the case has no bus {}", id));
+  }
+
+  // "N" or "N-K": the K-th (1-based) of the bus's elements `at`; "N" only when it has one.
+  template <class T, class At>
+  static std::size_t nth_at(const std::vector<T>& items, At at, TableReader& t,
+                            const std::string& label, const std::string& base, int k,
+                            const std::string& what) {
+    std::vector<std::size_t> found;
+    for (std::size_t i = 0; i < items.size(); ++i)
+      if (at(items[i])) found.push_back(i);
+    if (found.empty()) t.fail_table(fmt::format("the case has no {} {}", what, label));
+    if (k == 0 && found.size() > 1)
+      t.fail_table(fmt::format("the case has {} {}s {}: name one as \"{}-1\" to \"{}-{}\"",
+                               found.size(), what, label, base, base, found.size()));
+    const std::size_t kk = k == 0 ? 1 : static_cast<std::size_t>(k);
+    if (kk > found.size())
+      t.fail_table(fmt::format("the case has {} {}(s) {}, not {}", found.size(), what, label, kk));
+    return found[kk - 1];
+  }
+
+  static std::vector<std::string> split_dash(const std::string& name) {
+    std::vector<std::string> parts;
+    std::size_t b = 0;
+    for (;;) {
+      const std::size_t e = name.find('-', b);
+      parts.push_back(name.substr(b, e == std::string::npos ? e : e - b));
+      if (e == std::string::npos) return parts;
+      b = e + 1;
+    }
+  }
+
+  static int ordinal(TableReader& t, const std::string& text) {
+    int k = 0;
+    const auto [ptr, ec] = std::from_chars(text.data(), text.data() + text.size(), k);
+    if (ec != std::errc() || ptr != text.data() + text.size() || k < 1)
+      t.fail_table(fmt::format("expected a unit number 1, 2, ... after the '-', got \"{}\"", text));
+    return k;
+  }
+
+  void edit_buses(PowerSystemCase& c, TableReader& network) {
+    if (!network.has("bus")) {
+      network.accept("bus");
+      return;
+    }
+    for (auto& [name, t] : network.table("bus").named_tables()) {
+      PfBus& b = c.buses[case_bus(c, t, name, "bus")];
+      b.pd_mw = t.number_or("pd_mw", b.pd_mw);
+      b.qd_mvar = t.number_or("qd_mvar", b.qd_mvar);
+      b.gs_mw = t.number_or("gs_mw", b.gs_mw);
+      b.bs_mvar = t.number_or("bs_mvar", b.bs_mvar);
+      b.vm_pu = t.positive_or("vm_pu", b.vm_pu);
+      b.va_deg = t.number_or("va_deg", b.va_deg);
+      static const std::vector<std::string> types{"PQ", "PV", "slack", "isolated"};
+      const std::string type = t.choice("type", types, types[static_cast<std::size_t>(b.type) - 1]);
+      b.type =
+          static_cast<PfBusType>(std::find(types.begin(), types.end(), type) - types.begin() + 1);
+      t.finish();
+    }
+  }
+
+  void edit_generators(PowerSystemCase& c, TableReader& network) {
+    if (!network.has("generator")) {
+      network.accept("generator");
+      return;
+    }
+    for (auto& [name, t] : network.table("generator").named_tables()) {
+      const auto parts = split_dash(name);
+      if (parts.size() > 2)
+        t.fail_table(
+            fmt::format("expected [network.generator.N] or [network.generator.N-K] "
+                        "(bus N, its K-th unit), got \"{}\"",
+                        name));
+      const std::size_t bus = case_bus(c, t, parts[0], "generator");
+      const int k = parts.size() == 2 ? ordinal(t, parts[1]) : 0;
+      PfGenerator& g = c.generators[nth_at(
+          c.generators, [&](const PfGenerator& x) { return x.bus == bus; }, t, "at bus " + parts[0],
+          parts[0], k, "generator")];
+      g.pg_mw = t.number_or("pg_mw", g.pg_mw);
+      g.qg_mvar = t.number_or("qg_mvar", g.qg_mvar);
+      g.vg_pu = t.positive_or("vg_pu", g.vg_pu);
+      g.qmax_mvar = t.number_or("qmax_mvar", g.qmax_mvar);
+      g.qmin_mvar = t.number_or("qmin_mvar", g.qmin_mvar);
+      if (g.qmax_mvar < g.qmin_mvar)
+        t.fail(t.has("qmax_mvar") ? "qmax_mvar" : "qmin_mvar",
+               fmt::format("Q_max {} is below Q_min {}", g.qmax_mvar, g.qmin_mvar));
+      g.in_service = t.boolean_or("in_service", g.in_service);
+      t.finish();
+    }
+  }
+
+  void edit_branches(PowerSystemCase& c, TableReader& network) {
+    if (!network.has("branch")) {
+      network.accept("branch");
+      return;
+    }
+    for (auto& [name, t] : network.table("branch").named_tables()) {
+      const auto parts = split_dash(name);
+      if (parts.size() < 2 || parts.size() > 3)
+        t.fail_table(
+            fmt::format("expected [network.branch.F-T] or [network.branch.F-T-K] (the "
+                        "K-th circuit between buses F and T), got \"{}\"",
+                        name));
+      const std::size_t from = case_bus(c, t, parts[0], "branch");
+      const std::size_t to = case_bus(c, t, parts[1], "branch");
+      const int k = parts.size() == 3 ? ordinal(t, parts[2]) : 0;
+      PfBranch& br = c.branches[nth_at(
+          c.branches,
+          [&](const PfBranch& x) {
+            return (x.from == from && x.to == to) || (x.from == to && x.to == from);
+          },
+          t, "between buses " + parts[0] + " and " + parts[1], parts[0] + "-" + parts[1], k,
+          "branch")];
+      br.in_service = t.boolean_or("in_service", br.in_service);
+      br.r_pu = t.non_negative_or("r_pu", br.r_pu);
+      br.x_pu = t.number_or("x_pu", br.x_pu);
+      br.b_pu = t.number_or("b_pu", br.b_pu);
+      br.ratio = t.non_negative_or("ratio", br.ratio);
+      br.shift_deg = t.number_or("shift_deg", br.shift_deg);
+      if (br.in_service && std::abs(br.r_pu) + std::abs(br.x_pu) < 1e-12)
+        t.fail(t.has("x_pu") ? "x_pu" : "r_pu", "a branch in service needs an impedance");
+      t.finish();
+    }
+  }
+
+  void read_powerflow_options(Scenario& s) {
+    if (!root_.has("powerflow")) {
+      root_.accept("powerflow");
+      return;
+    }
+    TableReader t = root_.table("powerflow");
+    PowerFlowOptions& o = s.powerflow;
+    o.flat_start = t.boolean_or("flat_start", o.flat_start);
+    o.enforce_q_limits = t.boolean_or("q_limits", o.enforce_q_limits);
+    o.tolerance_pu = t.positive_or("tol", o.tolerance_pu);
+    if (o.tolerance_pu < 1e-13 || o.tolerance_pu > 1e-2)
+      t.fail("tol", fmt::format("expected from 1e-13 to 1e-2 pu, got {}", o.tolerance_pu));
+    const double it = t.positive_or("max_iter", o.max_iterations);
+    if (it != std::floor(it) || it > 1000)
+      t.fail("max_iter", fmt::format("expected a whole number from 1 to 1000, got {}", it));
+    o.max_iterations = static_cast<int>(it);
     t.finish();
   }
 

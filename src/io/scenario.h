@@ -16,6 +16,7 @@
 #include "devices/gfl_converter/gfl_control.h"
 #include "devices/induction_motor/induction_motor_model.h"
 #include "network/network.h"
+#include "network/powerflow.h"
 
 namespace ibrsim {
 
@@ -43,6 +44,11 @@ struct Scenario {
   std::vector<InductionMotorParams> motors;
   std::vector<FaultParams> faults;
   SimulationParams simulation;
+  // A scenario built on a MATPOWER case (`[network] matpower`): the case with the scenario's
+  // edits, and the `[powerflow]` options. Its power flow is `ibrsim powerflow SCENARIO`; the
+  // dynamic studies refuse it (require_dynamic) until the case's machines can be modelled.
+  std::optional<PowerSystemCase> power_system;
+  PowerFlowOptions powerflow;
   // Where each key read was written (file:line or its --set argument), by dotted key.
   std::shared_ptr<const std::map<std::string, InputLocation>> locations;
 
@@ -57,6 +63,9 @@ struct Scenario {
   const GflConverterParams& select_converter(const std::string& wanted,
                                              const std::string& option = "--converter") const;
   const FaultParams* find_fault(std::string_view wanted) const;
+  // Throws InputError when `what` (a dynamic study: "simulate", "analyze", ...) cannot run on
+  // this scenario: one built on a MATPOWER case has no dynamic models yet.
+  void require_dynamic(std::string_view what) const;
   // The network after `f` has cleared: without the branches it trips.
   Network network_after(const FaultParams& f) const {
     return without_branches(network, f.trip_branches);

@@ -145,6 +145,17 @@ std::string TableReader::string(std::string_view key) {
   return node.as_string()->get();
 }
 
+bool TableReader::boolean_or(std::string_view key, bool default_value) {
+  if (!has(key)) {
+    known_.emplace_back(key);
+    return default_value;
+  }
+  const toml::node& node = require(key);
+  if (!node.is_boolean())
+    fail(key, fmt::format("expected true or false, got {}", describe_type(node)));
+  return node.as_boolean()->get();
+}
+
 std::string TableReader::string_or(std::string_view key, std::string default_value) {
   if (!has(key)) {
     known_.emplace_back(key);

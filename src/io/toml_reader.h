@@ -45,6 +45,7 @@ class TableReader {
   double positive_or(std::string_view key, double default_value);
   double non_negative_or(std::string_view key, double default_value);
   std::string string(std::string_view key);
+  bool boolean_or(std::string_view key, bool default_value);
   std::string string_or(std::string_view key, std::string default_value);
   // A string that must be one of `allowed`.
   std::string choice(std::string_view key, const std::vector<std::string>& allowed,

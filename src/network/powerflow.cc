@@ -314,11 +314,13 @@ class NewtonSolver {
         double vm = std::abs(v[i]), va = std::arg(v[i]);
         va += dx[th_col[i]];
         if (vm_col[i] >= 0) vm += dx[vm_col[i]];
-        if (!std::isfinite(vm) || !std::isfinite(va) || vm <= 0.0) {
-          r.failure = fmt::format("the iteration diverged (|V| = {} at iteration {})", vm, it + 1);
+        // A magnitude that turns negative is the same phasor turned by π (as in MATPOWER);
+        // only a non-finite one ends the iteration.
+        if (!std::isfinite(vm) || !std::isfinite(va)) {
+          r.failure = fmt::format("the iteration diverged at iteration {}", it + 1);
           return false;
         }
-        v[i] = std::polar(vm, va);
+        v[i] = Complex(vm * std::cos(va), vm * std::sin(va));
       }
     }
   }

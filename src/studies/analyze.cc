@@ -103,6 +103,7 @@ ClearingState clearing_by_rms(const Scenario& s, const GflConverterParams& conv,
 }  // namespace
 
 AnalysisResult analyze(const Scenario& s, const AnalyzeOptions& opt) {
+  s.require_dynamic("analyze");
   // PLL angles a user asked for: finite and within a few turns (one period is 360°).
   auto check_angle = [&](double d, const char* dashed) {
     if (!(std::fabs(d) <= 3600.0))

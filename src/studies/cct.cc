@@ -94,6 +94,7 @@ bool cct_probe(const Scenario& base, const CctOptions& opt, double d) {
 }
 
 CctResult critical_clearing_time(const Scenario& s, const CctOptions& opt) {
+  s.require_dynamic("cct");
   curve_of(opt.criterion);  // validate before any run
   check_engine_name(opt.engine);
   const std::size_t fi = fault_index(s, opt.fault);

@@ -7,13 +7,51 @@
 
 namespace ibrsim {
 
-PowerFlowStudy power_flow_study(const std::string& path, const PowerFlowOptions& options) {
-  if (!is_matpower_path(path))
-    throw InputError({path, 0, ""}, "", "expected a MATPOWER case file (version 2, ending in .m)");
+namespace {
+
+PowerFlowStudy solve(PowerSystemCase c, const PowerFlowOptions& o) {
   PowerFlowStudy s;
-  s.system = read_matpower_case(path);
-  s.result = solve_power_flow(s.system, options);
+  s.system = std::move(c);
+  s.options = o;
+  s.result = solve_power_flow(s.system, o);
   return s;
+}
+
+}  // namespace
+
+PowerFlowStudy power_flow_study(const Scenario& s) {
+  if (!s.power_system)
+    throw InputError({s.file, 0, {}}, "network.matpower",
+                     "a power flow needs a MATPOWER case: a case file (.m) or a scenario with "
+                     "[network] matpower = \"case.m\"");
+  return solve(*s.power_system, s.powerflow);
+}
+
+PowerFlowStudy power_flow_study(const std::string& path, const std::vector<std::string>& overrides,
+                                const PowerFlowOverrides& given) {
+  PowerFlowOptions o;
+  PowerSystemCase c;
+  if (is_matpower_path(path)) {
+    if (!overrides.empty())
+      throw InputError({}, option_name(given.naming, "set"),
+                       "--set applies to scenario files; edit a case through a scenario with "
+                       "[network] matpower (docs/CLI.md)");
+    c = read_matpower_case(path);
+  } else {
+    Scenario s = load_scenario(path, overrides);
+    if (!s.power_system)
+      throw InputError({path, 0, {}}, "network.matpower",
+                       "expected a MATPOWER case file (.m) or a scenario with [network] "
+                       "matpower = \"case.m\"");
+    c = std::move(*s.power_system);
+    o = s.powerflow;
+  }
+  if (given.flat_start) o.flat_start = *given.flat_start;
+  if (given.q_limits) o.enforce_q_limits = *given.q_limits;
+  if (given.tol) o.tolerance_pu = *given.tol;
+  if (given.max_iter) o.max_iterations = *given.max_iter;
+  o.naming = given.naming;
+  return solve(std::move(c), o);
 }
 
 void throw_not_converged(const PowerFlowStudy& study) {

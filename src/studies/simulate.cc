@@ -15,6 +15,7 @@ void check_engine_name(const std::string& engine, const std::string& option) {
 }
 
 SimulationResult simulate(const Scenario& s, const SimulateOptions& o, const std::string& option) {
+  s.require_dynamic("simulate");
   check_engine_name(o.engine, option);
   if (o.engine == "emt") {
     EmtOptions e;

@@ -28,6 +28,7 @@
 #include "io/output.h"
 #include "io/toml_reader.h"
 #include "studies/analyze.h"
+#include "studies/powerflow.h"
 #include "studies/simulate.h"
 
 namespace ibrsim {
@@ -191,7 +192,37 @@ std::vector<std::string> result_columns(const SweepSpec& spec) {
     if (spec.domain_method == "both") return {"area_reverse", "area_grid"};
     return {"area_fraction"};
   }
+  if (spec.study == "powerflow")
+    return {"iterations", "max_mismatch_pu", "min_vm_pu",  "min_vm_bus",     "max_vm_pu",
+            "max_vm_bus", "loss_mw",         "slack_p_mw", "gens_at_q_limit"};
   return {"fault_class", "tendency", "delta_change_deg"};  // analyze
+}
+
+// The power flow's row: a flow that does not converge is a numerical_error row.
+std::vector<std::string> power_flow_fields(const Scenario& s) {
+  const PowerFlowStudy st = power_flow_study(s);
+  if (!st.result.converged) throw_not_converged(st);
+  const auto& c = st.system;
+  const auto& r = st.result;
+  std::size_t lo = 0, hi = 0;
+  bool any = false;
+  for (std::size_t i = 0; i < c.buses.size(); ++i) {
+    if (r.bus_types[i] == PfBusType::kIsolated) continue;
+    if (!any || r.vm_pu[i] < r.vm_pu[lo]) lo = i;
+    if (!any || r.vm_pu[i] > r.vm_pu[hi]) hi = i;
+    any = true;
+  }
+  double slack_p = 0.0;
+  int at_limit = 0;
+  for (std::size_t g = 0; g < c.generators.size(); ++g) {
+    if (r.bus_types[c.generators[g].bus] == PfBusType::kSlack) slack_p += r.gen_p_mw[g];
+    at_limit += r.gen_at_q_limit[g] ? 1 : 0;
+  }
+  return {fmt::format("{}", r.iterations), number_text(r.max_mismatch_pu),
+          number_text(r.vm_pu[lo]),        fmt::format("{}", c.buses[lo].id),
+          number_text(r.vm_pu[hi]),        fmt::format("{}", c.buses[hi].id),
+          number_text(r.loss_mw),          number_text(slack_p),
+          fmt::format("{}", at_limit)};
 }
 
 std::string json_field(const nlohmann::json& j) {
@@ -230,6 +261,8 @@ std::vector<std::string> run_study(const SweepSpec& spec, const Scenario& s, boo
     const DomainResult r = stability_domain(s, o);
     if (r.area_reverse) out.push_back(number_text(*r.area_reverse));
     if (r.area_grid) out.push_back(number_text(*r.area_grid));
+  } else if (spec.study == "powerflow") {
+    out = power_flow_fields(s);
   } else {
     AnalyzeOptions o;
     o.converter = spec.converter;
@@ -254,7 +287,7 @@ SweepSpec load_sweep(const std::string& path, const std::vector<std::string>& ov
   ctx->file = path;
   TableReader r(root, "", ctx);
   const std::string scenario = r.string("scenario");
-  spec.study = r.choice("study", {"simulate", "cct", "domain", "analyze"}, "simulate");
+  spec.study = r.choice("study", {"simulate", "cct", "domain", "analyze", "powerflow"}, "simulate");
   spec.zip = r.choice("combine", {"product", "zip"}, "product") == "zip";
   if (r.has("set")) spec.fixed_overrides = r.string_array("set");
   spec.fixed_overrides.insert(spec.fixed_overrides.end(), overrides.begin(), overrides.end());
@@ -348,7 +381,12 @@ SweepSpec load_sweep(const std::string& path, const std::vector<std::string>& ov
   spec.scenario_file = base.lexically_normal().string();
   spec.scenario_text = read_input_file(spec.scenario_file, "scenario file");
   try {
-    (void)parse_scenario(spec.scenario_text, spec.scenario_file, point_overrides(spec, 0));
+    const Scenario first =
+        parse_scenario(spec.scenario_text, spec.scenario_file, point_overrides(spec, 0));
+    if (spec.study != "powerflow") first.require_dynamic(spec.study);
+    if (spec.study == "powerflow" && !first.power_system)
+      throw InputError({spec.scenario_file, 0, {}}, "network.matpower",
+                       "study = \"powerflow\" needs a scenario with [network] matpower");
   } catch (const InputError& e) {
     throw InputError(e.where(), e.key(),
                      e.message() + fmt::format(" (the first point of the sweep {})", path));

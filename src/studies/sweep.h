@@ -1,4 +1,4 @@
-// `ibrsim sweep`: one study (simulate, cct, domain or analyze) at every point of a parameter
+// `ibrsim sweep`: one study (simulate, cct, domain, analyze or powerflow) at every point of a parameter
 // space, each point a set of `--set` overrides on a base scenario, run on a pool of threads.
 // The result is one table, a row per point in point order, streamed to DIR/results.csv as the
 // points finish (memory does not grow with the number of points); a failing point is a row with
@@ -7,7 +7,7 @@
 //
 // A sweep file (docs/CLI.md "Sweeps"):
 //   scenario = "../paper/case2.toml"   # relative to the sweep file
-//   study = "cct"                       # simulate | cct | domain | analyze
+//   study = "cct"                       # simulate | cct | domain | analyze | powerflow
 //   combine = "product"                 # or "zip" (every axis the same length)
 //   set = ["converter.gfl.lvrt.strategy=decoupled"]   # fixed overrides (optional)
 //   [axes]
@@ -45,7 +45,7 @@ struct SweepSpec {
   std::string file;           // the sweep file, as given
   std::string scenario_file;  // the base scenario, resolved against the sweep file's folder
   std::string scenario_text;  // read once
-  std::string study;          // simulate | cct | domain | analyze
+  std::string study;          // simulate | cct | domain | analyze | powerflow
   bool zip = false;           // axes advance together instead of as a product
   std::string sampling;       // "" (a grid), "random" or "lhs"
   long samples = 0;           // points of a sampled sweep

@@ -91,4 +91,76 @@ TEST(PowerFlowCli, NoConvergenceIsExitThreeWithTheLargestMismatch) {
   EXPECT_NE(r.err.find(" at bus "), std::string::npos) << r.err;
 }
 
+std::string example(const std::string& name) {
+  return std::string("'") + IBRSIM_SOURCE_DIR + "/cases/examples/" + name + ".toml'";
+}
+
+TEST(PowerFlowCli, AScenarioOnACaseWithSetAndItsOwnOptions) {
+  auto r = ibrsim("powerflow " + example("case9_powerflow") + " --json");
+  ASSERT_EQ(r.code, 0) << r.err;
+  auto j = nlohmann::json::parse(r.out);
+  EXPECT_TRUE(j["q_limits"].get<bool>());  // the scenario's [powerflow]
+  EXPECT_EQ(j["tolerance_pu"].get<double>(), 1e-10);
+  EXPECT_EQ(j["buses"][4]["pd_mw"].get<double>(), 100.0);
+  EXPECT_TRUE(j["generators"][2]["at_q_limit"].get<bool>());
+  EXPECT_DOUBLE_EQ(j["generators"][2]["q_mvar"].get<double>(), -5.0);
+  // --set and a flag given on the command line win.
+  r = ibrsim("powerflow " + example("case9_powerflow") +
+             " --json --set network.load_scale=1.5 --set network.bus.5.pd_mw=90 --tol 1e-6");
+  ASSERT_EQ(r.code, 0) << r.err;
+  j = nlohmann::json::parse(r.out);
+  EXPECT_EQ(j["tolerance_pu"].get<double>(), 1e-6);
+  EXPECT_EQ(j["buses"][4]["pd_mw"].get<double>(), 90.0);
+  EXPECT_EQ(j["buses"][6]["pd_mw"].get<double>(), 150.0);
+  // --set has nothing to act on in a case file.
+  r = ibrsim("powerflow " + case_file("case9") + " --set network.load_scale=2");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("--set applies to scenario files"), std::string::npos) << r.err;
+  r = ibrsim("powerflow " + example("case9_powerflow") + " --set network.bus.99.pd_mw=1");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("--set network.bus.99.pd_mw=1: network.bus.99: the case has no bus 99"),
+            std::string::npos)
+      << r.err;
+}
+
+TEST(PowerFlowCli, DynamicCommandsRefuseAPowerFlowScenario) {
+  for (const char* cmd : {"simulate", "analyze", "cct", "domain"}) {
+    const auto r = ibrsim(std::string(cmd) + " " + example("case9_powerflow"));
+    EXPECT_EQ(r.code, 2) << cmd;
+    std::string expected = "`";
+    expected += cmd;
+    expected += "` needs dynamic models";
+    EXPECT_NE(r.err.find(expected), std::string::npos) << cmd << ": " << r.err;
+  }
+}
+
+TEST(PowerFlowCli, LoadMarginSweepEndsInRowsBeyondTheNose) {
+  const fs::path out = temp_dir() / "load_margin";
+  const auto r = ibrsim("sweep '" + std::string(IBRSIM_SOURCE_DIR) +
+                        "/cases/studies/case9_load_margin.toml' --out '" + out.string() + "'");
+  ASSERT_EQ(r.code, 0) << r.err;
+  const std::string table = slurp(out / "results.csv");
+  EXPECT_EQ(table.rfind("point,network.load_scale,iterations,max_mismatch_pu,min_vm_pu,"
+                        "min_vm_bus,max_vm_pu,max_vm_bus,loss_mw,slack_p_mw,gens_at_q_limit,"
+                        "status,message,run_time_s\n",
+                        0),
+            0u)
+      << table;
+  EXPECT_NE(table.find("\n0,1,"), std::string::npos);
+  EXPECT_NE(table.find(",ok,"), std::string::npos);
+  EXPECT_NE(table.find(",numerical_error,the power flow of"), std::string::npos);
+  // The lowest voltage falls as the load grows (rows 0 and 10: scale 1 and 2).
+  auto min_vm = [&](int point) {
+    std::string key = "\n";
+    key += std::to_string(point);
+    key += ',';
+    const auto at = table.find(key);
+    std::stringstream row(table.substr(at + 1, table.find('\n', at + 1) - at - 1));
+    std::string field;
+    for (int k = 0; k < 5; ++k) std::getline(row, field, ',');
+    return std::stod(field);
+  };
+  EXPECT_LT(min_vm(10), min_vm(0) - 0.05);
+}
+
 }  // namespace

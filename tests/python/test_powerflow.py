@@ -72,3 +72,22 @@ def test_python_powerflow_raises_when_it_does_not_converge(tmp_path):
     assert out.returncode == 3
     assert "NOT CONVERGED" in out.stdout
     assert re.search(r"did not converge.*largest mismatch .* at bus \d+", out.stderr)
+
+
+def test_python_powerflow_of_a_scenario_with_set():
+    path = os.path.join(SOURCE, "cases", "examples", "case9_powerflow.toml")
+    r = ibrsim.powerflow(path, set=["network.load_scale=1.2"])
+    assert r["q_limits"] is True  # the scenario's [powerflow]
+    assert r["buses"][6]["pd_mw"] == pytest.approx(120.0)
+    assert ibrsim.powerflow(path, q_limits=False)["q_limits"] is False
+    with pytest.raises(ibrsim.InputError, match="network.bus.77: the case has no bus 77"):
+        ibrsim.powerflow(path, set=["network.bus.77.pd_mw=1"])
+
+
+def test_powerflow_sweep_as_a_table(tmp_path):
+    t = ibrsim.sweep(os.path.join(SOURCE, "cases", "studies", "case9_load_margin.toml"),
+                     out=str(tmp_path))
+    ok = t[t["status"] == "ok"]
+    assert len(ok) >= 10 and (t["status"] == "numerical_error").any()
+    # Converged rows up to the nose: the lowest voltage falls with the load.
+    assert ok["min_vm_pu"].is_monotonic_decreasing

@@ -9,6 +9,7 @@
 #include "core/complex.h"
 #include "core/error.h"
 #include "io/matpower.h"
+#include "io/scenario.h"
 #include "network/powerflow.h"
 
 namespace ibrsim {
@@ -366,6 +367,120 @@ TEST(MatpowerReader, EveryShippedCaseReads) {
     EXPECT_EQ(c.generators.size(), s.gens) << s.name;
     EXPECT_EQ(c.branches.size(), s.branches) << s.name;
   }
+}
+
+}  // namespace
+}  // namespace ibrsim
+
+// ---- scenarios built on a MATPOWER case ----
+
+namespace ibrsim {
+namespace {
+
+// A scenario in cases/examples (so that `../matpower/` resolves) from its text.
+Scenario matpower_scenario(const std::string& body, const std::vector<std::string>& sets = {}) {
+  const std::string text = "[system]\ns_base_mva = 100.0\nu_base_kv = 230.0\nf_hz = 60.0\n" + body;
+  return parse_scenario(text, std::string(IBRSIM_SOURCE_DIR) + "/cases/examples/t.toml", sets);
+}
+
+std::string scenario_error(const std::string& body, const std::vector<std::string>& sets = {}) {
+  try {
+    matpower_scenario(body, sets);
+  } catch (const InputError& e) {
+    return e.what();
+  }
+  return "";
+}
+
+TEST(MatpowerScenario, EditsApplyAsOnTheCaseItself) {
+  const Scenario s = matpower_scenario(
+      "[network]\nmatpower = \"../matpower/case118.m\"\nload_scale = 1.1\n"
+      "[network.bus.5]\nbs_mvar = -20.0\n"
+      "[network.generator.10]\npg_mw = 400.0\nvg_pu = 1.04\n"
+      "[network.branch.49-54-2]\nin_service = false\n"
+      "[powerflow]\nq_limits = true\ntol = 1e-9\n");
+  ASSERT_TRUE(s.power_system.has_value());
+  auto c = read_matpower_case(case_path("case118"));
+  for (auto& b : c.buses) {
+    b.pd_mw *= 1.1;
+    b.qd_mvar *= 1.1;
+  }
+  c.buses[*c.find_bus(5)].bs_mvar = -20.0;
+  for (auto& g : c.generators)
+    if (c.buses[g.bus].id == 10) {
+      g.pg_mw = 400.0;
+      g.vg_pu = 1.04;
+    }
+  int seen = 0;
+  for (auto& br : c.branches) {
+    const int f = c.buses[br.from].id, t = c.buses[br.to].id;
+    if ((f == 49 && t == 54) || (f == 54 && t == 49))
+      if (++seen == 2) br.in_service = false;
+  }
+  ASSERT_EQ(seen, 2);
+  EXPECT_TRUE(s.powerflow.enforce_q_limits);
+  EXPECT_EQ(s.powerflow.tolerance_pu, 1e-9);
+  const auto a = solve_power_flow(*s.power_system, s.powerflow);
+  const auto b = solve_power_flow(c, s.powerflow);
+  ASSERT_TRUE(a.converged && b.converged);
+  EXPECT_EQ(a.vm_pu, b.vm_pu);
+  EXPECT_EQ(a.va_deg, b.va_deg);
+  // And the edits changed the flow.
+  const auto plain = solve_power_flow(read_matpower_case(case_path("case118")), s.powerflow);
+  EXPECT_GT(std::abs(a.va_deg[9] - plain.va_deg[9]), 1.0);
+}
+
+TEST(MatpowerScenario, SetReachesTheCaseAndDynamicStudiesRefuse) {
+  const Scenario s = matpower_scenario("[network]\nmatpower = \"../matpower/case9.m\"\n",
+                                       {"network.bus.5.pd_mw=120", "network.load_scale=2"});
+  EXPECT_EQ(s.power_system->buses[4].pd_mw, 120.0);  // the edit after the scale
+  EXPECT_EQ(s.power_system->buses[6].pd_mw, 200.0);
+  try {
+    s.require_dynamic("simulate");
+    FAIL();
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("`simulate` needs dynamic models"), std::string::npos)
+        << e.what();
+  }
+}
+
+TEST(MatpowerScenario, RefusalsNameTheirTableAndLine) {
+  const std::string net = "[network]\nmatpower = \"../matpower/case9.m\"\n";
+  struct Bad {
+    std::string body, expected;
+  };
+  const Bad bad[] = {
+      {net + "[network.bus.12]\npd_mw = 1.0\n", "t.toml:7: network.bus.12: the case has no bus 12"},
+      {net + "[network.bus.x5]\npd_mw = 1.0\n", "expected [network.bus.N] with N a bus number"},
+      {net + "[network.bus.5]\npd = 1.0\n", "network.bus.5.pd"},
+      {net + "[network.bus.5]\ntype = \"PX\"\n", "unknown value \"PX\""},
+      {net + "[network.generator.5]\npg_mw = 1.0\n", "the case has no generator at bus 5"},
+      {net + "[network.generator.2-2]\npg_mw = 1.0\n",
+       "the case has 1 generator(s) at bus 2, not 2"},
+      {net + "[network.generator.2]\nqmax_mvar = -400.0\n", "Q_max -400 is below Q_min -300"},
+      {net + "[network.generator.2]\nin_service = 1\n", "expected true or false, got"},
+      {net + "[network.branch.4-6]\nin_service = false\n",
+       "the case has no branch between buses 4 and 6"},
+      {net + "[network.branch.4]\nin_service = false\n", "expected [network.branch.F-T]"},
+      {net + "[network.branch.4-5]\nr_pu = 0.0\nx_pu = 0.0\n", "needs an impedance"},
+      {net + "load_scale = -1.0\n", "network.load_scale"},
+      {net + "[powerflow]\ntol = 0.5\n", "powerflow.tol: expected from 1e-13 to 1e-2 pu"},
+      {net + "[powerflow]\nmax_iter = 2.5\n", "powerflow.max_iter: expected a whole number"},
+      {net + "[source.grid]\nbus = \"1\"\nu_pu = 1.0\nz_pu = [0.0, 0.0]\n",
+       "with [network] matpower the network comes from the case"},
+      {"[network]\nmatpower = \"../matpower/nothere.m\"\n", "nothere.m: cannot open"},
+  };
+  for (const auto& b : bad) {
+    const std::string e = scenario_error(b.body);
+    EXPECT_NE(e.find(b.expected), std::string::npos)
+        << "expected \"" << b.expected << "\", got \"" << e << "\" for\n"
+        << b.body;
+  }
+  // Two circuits between 49 and 54 in case118: which one must be said.
+  EXPECT_NE(scenario_error("[network]\nmatpower = \"../matpower/case118.m\"\n"
+                           "[network.branch.49-54]\nin_service = false\n")
+                .find("name one as \"49-54-1\" to \"49-54-2\""),
+            std::string::npos);
 }
 
 }  // namespace
