@@ -417,8 +417,10 @@ PYBIND11_MODULE(_ibrsim, m) {
       .def(
           "cct",
           [](const PyScenario& ps, const std::string& criterion, double tol_s, double max_s,
-             const std::string& engine, const std::string& fault, const std::string& converter) {
+             const std::string& engine, const std::string& fault, const std::string& converter,
+             int probes) {
             CctOptions o;
+            o.probes = probes;
             o.criterion = criterion;
             o.tol_s = tol_s;
             o.max_s = max_s;
@@ -433,8 +435,9 @@ PYBIND11_MODULE(_ibrsim, m) {
           },
           py::arg("criterion") = "synchronism", py::arg("tol_s") = 1e-4, py::arg("max_s") = 1.0,
           py::arg("engine") = "rms", py::arg("fault") = "", py::arg("converter") = "",
+          py::arg("probes") = 2,
           "Critical clearing time (as `ibrsim cct`): a dict with cct_s, criterion, engine, "
-          "strategy, bracket_s, simulations.")
+          "strategy, bracket_s, simulations, probes_per_round.")
       .def(
           "domain",
           [](const PyScenario& ps, const std::string& method, double delta_half_width_deg,

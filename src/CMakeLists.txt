@@ -10,6 +10,7 @@ add_library(ibrsim_core STATIC
   core/error.cc
   core/roots.cc
   core/text.cc
+  core/work_pool.cc
 )
 add_library(ibrsim_model STATIC
   network/network.cc
@@ -63,7 +64,8 @@ foreach(t ibrsim_core ibrsim_model ibrsim_engines ibrsim_studies)
   set_target_properties(${t} PROPERTIES POSITION_INDEPENDENT_CODE ON)
   ibrsim_set_warnings(${t})
 endforeach()
-target_link_libraries(ibrsim_core PUBLIC Eigen3::Eigen fmt::fmt nlohmann_json::nlohmann_json)
+target_link_libraries(ibrsim_core PUBLIC Eigen3::Eigen fmt::fmt nlohmann_json::nlohmann_json
+                                  Threads::Threads)
 target_link_libraries(ibrsim_model PUBLIC ibrsim_core tomlplusplus::tomlplusplus
                                    PRIVATE ${KLU_LIBRARY})
 target_include_directories(ibrsim_model SYSTEM PRIVATE ${KLU_INCLUDE_DIR})

@@ -399,6 +399,11 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   cct_cmd->add_option("--max-s", cct_opt.max_s, "Longest duration tried (at most 100 s)")
       ->capture_default_str();
+  cct_cmd
+      ->add_option("--probes", cct_opt.probes,
+                   "Durations probed per round, in parallel (1 to 64): the result depends on this "
+                   "number, not on the cores")
+      ->capture_default_str();
   cct_cmd->add_option("--fault", cct_opt.fault, "Fault whose duration is varied (default: first)");
   cct_cmd->add_option("--converter", cct_opt.converter, "Converter (default: first)");
 

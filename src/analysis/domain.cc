@@ -2,11 +2,11 @@
 
 #include <atomic>
 #include <cmath>
-#include <thread>
 
 #include <fmt/format.h>
 
 #include "core/error.h"
+#include "core/work_pool.h"
 
 namespace ibrsim {
 
@@ -265,7 +265,7 @@ DomainResult stability_domain(const Scenario& s, const DomainOptions& opt) {
   if (opt.method != DomainMethod::kReverse) {
     const int n = opt.grid_points;
     r.grid.assign(static_cast<std::size_t>(n) * n, {});
-    std::atomic<long> next{0}, done{0}, timed_out{0};
+    std::atomic<long> timed_out{0};
     const long total = static_cast<long>(n) * n;
     auto classify = [&](long idx) {
       const int i = static_cast<int>(idx % n), j = static_cast<int>(idx / n);
@@ -276,21 +276,15 @@ DomainResult stability_domain(const Scenario& s, const DomainOptions& opt) {
           plane.valid(d) ? plane.settles_at(d, plane.xi(d, w), t_run, dt, &late) : std::nullopt;
       if (late) timed_out.fetch_add(1);
       r.grid[static_cast<std::size_t>(idx)] = {rad_to_deg(d), w, k && *k == 0 ? 1.0 : 0.0};
-      done.fetch_add(1);
     };
-    auto worker = [&] {
-      for (long idx; (idx = next.fetch_add(1)) < total;) classify(idx);
-    };
-    const unsigned hw = std::max(1u, std::thread::hardware_concurrency());
-    const unsigned nt = opt.threads > 0 ? static_cast<unsigned>(opt.threads) : hw;
-    std::vector<std::thread> pool;
-    for (unsigned t = 1; t < nt; ++t) pool.emplace_back(worker);
-    // The calling thread works too, and reports progress between its points.
-    for (long idx; (idx = next.fetch_add(1)) < total;) {
-      classify(idx);
-      if (opt.progress && idx % 256 == 0) opt.progress(done.load(), total);
-    }
-    for (auto& t : pool) t.join();
+    // Each point on the pool (core/work_pool.h); progress every 256 points or so.
+    long reported = 0;
+    WorkPool(opt.threads).run(total, classify, [&](long done) {
+      if (opt.progress && done - reported >= 256) {
+        reported = done;
+        opt.progress(done, total);
+      }
+    });
     if (opt.progress) opt.progress(total, total);
     long stable = 0;
     for (const auto& g : r.grid) stable += g[2] > 0.5;

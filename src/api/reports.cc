@@ -65,6 +65,7 @@ nlohmann::json cct_report(const CctResult& r) {
   j["strategy"] = r.strategy;
   j["bracket_s"] = {r.lo_s, r.hi_s};
   j["simulations"] = r.simulations;
+  j["probes_per_round"] = r.probes;
   if (!r.message.empty()) j["message"] = r.message;
   if (!r.failed_runs.empty()) j["failed_runs"] = r.failed_runs;
   return j;

@@ -3,7 +3,6 @@
 #include <algorithm>
 #include <cmath>
 #include <exception>
-#include <future>
 #include <limits>
 #include <mutex>
 #include <thread>
@@ -12,6 +11,7 @@
 
 #include "analysis/grid_codes.h"
 #include "core/error.h"
+#include "core/work_pool.h"
 #include "sim/device_set.h"
 #include "sim/outputs.h"
 #include "studies/simulate.h"
@@ -109,13 +109,18 @@ CctResult critical_clearing_time(const Scenario& s, const CctOptions& opt) {
   CctResult r;
   r.criterion = opt.criterion;
   r.engine = opt.engine;
+  r.probes = opt.probes;
   r.strategy = to_string(s.select_converter(opt.converter).lvrt.strategy);
+  const std::string probes_name = option_name(opt.naming, "probes");
+  if (!(opt.probes >= 1 && opt.probes <= 64))
+    throw InputError({}, probes_name,
+                     fmt::format("expected 1 to 64 probes per round, got {}", opt.probes));
   const int rounds_estimate =
-      2 + static_cast<int>(std::ceil(std::log(opt.max_s / opt.tol_s) / std::log(3.0))) * 2;
+      1 + static_cast<int>(std::ceil(std::log(opt.max_s / opt.tol_s) / std::log(opt.probes + 1.0)));
   auto report = [&] {
-    if (opt.progress) opt.progress(r.simulations, std::max(r.simulations, rounds_estimate));
+    if (opt.progress)
+      opt.progress(r.simulations, std::max(r.simulations, 2 + opt.probes * rounds_estimate));
   };
-  const bool parallel = opt.threads != 1 && std::thread::hardware_concurrency() > 1;
   // A probe whose model has no solution (an ideal converter losing its algebraic root: the
   // paper's "no solution, leading to a loss of synchronization") fails the criterion, and is
   // reported. Any other numerical failure (a diverged state, a solver that cannot proceed) ends
@@ -134,17 +139,25 @@ CctResult critical_clearing_time(const Scenario& s, const CctOptions& opt) {
       return false;
     }
   };
-  auto run_two = [&](double a, double b) {
-    if (!parallel) return std::pair{probe(a), probe(b)};
-    auto fa = std::async(std::launch::async, [&] { return probe(a); });
-    const bool pb = probe(b);
-    return std::pair{fa.get(), pb};
+  // The probes of a round run on the pool (core/work_pool.h); which durations are probed
+  // depends on opt.probes only, never on the thread count, so the result does not either.
+  const int hw = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  WorkPool pool(std::min(opt.threads > 0 ? opt.threads : hw, opt.probes));
+  auto run_all = [&](const std::vector<double>& durations) {
+    std::vector<char> pass(durations.size(), 0);
+    pool.run(static_cast<long>(durations.size()), [&](long k) {
+      pass[static_cast<std::size_t>(k)] = probe(durations[static_cast<std::size_t>(k)]);
+    });
+    r.simulations += static_cast<int>(durations.size());
+    report();
+    // Failures in the order of the durations, whatever order the threads finished in.
+    std::sort(r.failed_runs.begin(), r.failed_runs.end());
+    return pass;
   };
   (void)fi;
   double lo = opt.tol_s, hi = opt.max_s;
-  const auto [lo_ok, hi_ok] = run_two(lo, hi);
-  r.simulations += 2;
-  report();
+  const auto ends = run_all({lo, hi});
+  const bool lo_ok = ends[0] != 0, hi_ok = ends[1] != 0;
   if (!lo_ok) {
     r.lo_s = 0.0;
     r.hi_s = lo;
@@ -162,20 +175,24 @@ CctResult critical_clearing_time(const Scenario& s, const CctOptions& opt) {
     r.message = fmt::format("no unstable duration below --max-s = {:.6g} s", hi);
     return r;
   }
-  // Trisection: two interior probes per round; the criterion is assumed monotone in the duration.
+  // (probes + 1)-section: `probes` interior durations per round, evenly spaced; the criterion is
+  // assumed monotone in the duration, so the bracket becomes the interval around the first
+  // failing probe. Two probes per round is the trisection of earlier versions.
   while (hi - lo > opt.tol_s) {
-    const double a = lo + (hi - lo) / 3.0, b = lo + 2.0 * (hi - lo) / 3.0;
-    const auto [pa, pb] = run_two(a, b);
-    r.simulations += 2;
-    if (!pa) {
-      hi = a;
-    } else if (!pb) {
-      lo = a;
-      hi = b;
-    } else {
-      lo = b;
+    std::vector<double> d(static_cast<std::size_t>(opt.probes));
+    for (int k = 0; k < opt.probes; ++k)
+      d[static_cast<std::size_t>(k)] = lo + (hi - lo) * (k + 1) / (opt.probes + 1);
+    const auto pass = run_all(d);
+    double new_lo = lo, new_hi = hi;
+    for (std::size_t k = 0; k < d.size(); ++k) {
+      if (!pass[k]) {
+        new_hi = d[k];
+        break;
+      }
+      new_lo = d[k];
     }
-    report();
+    lo = new_lo;
+    hi = new_hi;
   }
   r.lo_s = lo;
   r.hi_s = hi;

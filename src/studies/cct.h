@@ -1,9 +1,9 @@
-// `ibrsim cct`: the critical clearing time by bisection on fault.<name>.duration_s over full
-// simulations (SPEC.md §5). Two probes per round run in parallel (trisection), so both cores
-// work. The criterion is synchronism (SPEC.md §6) or a grid-code LVRT curve: from clearing on,
-// the PCC voltage must stay above the curve (times from the fault start), the paper's "recovery
-// processes meet the LVRT requirements" (Section V-C). The criterion is applied to the chosen
-// converter, or to every converter of the scenario.
+// `ibrsim cct`: the critical clearing time by bracketing fault.<name>.duration_s over full
+// simulations (SPEC.md §5). Each round probes `probes` durations on a pool of threads
+// ((probes + 1)-section; two, a trisection, by default). The criterion is synchronism (SPEC.md §6)
+// or a grid-code LVRT curve: from clearing on, the PCC voltage must stay above the curve (times
+// from the fault start), the paper's "recovery processes meet the LVRT requirements" (Section V-C).
+// The criterion is applied to the chosen converter, or to every converter of the scenario.
 #pragma once
 
 #include <functional>
@@ -23,7 +23,10 @@ struct CctOptions {
   std::string criterion = "synchronism";  // or "lvrt-curve:NAME"
   double tol_s = 1e-4;
   double max_s = 1.0;
-  int threads = 0;  // 0: every core (at most 2 probes per round are used)
+  // Durations probed per round ((probes + 1)-section): the result depends on this, not on the
+  // thread count. Two is a trisection; more uses more cores and fewer rounds.
+  int probes = 2;
+  int threads = 0;  // 0: every core (at most `probes` are used)
   std::function<void(int done, int total_estimate)> progress;
   OptionNaming naming = OptionNaming::kCli;  // how errors name the options
 };
@@ -33,6 +36,7 @@ struct CctResult {
   std::string criterion, engine, strategy;
   double lo_s = 0.0, hi_s = 0.0;  // lo passes, hi fails
   int simulations = 0;
+  int probes = 2;  // per round
   // Probes whose run ended in a numerical failure (e.g. an ideal converter whose algebraic
   // equations lose their solution, the paper's "no solution, leading to a loss of
   // synchronization"): counted as failing the criterion, and reported here.

@@ -246,7 +246,7 @@ std::vector<std::string> run_study(const SweepSpec& spec, const Scenario& s, boo
     lost = r.summary.value("synchronism", "") == "lost";
   } else if (spec.study == "cct") {
     CctOptions o = spec.cct;
-    o.threads = 1;  // the pool is the sweep's (the probes are the same either way)
+    o.threads = 1;  // the sweep's threads share the points (the probes are the same either way)
     const CctResult r = critical_clearing_time(s, o);
     out = {r.cct_s ? number_text(*r.cct_s) : "", number_text(r.lo_s), number_text(r.hi_s),
            fmt::format("{}", r.simulations)};
@@ -318,6 +318,10 @@ SweepSpec load_sweep(const std::string& path, const std::vector<std::string>& ov
     spec.cct.criterion = t.string_or("criterion", spec.cct.criterion);
     spec.cct.tol_s = t.positive_or("tol_s", spec.cct.tol_s);
     spec.cct.max_s = t.positive_or("max_s", spec.cct.max_s);
+    const double probes = t.number_or("probes", spec.cct.probes);
+    if (!(probes >= 1.0 && probes <= 64.0 && probes == std::floor(probes)))
+      t.fail("probes", fmt::format("expected a whole number from 1 to 64, got {}", probes));
+    spec.cct.probes = static_cast<int>(probes);
     spec.cct.naming = OptionNaming::kPython;  // named as the keys of [options]
     spec.domain_method = t.choice("method", {"reverse", "grid", "both"}, "reverse");
     const double gp = t.number_or("grid_points", 201.0);

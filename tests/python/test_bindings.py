@@ -65,6 +65,9 @@ def test_simulate_equals_the_cli_summary_and_series(tmp_out):
 def test_cct_and_domain_equal_the_cli():
     s = ibrsim.load(case("fig12"))
     close(s.cct(tol_s=1e-3), cli_json("cct", case("fig12"), "--tol-s", "1e-3"))
+    four = s.cct(tol_s=1e-3, probes=4)
+    assert four["probes_per_round"] == 4
+    close(four, cli_json("cct", case("fig12"), "--tol-s", "1e-3", "--probes", "4"))
     c2 = ibrsim.load(case("case2")).set("converter.gfl.pll.kp", 20)
     close(c2.cct(tol_s=1e-3, max_s=0.5, engine="emt"),
           cli_json("cct", case("case2"), "--set", "converter.gfl.pll.kp=20", "--tol-s", "1e-3", "--max-s", "0.5",

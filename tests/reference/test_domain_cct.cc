@@ -119,6 +119,47 @@ TEST(Cct, SaysWhenThereIsNoUnstableDuration) {
   EXPECT_EQ(r.simulations, 2);
 }
 
+// The probes depend on `probes` only: one thread and two give the same bracket, and more probes
+// per round find the same CCT (within the tolerance) in fewer rounds.
+TEST(Cct, ProbesPerRoundNotThreadsDecideTheResult) {
+  const Scenario s = fig12("traditional");
+  CctOptions o;
+  o.tol_s = 1e-4;
+  o.probes = 5;
+  o.threads = 1;
+  const CctResult one = critical_clearing_time(s, o);
+  o.threads = 2;
+  const CctResult two = critical_clearing_time(s, o);
+  ASSERT_TRUE(one.cct_s && two.cct_s);
+  EXPECT_EQ(one.lo_s, two.lo_s);
+  EXPECT_EQ(one.hi_s, two.hi_s);
+  EXPECT_EQ(one.simulations, two.simulations);
+  EXPECT_EQ(one.probes, 5);
+  o.probes = 2;
+  const CctResult tri = critical_clearing_time(s, o);
+  ASSERT_TRUE(tri.cct_s);
+  EXPECT_NEAR(*one.cct_s, *tri.cct_s, 1e-4);
+  // Rounds: 2 + 5·⌈log6(1/1e-4)⌉ = 2 + 5·6 at most, against 2 + 2·⌈log3(1e4)⌉ = 2 + 2·9.
+  EXPECT_LE(one.simulations, 2 + 5 * 6);
+  EXPECT_LE(tri.simulations, 2 + 2 * 9);
+  EXPECT_LT((one.simulations - 2) / 5, (tri.simulations - 2) / 2);
+  o.probes = 0;
+  EXPECT_THROW(critical_clearing_time(s, o), InputError);
+}
+
+TEST(Domain, GridIsTheSameOnOneThreadAndTwo) {
+  DomainOptions o;
+  o.method = DomainMethod::kGrid;
+  o.grid_points = 41;
+  o.threads = 1;
+  const DomainResult a = stability_domain(fig12("traditional"), o);
+  o.threads = 2;
+  const DomainResult b = stability_domain(fig12("traditional"), o);
+  ASSERT_TRUE(a.area_grid && b.area_grid);
+  EXPECT_EQ(*a.area_grid, *b.area_grid);
+  EXPECT_EQ(a.grid, b.grid);
+}
+
 TEST(GridCodes, CurvesOfTheSummaries) {
   const LvrtCurve& g = lvrt_curve("gbt19963");
   EXPECT_DOUBLE_EQ(g.voltage_at(0.0), 0.2);

@@ -1,4 +1,6 @@
+#include <atomic>
 #include <cmath>
+#include <vector>
 
 #include <gtest/gtest.h>
 
@@ -7,6 +9,7 @@
 #include "core/per_unit.h"
 #include "core/roots.h"
 #include "core/text.h"
+#include "core/work_pool.h"
 
 namespace ibrsim {
 namespace {
@@ -67,6 +70,41 @@ TEST(Errors, InputErrorNamesFileLineAndKey) {
   EXPECT_STREQ(o.what(), "--set converter.gfl.pll.ki=abc: converter.gfl.pll.ki: bad");
   NumericalError n(0.25, "U_c = 0", "no convergence");
   EXPECT_STREQ(n.what(), "at t = 0.250000 s: no convergence (U_c = 0)");
+}
+
+TEST(WorkPool, RunsEveryTaskOnceAcrossBatches) {
+  for (int threads : {1, 2, 4}) {
+    WorkPool pool(threads);
+    EXPECT_EQ(pool.size(), threads);
+    for (long n : {0L, 1L, 7L, 1000L}) {
+      std::vector<std::atomic<int>> hits(static_cast<std::size_t>(n));
+      long last_progress = 0;
+      pool.run(
+          n, [&](long k) { hits[static_cast<std::size_t>(k)].fetch_add(1); },
+          [&](long done) {
+            EXPECT_GT(done, last_progress);
+            EXPECT_LE(done, n);
+            last_progress = done;
+          });
+      for (const auto& h : hits) EXPECT_EQ(h.load(), 1) << threads << " threads, n = " << n;
+    }
+  }
+}
+
+TEST(WorkPool, TheFirstFailureStopsTheBatchAndIsRethrown) {
+  WorkPool pool(2);
+  std::atomic<long> ran{0};
+  EXPECT_THROW(pool.run(100000,
+                        [&](long k) {
+                          ran.fetch_add(1);
+                          if (k == 10) throw NumericalError(-1.0, "x", "task 10 failed");
+                        }),
+               NumericalError);
+  EXPECT_LT(ran.load(), 100000);
+  // The pool is usable after a failure.
+  std::atomic<long> sum{0};
+  pool.run(10, [&](long k) { sum.fetch_add(k); });
+  EXPECT_EQ(sum.load(), 45);
 }
 
 }  // namespace
