@@ -20,11 +20,11 @@ namespace ibrsim {
 
 namespace {
 
-const LvrtCurve* curve_of(const std::string& criterion) {
+const LvrtCurve* curve_of(const std::string& criterion, OptionNaming naming = OptionNaming::kCli) {
   if (criterion == "synchronism") return nullptr;
   const std::string prefix = "lvrt-curve:";
   if (criterion.rfind(prefix, 0) != 0)
-    throw InputError({}, "--criterion",
+    throw InputError({}, option_name(naming, "criterion"),
                      fmt::format("unknown criterion \"{}\"; expected synchronism or "
                                  "lvrt-curve:NAME (NAME one of {})",
                                  criterion, fmt::join(lvrt_curve_names(), ", ")));
@@ -93,11 +93,9 @@ bool cct_probe(const Scenario& base, const CctOptions& opt, double d) {
   return true;
 }
 
-CctResult critical_clearing_time(const Scenario& s, const CctOptions& opt) {
-  s.require_dynamic("cct");
-  curve_of(opt.criterion);  // validate before any run
-  check_engine_name(opt.engine);
-  const std::size_t fi = fault_index(s, opt.fault);
+void check_cct_options(const CctOptions& opt) {
+  curve_of(opt.criterion, opt.naming);
+  check_engine_name(opt.engine, option_name(opt.naming, "engine"));
   const std::string tol = option_name(opt.naming, "tol-s"), max = option_name(opt.naming, "max-s");
   if (!(opt.tol_s >= 1e-6 && opt.tol_s <= 100.0))
     throw InputError({}, tol,
@@ -106,15 +104,20 @@ CctResult critical_clearing_time(const Scenario& s, const CctOptions& opt) {
     throw InputError({}, max, fmt::format("expected at most 100 s, got {}", opt.max_s));
   if (!(opt.max_s > opt.tol_s))
     throw InputError({}, max, fmt::format("expected {} larger than {}", max, tol));
+  if (!(opt.probes >= 1 && opt.probes <= 64))
+    throw InputError({}, option_name(opt.naming, "probes"),
+                     fmt::format("expected 1 to 64 probes per round, got {}", opt.probes));
+}
+
+CctResult critical_clearing_time(const Scenario& s, const CctOptions& opt) {
+  s.require_dynamic("cct");
+  check_cct_options(opt);  // before any run
+  const std::size_t fi = fault_index(s, opt.fault);
   CctResult r;
   r.criterion = opt.criterion;
   r.engine = opt.engine;
   r.probes = opt.probes;
   r.strategy = to_string(s.select_converter(opt.converter).lvrt.strategy);
-  const std::string probes_name = option_name(opt.naming, "probes");
-  if (!(opt.probes >= 1 && opt.probes <= 64))
-    throw InputError({}, probes_name,
-                     fmt::format("expected 1 to 64 probes per round, got {}", opt.probes));
   const int rounds_estimate =
       1 + static_cast<int>(std::ceil(std::log(opt.max_s / opt.tol_s) / std::log(opt.probes + 1.0)));
   auto report = [&] {

@@ -48,6 +48,10 @@ struct CctResult {
 // fails.
 bool cct_probe(const Scenario& s, const CctOptions& opt, double duration_s);
 
+// Throws InputError, naming the option as opt.naming does, for an unknown criterion or engine
+// and a tolerance, longest duration or probe count out of range.
+void check_cct_options(const CctOptions& opt);
+
 CctResult critical_clearing_time(const Scenario& s, const CctOptions& opt);
 
 }  // namespace ibrsim

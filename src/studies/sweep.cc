@@ -330,7 +330,15 @@ SweepSpec load_sweep(const std::string& path, const std::vector<std::string>& ov
     spec.domain_grid_points = static_cast<int>(gp);
     t.finish();
   }
+  const InputLocation where_options = r.location_of("options");
   r.finish();
+  if (spec.study == "cct") {
+    try {
+      check_cct_options(spec.cct);
+    } catch (const InputError& e) {
+      throw InputError(where_options, "options." + e.key(), e.message());
+    }
+  }
 
   const toml::table* axes = root["axes"].as_table();
   if (!axes || axes->empty())
@@ -391,6 +399,12 @@ SweepSpec load_sweep(const std::string& path, const std::vector<std::string>& ov
     if (spec.study == "powerflow" && !first.power_system)
       throw InputError({spec.scenario_file, 0, {}}, "network.matpower",
                        "study = \"powerflow\" needs a scenario with [network] matpower");
+    // What [options] names must exist at every point, so it is refused here, not row by row.
+    if (!spec.converter.empty() && spec.study != "powerflow")
+      (void)first.select_converter(spec.converter, "options.converter");
+    if (!spec.fault.empty() && !first.find_fault(spec.fault))
+      throw InputError(where_options, "options.fault",
+                       fmt::format("the scenario has no fault named \"{}\"", spec.fault));
   } catch (const InputError& e) {
     throw InputError(e.where(), e.key(),
                      e.message() + fmt::format(" (the first point of the sweep {})", path));

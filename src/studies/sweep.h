@@ -1,7 +1,7 @@
-// `ibrsim sweep`: one study (simulate, cct, domain, analyze or powerflow) at every point of a parameter
-// space, each point a set of `--set` overrides on a base scenario, run on a pool of threads.
-// The result is one table, a row per point in point order, streamed to DIR/results.csv as the
-// points finish (memory does not grow with the number of points); a failing point is a row with
+// `ibrsim sweep`: one study (simulate, cct, domain, analyze or powerflow) at every point of a
+// parameter space, each point a set of `--set` overrides on a base scenario, run on a pool of
+// threads. The result is one table, a row per point in point order, streamed to DIR/results.csv as
+// the points finish (memory does not grow with the number of points); a failing point is a row with
 // its status and message, never the end of the sweep. The numbers of the table are the same
 // whatever the thread count or completion order (`run_time_s` is a wall time, and differs).
 //

@@ -166,6 +166,29 @@ TEST(Sweep, BadSweepFilesAreRefusedWithLineAndKey) {
                                "3, scale = \"log\" }\n"))
                 .find("a log range needs"),
             std::string::npos);
+  // Options a study would refuse at every point are refused once, here.
+  const std::string axis = "[axes]\n\"converter.gfl.pll.kp\" = [10, 20]\n";
+  const std::string crit = refusal(
+      sweep_file("criterion", "study = \"cct\"\n" + axis + "[options]\ncriterion = \"lvrt\"\n"));
+  EXPECT_NE(crit.find(":5: options.criterion: unknown criterion \"lvrt\""), std::string::npos)
+      << crit;
+  EXPECT_NE(refusal(sweep_file("probes", "study = \"cct\"\n" + axis + "[options]\nprobes = 0\n"))
+                .find("options.probes: expected a whole number from 1 to 64"),
+            std::string::npos);
+  EXPECT_NE(refusal(sweep_file("conv", axis + "[options]\nconverter = \"gf\"\n"))
+                .find("options.converter: no converter named \"gf\""),
+            std::string::npos);
+  EXPECT_NE(refusal(sweep_file("fault", axis + "[options]\nfault = \"f9\"\n"))
+                .find("options.fault: the scenario has no fault named \"f9\""),
+            std::string::npos);
+  // A power-flow study needs a scenario built on a MATPOWER case, and the others refuse one.
+  EXPECT_NE(refusal(sweep_file("pf", "study = \"powerflow\"\n" + axis))
+                .find("needs a scenario with [network] matpower"),
+            std::string::npos);
+  EXPECT_NE(refusal(sweep_file("dyn", "study = \"cct\"\n[axes]\n\"network.load_scale\" = [1, 2]\n",
+                               "examples/case9_powerflow.toml"))
+                .find("`cct` needs dynamic models"),
+            std::string::npos);
 }
 
 // A failing point is a row with its status and message; the others are computed.
