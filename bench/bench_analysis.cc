@@ -1,12 +1,15 @@
 // Stability-domain and CCT benchmarks (issue 4 goals: `domain --method reverse` under 50 ms,
 // `cct` on the ideal Case 2 under 0.2 s, `domain --method grid` at 201 × 201 under 5 s on two
 // cores).
+#include <string>
+
 #include <benchmark/benchmark.h>
 
 #include "bench_common.h"
 
 #include "analysis/domain.h"
 #include "io/scenario.h"
+#include "network/thevenin.h"
 #include "studies/cct.h"
 
 namespace {
@@ -46,6 +49,27 @@ void BM_CctIdealCase2(benchmark::State& state, const char* strategy) {
   state.counters["cct_s"] = cct;
 }
 
+// The Thevenin equivalent at the end of an N-section ladder (series and shunt impedance at every
+// bus): the sparse reduction of network/thevenin.h (a dense LU took over a minute at 3 000).
+void BM_TheveninLadder(benchmark::State& state) {
+  const int n = static_cast<int>(state.range(0));
+  Network net;
+  net.add_bus("b0");
+  net.sources.push_back({"grid", 0, Complex(1.0, 0.0), Complex(0.0, 0.0)});
+  for (int k = 1; k <= n; ++k) {
+    std::string b = "b", l = "l", sh = "s";
+    b += std::to_string(k);
+    l += std::to_string(k);
+    sh += std::to_string(k);
+    net.add_bus(b);
+    net.branches.push_back({l, static_cast<std::size_t>(k - 1), static_cast<std::size_t>(k),
+                            Complex(0.001, 0.01), 0.0});
+    net.shunts.push_back({sh, static_cast<std::size_t>(k), Complex(50.0, 20.0)});
+  }
+  for (auto _ : state) benchmark::DoNotOptimize(thevenin_at(net, static_cast<std::size_t>(n)));
+}
+
+BENCHMARK(BM_TheveninLadder)->Arg(300)->Arg(3000)->Apply(bench::in_ms_with_min);
 BENCHMARK_CAPTURE(BM_Domain, reverse_traditional, "traditional", DomainMethod::kReverse)
     ->Apply(bench::in_ms_with_min);
 BENCHMARK_CAPTURE(BM_Domain, reverse_decoupled, "decoupled", DomainMethod::kReverse)

@@ -9,6 +9,8 @@
 #include <optional>
 #include <tuple>
 
+#include <Eigen/SparseLU>
+
 #include <fmt/format.h>
 
 #include "core/error.h"
@@ -48,7 +50,7 @@ int bus_node(std::size_t bus, int phase) {
 Eigen::VectorXcd phasor_solution(const Scenario& s, const DeviceSet& d) {
   const Network& net = s.network;
   const auto nb = static_cast<Eigen::Index>(net.buses.size());
-  Eigen::MatrixXcd y_full = admittance_matrix(net);
+  Eigen::SparseMatrix<Complex> y_full = admittance_matrix(net);
   Eigen::VectorXcd inj = Eigen::VectorXcd::Zero(nb);
   for (const auto& src : net.sources) {
     const auto b = static_cast<Eigen::Index>(src.bus);
@@ -56,12 +58,14 @@ Eigen::VectorXcd phasor_solution(const Scenario& s, const DeviceSet& d) {
       inj(b) += src.u_pu / src.z_pu;
     } else {  // an ideal source stands behind kSmallR here (it is not in Y)
       inj(b) += src.u_pu / kSmallR;
-      y_full(b, b) += 1.0 / kSmallR;
+      y_full.coeffRef(b, b) += 1.0 / kSmallR;
     }
   }
   for (const auto& dev : d.all)
     inj(static_cast<Eigen::Index>(dev->bus())) += dev->operating_injection();
-  return y_full.fullPivLu().solve(inj);
+  Eigen::SparseLU<Eigen::SparseMatrix<Complex>, Eigen::COLAMDOrdering<int>> lu(y_full);
+  IBRSIM_CHECK(lu.info() == Eigen::Success, "the reduced network was solvable, the full one not");
+  return lu.solve(inj);
 }
 
 // Builds the network's elements into `circuit` (sized by network_nodes) and sets their initial

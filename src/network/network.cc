@@ -55,32 +55,37 @@ std::vector<std::vector<std::size_t>> islands(const Network& net) {
   return groups;
 }
 
-Eigen::MatrixXcd admittance_matrix(const Network& net, const std::vector<Shunt>& extra) {
+Eigen::SparseMatrix<Complex> admittance_matrix(const Network& net,
+                                               const std::vector<Shunt>& extra) {
   const auto n = static_cast<Eigen::Index>(net.buses.size());
-  Eigen::MatrixXcd y = Eigen::MatrixXcd::Zero(n, n);
+  std::vector<Eigen::Triplet<Complex>> t;
+  t.reserve(4 * net.branches.size() + net.shunts.size() + extra.size() + net.sources.size());
   for (const auto& br : net.branches) {
-    const auto f = static_cast<Eigen::Index>(br.from), t = static_cast<Eigen::Index>(br.to);
+    const auto f = static_cast<Eigen::Index>(br.from), k = static_cast<Eigen::Index>(br.to);
     const Complex ys = 1.0 / br.z_pu;
     const Complex ysh{0.0, br.b_pu / 2.0};
-    y(f, f) += ys + ysh;
-    y(t, t) += ys + ysh;
-    y(f, t) -= ys;
-    y(t, f) -= ys;
+    t.emplace_back(f, f, ys + ysh);
+    t.emplace_back(k, k, ys + ysh);
+    t.emplace_back(f, k, -ys);
+    t.emplace_back(k, f, -ys);
   }
-  auto add_shunt = [&](const Shunt& s) {
-    if (std::abs(s.z_pu) > kZeroImpedancePu) {
-      const auto b = static_cast<Eigen::Index>(s.bus);
-      y(b, b) += 1.0 / s.z_pu;
+  auto add_shunt = [&](const Shunt& sh) {
+    if (std::abs(sh.z_pu) > kZeroImpedancePu) {
+      const auto b = static_cast<Eigen::Index>(sh.bus);
+      t.emplace_back(b, b, 1.0 / sh.z_pu);
     }
   };
-  for (const auto& s : net.shunts) add_shunt(s);
-  for (const auto& s : extra) add_shunt(s);
+  for (const auto& sh : net.shunts) add_shunt(sh);
+  for (const auto& sh : extra) add_shunt(sh);
   for (const auto& src : net.sources) {
     if (std::abs(src.z_pu) > kZeroImpedancePu) {
       const auto b = static_cast<Eigen::Index>(src.bus);
-      y(b, b) += 1.0 / src.z_pu;
+      t.emplace_back(b, b, 1.0 / src.z_pu);
     }
   }
+  Eigen::SparseMatrix<Complex> y(n, n);
+  y.setFromTriplets(t.begin(), t.end());  // duplicates are summed
+  y.makeCompressed();
   return y;
 }
 

@@ -9,6 +9,7 @@
 #include <vector>
 
 #include <Eigen/Dense>
+#include <Eigen/Sparse>
 
 #include "core/complex.h"
 
@@ -66,6 +67,7 @@ std::vector<std::vector<std::size_t>> islands(const Network& net);
 // The bus admittance matrix: branches (pi model), shunts, `extra` shunts (e.g. an applied
 // fault) and the Norton admittance 1/z of every non-ideal source. Shunts with zero impedance
 // are not representable here; see reduce_to_ports.
-Eigen::MatrixXcd admittance_matrix(const Network& net, const std::vector<Shunt>& extra = {});
+Eigen::SparseMatrix<Complex> admittance_matrix(const Network& net,
+                                               const std::vector<Shunt>& extra = {});
 
 }  // namespace ibrsim

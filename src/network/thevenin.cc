@@ -1,7 +1,10 @@
 #include "network/thevenin.h"
 
+#include <algorithm>
 #include <cmath>
 #include <map>
+
+#include <Eigen/SparseLU>
 
 #include <fmt/format.h>
 
@@ -36,7 +39,7 @@ PortEquivalent reduce_to_ports(const Network& net, const std::vector<std::size_t
       free_buses.push_back(i);
     }
 
-  const Eigen::MatrixXcd y = admittance_matrix(net, extra);
+  const Eigen::SparseMatrix<Complex> y = admittance_matrix(net, extra);
   // Norton injections of the non-ideal sources.
   Eigen::VectorXcd i_src = Eigen::VectorXcd::Zero(static_cast<Eigen::Index>(n));
   for (const auto& src : net.sources)
@@ -50,19 +53,34 @@ PortEquivalent reduce_to_ports(const Network& net, const std::vector<std::size_t
   eq.z = Eigen::MatrixXcd::Zero(np, np);
 
   if (nf > 0) {
-    Eigen::MatrixXcd y_ff(nf, nf);
+    // Y_ff (sparse) and the right-hand side I_src − Y_fx·V_fixed, from Y's nonzeros.
+    std::vector<Eigen::Triplet<Complex>> t;
+    t.reserve(static_cast<std::size_t>(y.nonZeros()));
     Eigen::VectorXcd rhs(nf);
-    for (Eigen::Index a = 0; a < nf; ++a) {
-      const auto ia = static_cast<Eigen::Index>(free_buses[static_cast<std::size_t>(a)]);
-      rhs(a) = i_src(ia);
-      for (Eigen::Index b = 0; b < nf; ++b)
-        y_ff(a, b) = y(ia, static_cast<Eigen::Index>(free_buses[static_cast<std::size_t>(b)]));
-      for (const auto& [bus, v] : fixed) rhs(a) -= y(ia, static_cast<Eigen::Index>(bus)) * v;
+    for (Eigen::Index a = 0; a < nf; ++a)
+      rhs(a) = i_src(static_cast<Eigen::Index>(free_buses[static_cast<std::size_t>(a)]));
+    for (Eigen::Index col = 0; col < y.outerSize(); ++col) {
+      const Eigen::Index fc = free_index[static_cast<std::size_t>(col)];
+      const auto fixed_it = fc < 0 ? fixed.find(static_cast<std::size_t>(col)) : fixed.end();
+      for (Eigen::SparseMatrix<Complex>::InnerIterator e(y, col); e; ++e) {
+        const Eigen::Index fr = free_index[static_cast<std::size_t>(e.row())];
+        if (fr < 0) continue;
+        if (fc >= 0)
+          t.emplace_back(fr, fc, e.value());
+        else
+          rhs(fr) -= e.value() * fixed_it->second;
+      }
     }
-    Eigen::FullPivLU<Eigen::MatrixXcd> lu(y_ff);
-    if (!lu.isInvertible())
-      throw InputError({}, "",
-                       "the network is singular: some bus has no path to a source or to ground");
+    Eigen::SparseMatrix<Complex> y_ff(nf, nf);
+    y_ff.setFromTriplets(t.begin(), t.end());
+    y_ff.makeCompressed();
+    Eigen::SparseLU<Eigen::SparseMatrix<Complex>, Eigen::COLAMDOrdering<int>> lu;
+    lu.compute(y_ff);
+    const auto singular = [] {
+      return InputError({}, "",
+                        "the network is singular: some bus has no path to a source or to ground");
+    };
+    if (lu.info() != Eigen::Success) throw singular();
     const Eigen::VectorXcd v_free = lu.solve(rhs);
     Eigen::MatrixXcd e = Eigen::MatrixXcd::Zero(nf, np);
     for (Eigen::Index p = 0; p < np; ++p) {
@@ -70,6 +88,13 @@ PortEquivalent reduce_to_ports(const Network& net, const std::vector<std::size_t
       if (fi >= 0) e(fi, p) = 1.0;
     }
     const Eigen::MatrixXcd z_cols = lu.solve(e);
+    // A pivot that is zero only to rounding (an island floating without ground) passes the
+    // factorisation: the solution then does not solve the equations, or is not finite.
+    const double scale = std::max(1.0, rhs.cwiseAbs().maxCoeff());
+    if (!v_free.allFinite() || !z_cols.allFinite() ||
+        (y_ff * v_free - rhs).cwiseAbs().maxCoeff() > 1e-8 * scale ||
+        (y_ff * z_cols - e).cwiseAbs().maxCoeff() > 1e-8)
+      throw singular();
     for (Eigen::Index p = 0; p < np; ++p) {
       const Eigen::Index fi = free_index[ports[static_cast<std::size_t>(p)]];
       if (fi < 0) continue;  // fixed bus: Z row stays zero

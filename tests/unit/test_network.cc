@@ -1,4 +1,5 @@
 #include <cmath>
+#include <string>
 
 #include <gtest/gtest.h>
 
@@ -66,12 +67,43 @@ TEST(Thevenin, IdealSourceFixesItsBus) {
   EXPECT_EQ(ta.z_pu, Complex(0.0, 0.0));
 }
 
+// A ladder of 3 000 sections (series z, shunt z_sh at every bus) behind an ideal source: its
+// Thevenin impedance by the ladder recursion z_k = z + (z_{k-1} ∥ z_sh), computed here apart.
+TEST(Network, ThreeThousandBusLadderEqualsItsRecursion) {
+  const int n = 3000;
+  const Complex z(0.001, 0.01), z_sh(50.0, 20.0);
+  Network net;
+  net.add_bus("b0");
+  net.sources.push_back({"grid", 0, Complex(1.0, 0.0), Complex(0.0, 0.0)});
+  auto named = [](char prefix, int k) {
+    std::string name(1, prefix);
+    name += std::to_string(k);
+    return name;
+  };
+  for (int k = 1; k <= n; ++k) {
+    net.add_bus(named('b', k));
+    net.branches.push_back(
+        {named('l', k), static_cast<std::size_t>(k - 1), static_cast<std::size_t>(k), z, 0.0});
+    net.shunts.push_back({named('s', k), static_cast<std::size_t>(k), z_sh});
+  }
+  Complex z_th = 0.0, u_th = 1.0;  // seen from bus k, with the sections beyond it removed
+  for (int k = 1; k <= n; ++k) {
+    // Thevenin of (source behind z_th) + z, then loaded by z_sh at bus k.
+    const Complex zs = z_th + z;
+    u_th = u_th * z_sh / (zs + z_sh);
+    z_th = zs * z_sh / (zs + z_sh);
+  }
+  const Thevenin th = thevenin_at(net, static_cast<std::size_t>(n));
+  EXPECT_LT(std::abs(th.z_pu - z_th), 1e-10 * std::abs(z_th));
+  EXPECT_LT(std::abs(th.u_pu - u_th), 1e-10);
+}
+
 TEST(Network, PiBranchAdmittanceMatrix) {
   Network n;
   n.add_bus("a");
   n.add_bus("b");
   n.branches.push_back({"l", 0, 1, {0.0, 0.5}, 0.2});
-  const auto y = admittance_matrix(n);
+  const Eigen::MatrixXcd y = Eigen::MatrixXcd(admittance_matrix(n));
   // y_series = 1/j0.5 = −j2; half charging j0.1 at each end.
   EXPECT_NEAR(std::abs(y(0, 0) - Complex(0, -1.9)), 0.0, 1e-14);
   EXPECT_NEAR(std::abs(y(1, 1) - Complex(0, -1.9)), 0.0, 1e-14);
