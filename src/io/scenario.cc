@@ -202,7 +202,12 @@ class ScenarioReader {
     const std::string file = root_.location_of("").file;
     const fs::path path =
         fs::path(rel).is_absolute() ? fs::path(rel) : fs::path(file).parent_path() / rel;
-    PowerSystemCase c = read_matpower_case(path.lexically_normal().string());
+    const std::string case_file = path.lexically_normal().string();
+    // An included case is a file: not a device, a pipe or a terminal that may never end.
+    std::error_code ec;
+    if (fs::exists(case_file, ec) && !fs::is_regular_file(case_file, ec))
+      t.fail("matpower", fmt::format("{} is not a regular file", case_file));
+    PowerSystemCase c = read_matpower_case(case_file);
     const double load_scale = t.non_negative_or("load_scale", 1.0);
     if (load_scale > 100.0)
       t.fail("load_scale", fmt::format("expected at most 100, got {}", load_scale));

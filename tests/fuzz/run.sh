@@ -20,7 +20,7 @@ build=${2:?BUILD_DIR}
 seconds=${3:?SECONDS}
 shift 3
 targets=("$@")
-[ ${#targets[@]} -gt 0 ] || targets=(reader analyze overrides)
+[ ${#targets[@]} -gt 0 ] || targets=(reader analyze overrides matpower)
 jobs=${FUZZ_JOBS:-$(nproc)}
 rss_mb=${FUZZ_RSS_MB:-2048}
 timeout_s=${FUZZ_TIMEOUT_S:-30}
@@ -32,6 +32,7 @@ mkdir -p "$out/logs"
 seeds() {
   case "$1" in
     overrides) echo tests/fuzz/corpus/seed_overrides ;;
+    matpower) echo tests/fuzz/corpus/seed_matpower ;;
     *) echo tests/fuzz/corpus/seed tests/fuzz/corpus/seed_reader cases/paper cases/examples ;;
   esac
 }
@@ -54,7 +55,9 @@ run_one() {
   mkdir -p "$corpus"
   local rc=0
   # shellcheck disable=SC2046
-  "$bin" "$corpus" $(seeds "$t") -dict=tests/fuzz/scenario.dict \
+  local dict=tests/fuzz/scenario.dict
+  [ "$t" = matpower ] && dict=tests/fuzz/matpower.dict
+  "$bin" "$corpus" $(seeds "$t") -dict="$dict" \
     -max_total_time="$seconds" -timeout="$timeout_s" -rss_limit_mb="$rss_mb" -max_len="$max_len" \
     -artifact_prefix="$art" -print_final_stats=1 "${extra[@]}" >"$log" 2>&1 || rc=$?
   echo "$rc" >"$out/logs/$t.rc"

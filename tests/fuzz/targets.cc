@@ -1,5 +1,8 @@
 #include "targets.h"
 
+#include "io/matpower.h"
+#include "network/powerflow.h"
+
 #include <algorithm>
 
 #include "core/error.h"
@@ -94,6 +97,19 @@ int fuzz_overrides(const std::uint8_t* data, std::size_t size) {
     return 0;
   }
   analyze_bounded(std::move(s));
+  return 0;
+}
+
+int fuzz_matpower(const std::uint8_t* data, std::size_t size) {
+  try {
+    const PowerSystemCase c = parse_matpower_case(as_text(data, size), "fuzz.m");
+    if (c.buses.size() > kMaxPowerFlowBuses) return 0;
+    PowerFlowOptions o;
+    o.max_iterations = 20;
+    o.enforce_q_limits = size % 2 == 1;  // both paths, by the input's parity
+    (void)solve_power_flow(c, o);
+  } catch (const InputError&) {
+  }
   return 0;
 }
 

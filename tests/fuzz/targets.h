@@ -46,6 +46,11 @@ int fuzz_analyze(const std::uint8_t* data, std::size_t size);
 // overrides: the whole input as one --set argument on cases/paper/case1.toml, then as analyze.
 int fuzz_overrides(const std::uint8_t* data, std::size_t size);
 
+// matpower: parse_matpower_case(text, "fuzz.m"), then the power flow of a case of at most
+// kMaxPowerFlowBuses buses (20 iterations; Q limits on for inputs of odd length).
+inline constexpr std::size_t kMaxPowerFlowBuses = 300;
+int fuzz_matpower(const std::uint8_t* data, std::size_t size);
+
 // cases/paper/case1.toml, embedded at configure time (case1_text.cc.in).
 extern const std::string_view kCase1Toml;
 

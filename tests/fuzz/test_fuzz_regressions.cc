@@ -6,7 +6,8 @@
 // empty the list as they are fixed.
 //
 // Which target a folder's files go to: corpus/seed and corpus/seed_reader -> reader and analyze;
-// corpus/seed_overrides -> overrides; corpus/<target>/ and crashes/<target>/ -> <target>.
+// corpus/seed_overrides -> overrides; corpus/seed_matpower -> matpower; corpus/<target>/ and
+// crashes/<target>/ -> <target>.
 #include <algorithm>
 #include <csignal>
 #include <cstdio>
@@ -140,6 +141,12 @@ TEST(FuzzRegressions, OverridesCorpus) {
 }
 TEST(FuzzRegressions, OverridesCrashes) {
   replay(fuzz_overrides, {"crashes/overrides"}, Isolation::kChildProcess);
+}
+TEST(FuzzRegressions, MatpowerCorpus) {
+  replay(fuzz_matpower, {"corpus/seed_matpower", "corpus/matpower"}, Isolation::kInProcess);
+}
+TEST(FuzzRegressions, MatpowerCrashes) {
+  replay(fuzz_matpower, {"crashes/matpower"}, Isolation::kChildProcess);
 }
 
 // toml++'s own findings (crashes/*/toml_*) never reach toml++: the reader's guard
