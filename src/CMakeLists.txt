@@ -25,6 +25,7 @@ add_library(ibrsim_model STATIC
   devices/gfl_converter/gfl_converter_emt.cc
   devices/induction_motor/induction_motor_model.cc
   devices/induction_motor/induction_motor.cc
+  devices/sync_machine/sync_machine_model.cc
   io/toml_reader.cc
   io/overrides.cc
   io/scenario.cc

@@ -14,6 +14,7 @@ add_executable(ibrsim_unit_tests
   unit/test_sweep.cc
   unit/test_hdf5_table.cc
   unit/test_powerflow.cc
+  unit/test_sync_machine.cc
 )
 target_link_libraries(ibrsim_unit_tests PRIVATE ibrsim_lib GTest::gtest_main)
 target_compile_definitions(ibrsim_unit_tests PRIVATE

@@ -1,0 +1,123 @@
+// Synchronous machine and IEEE DC1A exciter equations (Sauer & Pai, Power System Dynamics and
+// Stability, ch. 6–7; IEEE Std 421.5 DC1A), in machine per unit on the machine's MVA base, for
+// the synchronous-machine device of issue #11. These are the equations only: the device (both
+// engines' faces, the scenario tables) is built on them next; docs/MODEL.md §13.
+//
+// Conventions (Sauer & Pai): generator currents (out of the machine); the network frame turns
+// at ω0 and the rotor's q axis leads it by δ, so a network phasor X maps to the rotor's dq frame
+// by x_d + j·x_q = X·e^{−j(δ − π/2)}. Stator transients are neglected and ω ≈ 1 in the stator
+// (the phasor approximation); the electrical torque is the air-gap power.
+//  - classical: E′ (magnitude) constant behind x′_d, states δ, ω;
+//  - two-axis (fourth order): e′_q, e′_d behind x′_d, x′_q;
+//  - subtransient (sixth order): adds ψ_1d, ψ_2q (damper windings) behind x″_d, x″_q.
+// Saturation of the machine is not modelled (documented choice); the exciter's is.
+#pragma once
+
+#include <string>
+
+#include "core/complex.h"
+
+namespace ibrsim {
+
+enum class MachineModel { kClassical, kTwoAxis, kSubtransient };
+
+struct SyncMachineParams {
+  MachineModel model = MachineModel::kTwoAxis;
+  double h_s = 3.0;    // inertia constant on the machine base
+  double d_pu = 0.0;   // damping: torque (pu) per speed deviation (pu)
+  double ra_pu = 0.0;  // stator resistance
+  double xl_pu = 0.0;  // leakage reactance (subtransient model)
+  double xd_pu = 1.0;  // synchronous reactances
+  double xq_pu = 1.0;
+  double xd1_pu = 0.2;  // transient x′_d, x′_q
+  double xq1_pu = 0.2;
+  double xd2_pu = 0.15;  // subtransient x″_d, x″_q
+  double xq2_pu = 0.15;
+  double td01_s = 6.0;  // open-circuit time constants T′_d0, T′_q0, T″_d0, T″_q0
+  double tq01_s = 0.5;
+  double td02_s = 0.03;
+  double tq02_s = 0.05;
+};
+
+// Throws InputError (key `key_prefix` + the field) for parameters the model cannot use:
+// reactances out of order (x_l < x″ < x′ ≤ x for the subtransient model, x′ ≤ x for two-axis),
+// non-positive time constants or inertia, negative resistance or damping.
+void check_machine_params(const SyncMachineParams& p, const std::string& key_prefix);
+
+// The machine's states (machine pu; the fields a model does not have stay 0).
+struct MachineState {
+  double delta = 0.0;  // rotor angle, rad, against the network frame
+  double omega = 1.0;  // speed, pu
+  double eq1 = 0.0;    // e′_q (classical: |E′|)
+  double ed1 = 0.0;    // e′_d (classical: 0)
+  double psi1d = 0.0;  // ψ_1d (subtransient)
+  double psi2q = 0.0;  // ψ_2q (subtransient)
+};
+
+// The rotor frame: x_d + j·x_q = X·e^{−j(δ − π/2)}, and back.
+Complex to_rotor(Complex x, double delta);
+Complex from_rotor(Complex dq, double delta);
+
+// The voltage behind the stator's reactances in the rotor frame (e_d + j·e_q) and those
+// reactances (x_d-axis, x_q-axis): (e′_d, e′_q) behind (x′_d, x′_q), or the subtransient
+// (ψ″_q, ψ″_d) behind (x″_d, x″_q).
+struct StatorSource {
+  Complex e_dq;
+  double x_d = 0.0, x_q = 0.0;
+};
+StatorSource stator_source(const SyncMachineParams& p, const MachineState& x);
+
+// The stator's algebraic equations at terminal voltage v (network frame): the current out of
+// the machine (network frame and rotor frame) and the electrical torque.
+struct StatorSolution {
+  Complex i;     // network frame
+  Complex i_dq;  // i_d + j·i_q
+  Complex v_dq;  // v_d + j·v_q
+  double t_e = 0.0;
+};
+StatorSolution solve_stator(const SyncMachineParams& p, const MachineState& x, Complex v);
+
+// The states' time derivatives for field voltage e_fd and mechanical torque t_m (pu), ω0 the
+// network's angular frequency (rad/s).
+MachineState machine_rates(const SyncMachineParams& p, double omega0, const MachineState& x,
+                           const StatorSolution& st, double e_fd, double t_m);
+
+// The steady state at terminal voltage v delivering s (network frame, machine pu): states with
+// zero derivatives, the field voltage and the mechanical torque that hold it.
+struct MachineInit {
+  MachineState x;
+  double e_fd = 0.0;
+  double t_m = 0.0;
+};
+MachineInit initialize_machine(const SyncMachineParams& p, Complex v, Complex s);
+
+// ---- IEEE DC1A exciter (IEEE Std 421.5-2016 §5.2, Sauer & Pai §4.2) ------------------------
+// V_R: T_A·dV_R/dt = K_A·(V_ref − V_t − V_F) − V_R, held within [V_R,min, V_R,max] (a
+// non-windup limit: at a limit the derivative that would pass it is zero);
+// E_fd: T_E·dE_fd/dt = V_R − (K_E + S_E(E_fd))·E_fd;
+// rate feedback V_F = (K_F/T_F)·E_fd − R_F with T_F·dR_F/dt = −R_F + (K_F/T_F)·E_fd;
+// S_E(E) = A·e^{B·E} (A = 0: no saturation). The voltage transducer is ideal (T_R = 0).
+struct Dc1aParams {
+  double k_a = 20.0, t_a_s = 0.2;
+  double k_e = 1.0, t_e_s = 0.314;
+  double k_f = 0.063, t_f_s = 0.35;
+  double v_rmax_pu = 5.0, v_rmin_pu = -5.0;
+  double se_a = 0.0, se_b = 0.0;
+};
+void check_dc1a_params(const Dc1aParams& p, const std::string& key_prefix);
+
+struct Dc1aState {
+  double v_r = 0.0, e_fd = 0.0, r_f = 0.0;
+};
+double dc1a_saturation(const Dc1aParams& p, double e_fd);
+Dc1aState dc1a_rates(const Dc1aParams& p, const Dc1aState& x, double v_t, double v_ref);
+
+// The steady state holding field voltage e_fd at terminal voltage v_t, and its reference.
+// Throws NumericalError when V_R would be beyond its limits.
+struct Dc1aInit {
+  Dc1aState x;
+  double v_ref = 0.0;
+};
+Dc1aInit initialize_dc1a(const Dc1aParams& p, double e_fd, double v_t);
+
+}  // namespace ibrsim
