@@ -110,6 +110,12 @@ std::vector<PfBusType> effective_types(const PowerSystemCase& c, std::vector<std
   std::vector<PfBusType> type(n);
   for (std::size_t i = 0; i < n; ++i) {
     type[i] = c.buses[i].type;
+    const auto& b = c.buses[i];
+    if (type[i] == PfBusType::kIsolated && (b.pd_mw != 0.0 || b.qd_mvar != 0.0 || has_gen[i]))
+      notes.push_back(
+          fmt::format("bus {} is isolated (type 4): its load ({} MW, {} MVAr) and "
+                      "its generators are out of the solution",
+                      b.id, b.pd_mw, b.qd_mvar));
     if (type[i] == PfBusType::kPV && !has_gen[i]) {
       type[i] = PfBusType::kPQ;
       notes.push_back(

@@ -241,6 +241,21 @@ TEST(PowerFlow, RefusesWhatItCannotSolve) {
   EXPECT_THROW(solve_power_flow(read_matpower_case(case_path("case9")), opt), InputError);
 }
 
+TEST(PowerFlow, AnIsolatedBusLeavesTheSolutionAndSaysSo) {
+  auto c = read_matpower_case(case_path("case9"));
+  c.buses[8].type = PfBusType::kIsolated;  // bus 9, 125 MW
+  const auto r = solve_power_flow(c);
+  ASSERT_TRUE(r.converged);
+  EXPECT_EQ(r.vm_pu[8], 0.0);
+  EXPECT_EQ(r.branch_flows[7].p_from_mw, 0.0);  // 8-9 is out with it
+  // The generation serves the 190 MW left and the losses.
+  double gen = 0.0;
+  for (double p : r.gen_p_mw) gen += p;
+  EXPECT_NEAR(gen, 190.0 + r.loss_mw, 1e-6);
+  ASSERT_FALSE(r.notes.empty());
+  EXPECT_NE(r.notes.front().find("bus 9 is isolated"), std::string::npos) << r.notes.front();
+}
+
 TEST(PowerFlow, PvBusWithoutGeneratorIsSolvedAsPq) {
   auto c = read_matpower_case(case_path("case9"));
   c.generators[2].in_service = false;
