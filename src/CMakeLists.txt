@@ -52,6 +52,7 @@ add_library(ibrsim_studies STATIC
   studies/simulate.cc
   studies/cct.cc
   studies/sweep.cc
+  studies/spice_export.cc
   api/reports.cc
 )
 foreach(t ibrsim_core ibrsim_model ibrsim_engines ibrsim_studies)

@@ -59,6 +59,19 @@ if(TARGET _ibrsim)
     ENVIRONMENT "PYTHONPATH=${CMAKE_BINARY_DIR}/python;IBRSIM_BINARY=$<TARGET_FILE:ibrsim>;IBRSIM_SOURCE_DIR=${CMAKE_SOURCE_DIR};MPLBACKEND=Agg")
 endif()
 
+# Independent peers (tests/peers/): the EMT engine against ngspice on the netlist `ibrsim export`
+# writes, the RMS engine against SciPy's solve_ivp on the ideal converter of eq. (13). Not in the
+# sanitizer run's selection (unit|cli|robustness); ngspice's part is skipped, saying so, only
+# where ngspice is not installed (scripts/install-deps.sh installs it).
+foreach(peer ngspice scipy_rms)
+  add_test(NAME peers.${peer}
+           COMMAND ${Python_EXECUTABLE} -m pytest -q -rs -p no:cacheprovider
+                   ${CMAKE_SOURCE_DIR}/tests/peers/test_${peer}.py)
+  set_tests_properties(peers.${peer} PROPERTIES
+    LABELS "reference;peers"
+    ENVIRONMENT "PYTHONPATH=${CMAKE_SOURCE_DIR}/tests/peers;IBRSIM_BINARY=$<TARGET_FILE:ibrsim>;IBRSIM_SOURCE_DIR=${CMAKE_SOURCE_DIR}")
+endforeach()
+
 # Robustness: mutated case files through the reader, the analysis and both engines.
 add_executable(ibrsim_robustness_tests robustness/test_mutated_scenarios.cc)
 target_link_libraries(ibrsim_robustness_tests PRIVATE ibrsim_lib GTest::gtest_main)

@@ -27,6 +27,7 @@
 #include "studies/analyze.h"
 #include "studies/cct.h"
 #include "studies/simulate.h"
+#include "studies/spice_export.h"
 #include "studies/sweep.h"
 #ifdef IBRSIM_HAVE_MPI
 #include "mpi_sweep.h"
@@ -227,6 +228,23 @@ int run_cct(const CommonArgs& common, CctOptions opt) {
   return kExitOk;
 }
 
+struct ExportArgs {
+  std::string format = "spice";
+  std::string out_file;  // empty: stdout
+  SpiceExportOptions spice;
+};
+
+// The scenario as another tool's input (studies/spice_export.h): to FILE or stdout.
+int run_export(const CommonArgs& common, const ExportArgs& a) {
+  const Scenario s = load_scenario(common.scenario, common.overrides);
+  const std::string text = spice_netlist(s, a.spice);
+  if (a.out_file.empty())
+    print(text);
+  else
+    write_text_file(a.out_file, text);
+  return kExitOk;
+}
+
 struct SweepArgs {
   CommonArgs common;  // the sweep file; --set applies to every point
   std::string out_dir;
@@ -378,6 +396,20 @@ int main(int argc, char** argv) {
   cct_cmd->add_option("--fault", cct_opt.fault, "Fault whose duration is varied (default: first)");
   cct_cmd->add_option("--converter", cct_opt.converter, "Converter (default: first)");
 
+  CommonArgs export_args;
+  ExportArgs export_opt;
+  CLI::App* export_cmd = app.add_subcommand(
+      "export", "The scenario as an ngspice netlist (one converter, ideal current source)");
+  add_common(export_cmd, export_args);
+  export_cmd->add_option("--format", export_opt.format, "Format: spice")
+      ->check(CLI::IsMember({"spice"}))
+      ->capture_default_str();
+  export_cmd->add_option("-o,--out", export_opt.out_file, "Output file (default: stdout)");
+  export_cmd
+      ->add_option("--data", export_opt.spice.data_file,
+                   "The file the netlist's ngspice run writes its results to")
+      ->capture_default_str();
+
   SweepArgs sweep_args;
   CLI::App* sweep_cmd = app.add_subcommand(
       "sweep", "One study at every point of a parameter space (a sweep file, docs/CLI.md)");
@@ -419,6 +451,7 @@ int main(int argc, char** argv) {
     if (simulate_cmd->parsed()) return run_simulate(simulate_args, sim_opt);
     if (domain_cmd->parsed()) return run_domain(domain_args, dom);
     if (cct_cmd->parsed()) return run_cct(cct_args, cct_opt);
+    if (export_cmd->parsed()) return run_export(export_args, export_opt);
 #ifdef IBRSIM_HAVE_MPI
     // Under mpirun: rank 0 runs the sweep, the others compute its points (mpi_sweep.h). Each
     // rank computes with one thread unless --threads says otherwise.

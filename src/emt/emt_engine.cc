@@ -22,7 +22,7 @@ namespace ibrsim {
 
 namespace {
 
-constexpr double kSmallR = 1e-6;  // stands for an ideal source or a bolted switch
+constexpr double kSmallR = kIdealSourceR_pu;  // an ideal source or a bolted switch
 
 // The network's part of the three-phase circuit: branches (with breakers where protection can
 // trip them), shunts, sources, faults. Devices attach themselves to it (Device::emt_attach).
@@ -41,27 +41,6 @@ struct EmtNetwork {
 
 int bus_node(std::size_t bus, int phase) {
   return static_cast<int>(3 * bus) + phase;
-}
-
-// The phasor solution of the whole network at the operating point: sources, and every device's
-// injection at its operating point (so the ports have the steady state's voltages).
-Eigen::VectorXcd phasor_solution(const Scenario& s, const DeviceSet& d) {
-  const Network& net = s.network;
-  const auto nb = static_cast<Eigen::Index>(net.buses.size());
-  Eigen::MatrixXcd y_full = admittance_matrix(net);
-  Eigen::VectorXcd inj = Eigen::VectorXcd::Zero(nb);
-  for (const auto& src : net.sources) {
-    const auto b = static_cast<Eigen::Index>(src.bus);
-    if (std::abs(src.z_pu) > kZeroImpedancePu) {
-      inj(b) += src.u_pu / src.z_pu;
-    } else {  // an ideal source stands behind kSmallR here (it is not in Y)
-      inj(b) += src.u_pu / kSmallR;
-      y_full(b, b) += 1.0 / kSmallR;
-    }
-  }
-  for (const auto& dev : d.all)
-    inj(static_cast<Eigen::Index>(dev->bus())) += dev->operating_injection();
-  return y_full.fullPivLu().solve(inj);
 }
 
 // Builds the network's elements into `circuit` (sized by network_nodes) and sets their initial
@@ -266,7 +245,7 @@ SimulationResult simulate_emt(const Scenario& s, const EmtOptions& options) {
   const OutputLayout layout(s, devices, options.converter);
   PortNetwork ports(s, devices.buses());
   solve_steady_state(devices, ports);  // fixes every device's operating point
-  const Eigen::VectorXcd v0 = phasor_solution(s, devices);
+  const Eigen::VectorXcd v0 = network_phasors(s, devices);
 
   EmtCircuit circuit(network_nodes(s));
   EmtNetwork net = build_network(s, v0, w0, circuit);

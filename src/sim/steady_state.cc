@@ -110,4 +110,23 @@ SteadyState solve_steady_state(DeviceSet& d, PortNetwork& ports) {
   return ss;
 }
 
+Eigen::VectorXcd network_phasors(const Scenario& s, const DeviceSet& d) {
+  const Network& net = s.network;
+  const auto nb = static_cast<Eigen::Index>(net.buses.size());
+  Eigen::MatrixXcd y_full = admittance_matrix(net);
+  Eigen::VectorXcd inj = Eigen::VectorXcd::Zero(nb);
+  for (const auto& src : net.sources) {
+    const auto b = static_cast<Eigen::Index>(src.bus);
+    if (std::abs(src.z_pu) > kZeroImpedancePu) {
+      inj(b) += src.u_pu / src.z_pu;
+    } else {  // an ideal source stands behind kIdealSourceR_pu here (it is not in Y)
+      inj(b) += src.u_pu / kIdealSourceR_pu;
+      y_full(b, b) += 1.0 / kIdealSourceR_pu;
+    }
+  }
+  for (const auto& dev : d.all)
+    inj(static_cast<Eigen::Index>(dev->bus())) += dev->operating_injection();
+  return y_full.fullPivLu().solve(inj);
+}
+
 }  // namespace ibrsim

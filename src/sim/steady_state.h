@@ -7,6 +7,8 @@
 
 #include <vector>
 
+#include <Eigen/Dense>
+
 #include "sim/device_set.h"
 #include "sim/ports.h"
 
@@ -20,5 +22,14 @@ struct SteadyState {
 // Solves, then fixes every device's operating point (Device::set_operating_point). Throws
 // NumericalError when there is no steady state (with the failing quantity).
 SteadyState solve_steady_state(DeviceSet& devices, PortNetwork& ports);
+
+// The resistance (pu) an ideal source (z = 0) stands behind in a three-phase circuit: the EMT
+// engine's and the ngspice netlist's (studies/spice_export.h).
+inline constexpr double kIdealSourceR_pu = 1e-6;
+
+// The phasor voltage of every bus at the operating point (after solve_steady_state): the
+// sources, and every device's injection at its operating point, an ideal source behind
+// kIdealSourceR_pu. Where a three-phase model of the network starts from.
+Eigen::VectorXcd network_phasors(const Scenario& s, const DeviceSet& d);
 
 }  // namespace ibrsim

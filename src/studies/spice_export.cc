@@ -1,0 +1,296 @@
+#include "studies/spice_export.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include <fmt/format.h>
+
+#include "core/error.h"
+#include "network/three_phase.h"
+#include "sim/device_set.h"
+#include "sim/ports.h"
+#include "sim/steady_state.h"
+
+namespace ibrsim {
+
+namespace {
+
+// Numbers as the shortest text that reads back to the same double.
+std::string num(double x) {
+  return fmt::format("{}", x);
+}
+
+const char kPhase[3] = {'a', 'b', 'c'};
+
+// Node names by bus index (SPICE names are case-insensitive; bus names need not be).
+std::string node(std::size_t bus, int k) {
+  return fmt::format("n{}{}", bus, kPhase[k]);
+}
+
+class Netlist {
+ public:
+  void comment(const std::string& text) { out_ += "* " + text + "\n"; }
+  void line(const std::string& text) { out_ += text + "\n"; }
+  // A series impedance z (pu) per phase from a to b (b empty: ground) with the phasor current
+  // i0 (a -> b) at t = 0; `name` is unique within the netlist.
+  void impedance(const std::string& name, const std::string& a, const std::string& b, Complex z,
+                 Complex i0, double w0, int k) {
+    const std::string to = b.empty() ? "0" : b;
+    const double i_init = phase_value(i0, 0.0, k);
+    if (z.imag() == 0.0) {
+      line(fmt::format("R{} {} {} {}", name, a, to, num(std::max(z.real(), kIdealSourceR_pu))));
+      return;
+    }
+    // A series resistor only where there is one (the EMT engine's R-L takes R = 0).
+    std::string from = a;
+    if (z.real() > 0.0) {
+      from = "m" + name;
+      line(fmt::format("R{} {} {} {}", name, a, from, num(z.real())));
+    }
+    if (z.imag() > 0.0) {
+      line(fmt::format("L{} {} {} {} IC={}", name, from, to, num(z.imag() / w0), num(i_init)));
+    } else {  // the capacitor's voltage is the current through −jX
+      const double c = -1.0 / (w0 * z.imag());
+      line(fmt::format("C{} {} {} {} IC={}", name, from, to, num(c),
+                       num(phase_value(i0 * Complex(0.0, z.imag()), 0.0, k))));
+    }
+  }
+  // A control state x (a 1 F capacitor to ground charged by the current `rate`), dx/dt = rate.
+  void state(const std::string& name, const std::string& rate, double x0) {
+    line(fmt::format("B{} 0 {} I={}", name, name, rate));
+    line(fmt::format("C{} {} 0 1 IC={}", name, name, num(x0)));
+  }
+  // A signal: the node voltage is the expression.
+  void signal(const std::string& name, const std::string& expr) {
+    line(fmt::format("B{} {} 0 V={}", name, name, expr));
+  }
+  // A first-order lag with time constant tau (0: the input itself) of `input`, from x0.
+  void lag(const std::string& name, const std::string& input, double tau, double x0) {
+    if (tau > 0.0)
+      state(name, fmt::format("({}-v({}))/{}", input, name, num(tau)), x0);
+    else
+      signal(name, input);
+  }
+  const std::string& text() const { return out_; }
+
+ private:
+  std::string out_;
+};
+
+void refuse(const Scenario& s, const std::string& key, const std::string& why) {
+  throw InputError(s.where(key), key, "the ngspice netlist cannot express " + why);
+}
+
+// What the netlist cannot express, refused before anything is solved.
+void check_expressible(const Scenario& s) {
+  if (!s.motors.empty())
+    refuse(s, "motor." + s.motors.front().name, "an induction motor (remove the motors)");
+  if (s.converters.size() != 1)
+    refuse(s, s.converters.empty() ? "converter" : "converter." + s.converters[1].name,
+           fmt::format("{} converters: it models exactly one", s.converters.size()));
+  const GflConverterParams& c = s.converters.front();
+  const std::string ck = "converter." + c.name;
+  if (!c.emt_ideal_current_source)
+    refuse(s, ck + ".emt_model",
+           "the averaged converter model (its current PIs and fast current limit); use "
+           "--set " +
+               ck + ".emt_model=ideal_current_source");
+  if (c.dc_link.enabled) refuse(s, ck + ".dc_link", "a DC-link model");
+  if (c.lvrt.strategy == LvrtStrategy::kDecoupled)
+    refuse(s, ck + ".lvrt.strategy",
+           "the decoupled LVRT law (its delayed activation and release, Fig. 11, are a state "
+           "machine); use traditional or none");
+  // With I_cq,ref = 0 the traditional law equals the references at and above U_low, so the
+  // current does not depend on whether LVRT is still active: hysteresis and hold change
+  // nothing. Otherwise the mode is a state the netlist does not hold.
+  if (c.refs.i_q_ref_pu != 0.0 && (c.lvrt.exit_hysteresis_pu > 0.0 || c.lvrt.exit_hold_s > 0.0))
+    refuse(s, ck + ".lvrt.exit_hysteresis_pu",
+           "an LVRT exit hysteresis or hold with a non-zero i_q_ref_pu (the LVRT mode is then "
+           "a state)");
+  for (const FaultParams& f : s.faults) {
+    if (!f.trip_branches.empty())
+      refuse(s, "fault." + f.name + ".trip_branches", "breakers (trip_branches)");
+  }
+}
+
+}  // namespace
+
+std::string spice_netlist(const Scenario& s, const SpiceExportOptions& o) {
+  check_expressible(s);
+  DeviceSet devices = make_devices(s);
+  PortNetwork ports(s, devices.buses());
+  solve_steady_state(devices, ports);
+  const Eigen::VectorXcd v0 = network_phasors(s, devices);
+  const GflConverter& conv = *devices.converters.front();
+  const GflConverterParams& c = conv.params();  // with the LVRT levels in force
+  const Network& net = s.network;
+  const double w0 = s.base.omega0_rad_s();
+  const double k = c.s_mva / s.base.s_base_mva;
+  auto vbus = [&](std::size_t b) { return v0(static_cast<Eigen::Index>(b)); };
+
+  Netlist n;
+  n.comment(fmt::format("ibrsim export --format spice: {} ({})", s.name,
+                        s.title.empty() ? s.file : s.title));
+  n.comment("Per unit of the peak phase base (a 1 pu rms phasor is a 1 pu amplitude sinusoid),");
+  n.comment(fmt::format("R in pu, L = X/w0, C = B/w0 with w0 = {} rad/s; time in s.", num(w0)));
+  n.comment("Every state starts at the operating point (IC=, tran ... uic).");
+  for (std::size_t b = 0; b < net.buses.size(); ++b)
+    n.comment(fmt::format("bus {} = nodes {} {} {}", net.buses[b].name, node(b, 0), node(b, 1),
+                          node(b, 2)));
+
+  n.line("");
+  n.comment("Network");
+  for (const Branch& br : net.branches) {
+    const Complex i0 = (vbus(br.from) - vbus(br.to)) / br.z_pu;
+    for (int ph = 0; ph < 3; ++ph) {
+      const std::string id = fmt::format("br_{}{}", br.name, kPhase[ph]);
+      n.impedance(id, node(br.from, ph), node(br.to, ph), br.z_pu, i0, w0, ph);
+      if (br.b_pu > 0.0)
+        for (auto [end, bus] : {std::pair{"f", br.from}, std::pair{"t", br.to}})
+          n.line(fmt::format("C{}{} {} 0 {} IC={}", id, end, node(bus, ph), num(br.b_pu / 2.0 / w0),
+                             num(phase_value(vbus(bus), 0.0, ph))));
+    }
+  }
+  for (const Shunt& sh : net.shunts)
+    for (int ph = 0; ph < 3; ++ph)
+      n.impedance(fmt::format("sh_{}{}", sh.name, kPhase[ph]), node(sh.bus, ph), "", sh.z_pu,
+                  vbus(sh.bus) / sh.z_pu, w0, ph);
+  for (const Source& src : net.sources) {
+    const Complex z =
+        std::abs(src.z_pu) > kZeroImpedancePu ? src.z_pu : Complex(kIdealSourceR_pu, 0.0);
+    const Complex i0 = (src.u_pu - vbus(src.bus)) / z;  // into the bus
+    for (int ph = 0; ph < 3; ++ph) {
+      const std::string e = fmt::format("e_{}{}", src.name, kPhase[ph]);
+      n.line(fmt::format("V{} {} 0 SIN(0 {} {} 0 0 {})", e, e, num(std::abs(src.u_pu)),
+                         num(s.base.f_hz),
+                         num(rad_to_deg(std::arg(src.u_pu) - ph * kTwoPiThird) + 90.0)));
+      n.impedance(fmt::format("src_{}{}", src.name, kPhase[ph]), e, node(src.bus, ph), z, i0, w0,
+                  ph);
+    }
+  }
+  for (const FaultParams& f : s.faults) {
+    // A switch per phase with R_f (at least kIdealSourceR_pu) as its on-resistance and an R-L
+    // for X_f in series, closed from start_s (the control `fault_NAME` ramps to 1 in 1 ns at
+    // both instants: breakpoints for ngspice). Opened at the clearing instant, or at the
+    // phase's next current zero after it: a sample-and-hold keeps the sign of the current
+    // while the fault is on, and after clearing the switch's control stays above its
+    // hysteresis band while the current keeps that sign and falls below it once the sign
+    // changes (the switch is then open for good: no current, control 0.2).
+    const std::string ctl = "fault_" + f.name;
+    const double t1 = f.start_s, t2 = f.clearing_s();
+    const bool reactive = std::fabs(f.z_pu.imag()) > 0.0;
+    n.line(fmt::format(".model sw_{} sw vt=0.5 vh=0.25 ron={} roff=1e12", f.name,
+                       num(std::max(reactive ? 0.0 : f.z_pu.real(), kIdealSourceR_pu))));
+    n.line(fmt::format("V{} {} 0 PWL(0 0 {} 0 {} 1 {} 1 {} 0)", ctl, ctl, num(t1), num(t1 + 1e-9),
+                       num(t2), num(t2 + 1e-9)));
+    for (int ph = 0; ph < 3; ++ph) {
+      const std::string id = fmt::format("f_{}{}", f.name, kPhase[ph]);
+      const std::string sw_ctl = "c" + id, sense = "i" + id, to = reactive ? "s" + id : "0";
+      std::string ctl_expr = fmt::format("v({})", ctl);
+      if (f.emt_interrupt_at_current_zero) {
+        const std::string sign = "g" + id;
+        n.line(fmt::format("V{} {} {} 0", sense, node(f.bus, ph), sense));
+        n.state(sign, fmt::format("v({})*(sgn(i(V{}))-v({}))/1e-6", ctl, sense, sign), 0.0);
+        ctl_expr = fmt::format("v({0})>0.5 ? 1 : (time>{1} ? 0.2+1e6*i(V{2})*v({3}) : 0)", ctl,
+                               num(t2), sense, sign);
+      } else {
+        n.line(fmt::format("V{} {} {} 0", sense, node(f.bus, ph), sense));
+      }
+      n.signal(sw_ctl, ctl_expr);
+      n.line(fmt::format("S{} {} {} {} 0 sw_{}", id, sense, to, sw_ctl, f.name));
+      if (reactive) n.impedance(id, to, "", f.z_pu, 0.0, w0, ph);
+    }
+  }
+
+  // The converter.
+  const double delta0 = conv.delta0_rad();
+  const Complex i0 = conv.operating_injection() / k * unit_phasor(-delta0);  // PLL frame
+  const Complex u0 = vbus(c.bus) * unit_phasor(-delta0);
+  const ConverterDynamics& d = c.dynamics;
+  n.line("");
+  n.comment(
+      fmt::format("Converter {} at bus {}: S_c/S_b = {}, ideal current source (EMT "
+                  "emt_model = ideal_current_source)",
+                  c.name, net.buses[c.bus].name, num(k)));
+  const std::string th = fmt::format("({}*time+v(delta))", num(w0));
+  auto th_k = [&](int ph) { return fmt::format("({}-{})", th, num(ph * kTwoPiThird)); };
+  auto vk = [&](int ph) { return "v(" + node(c.bus, ph) + ")"; };
+  n.comment("Park transform at w0*t + delta_c (amplitude-invariant)");
+  std::string ud = "2/3*(", uq = "-2/3*(";
+  for (int ph = 0; ph < 3; ++ph) {
+    ud += fmt::format("{}{}*cos{}", ph ? "+" : "", vk(ph), th_k(ph));
+    uq += fmt::format("{}{}*sin{}", ph ? "+" : "", vk(ph), th_k(ph));
+  }
+  n.signal("ud", ud + ")");
+  n.signal("uq", uq + ")");
+  n.comment(fmt::format("PLL, eq. (1): K_p = {}, K_i = {}", num(c.pll.kp), num(c.pll.ki)));
+  n.state("delta", fmt::format("{}*v(uq)+v(xi)", num(c.pll.kp)), delta0);
+  n.state("xi", fmt::format("{}*v(uq)", num(c.pll.ki)), 0.0);
+  n.comment(fmt::format("Measurement lag T_m = {} s", num(d.measurement_tau_s)));
+  n.lag("udm", "v(ud)", d.measurement_tau_s, u0.real());
+  n.lag("uqm", "v(uq)", d.measurement_tau_s, u0.imag());
+  n.signal("um", "sqrt(v(udm)*v(udm)+v(uqm)*v(uqm))");
+  const LvrtParams& l = c.lvrt;
+  const CurrentRefs& r = c.refs;
+  if (l.strategy == LvrtStrategy::kTraditional) {
+    n.comment(fmt::format("Traditional LVRT, eq. (2): active while U < U_low = {} pu, K_q = {}",
+                          num(l.u_low_pu), num(l.k_q)));
+    const std::string active = fmt::format("v(um)<{}", num(l.u_low_pu));
+    n.signal("iqc", fmt::format("({}) ? -min(max({}*({}-v(um)),0),{}) : {}", active, num(l.k_q),
+                                num(l.u_low_pu), num(r.i_max_pu), num(r.i_q_ref_pu)));
+    n.signal("idc",
+             fmt::format("({}) ? min(sqrt(max({}-v(iqc)*v(iqc),0)),{}) : {}", active,
+                         num(r.i_max_pu * r.i_max_pu), num(r.i_d_ref_pu), num(r.i_d_ref_pu)));
+  } else {
+    n.comment("No LVRT: the reference currents");
+    n.signal("idc", num(r.i_d_ref_pu));
+    n.signal("iqc", num(r.i_q_ref_pu));
+  }
+  std::string cmd_d = "v(idc)", cmd_q = "v(iqc)";
+  if (d.delay_s > 0.0) {
+    n.comment(
+        fmt::format("Transport delay T_d = {} s: a matched lossless line (exact), carrying "
+                    "the command's change from its initial value",
+                    num(d.delay_s)));
+    for (auto [ax, cmd, x0] :
+         {std::tuple{'d', cmd_d, i0.real()}, std::tuple{'q', cmd_q, i0.imag()}}) {
+      n.line(fmt::format("Bdly{0}s dly{0}s 0 V=2*({1}-{2})", ax, cmd, num(x0)));
+      n.line(fmt::format("Rdly{0}s dly{0}s dly{0}i 1", ax));
+      n.line(fmt::format("Tdly{0} dly{0}i 0 dly{0}o 0 Z0=1 TD={1}", ax, num(d.delay_s)));
+      n.line(fmt::format("Rdly{0}o dly{0}o 0 1", ax));
+    }
+    cmd_d = fmt::format("(v(dlydo)+{})", num(i0.real()));
+    cmd_q = fmt::format("(v(dlyqo)+{})", num(i0.imag()));
+  }
+  n.comment(
+      fmt::format("Current lag T_i = {} s (PLL frame, converter base)", num(d.current_tau_s)));
+  n.lag("id", cmd_d, d.current_tau_s, i0.real());
+  n.lag("iq", cmd_q, d.current_tau_s, i0.imag());
+  n.comment("Injected phase currents (system pu): k*Re((I_cd + j*I_cq)*e^{j(w0*t + delta_c)})");
+  for (int ph = 0; ph < 3; ++ph)
+    n.line(fmt::format("Bi{} 0 {} I={}*(v(id)*cos{}-v(iq)*sin{})", kPhase[ph], node(c.bus, ph),
+                       num(k), th_k(ph), th_k(ph)));
+
+  const SimulationParams& sim = s.simulation;
+  n.line("");
+  // BDF2 (second-order Gear) (BDF2) rather than the trapezoidal rule: a fault switch that opens an
+  // inductive current against the converter's current source starts the trapezoidal rule's
+  // undamped numerical oscillation (the EMT engine damps it with two backward-Euler half steps).
+  n.comment("BDF2 (second-order Gear), at most the EMT engine's step; results on the step grid");
+  n.line(".options method=gear maxord=2");
+  n.line(fmt::format(".tran {} {} 0 {} uic", num(sim.step_s), num(sim.t_end_s), num(sim.step_s)));
+  n.line(".control");
+  n.line("set noaskquit");
+  n.line("run");
+  n.line("linearize v(delta) v(ud) v(uq) v(id) v(iq)");
+  n.line("set wr_singlescale");
+  n.line("set wr_vecnames");
+  n.line("option numdgt=12");
+  n.line(fmt::format("wrdata {} v(delta) v(ud) v(uq) v(id) v(iq)", o.data_file));
+  n.line("quit");
+  n.line(".endc");
+  n.line(".end");
+  return n.text();
+}
+
+}  // namespace ibrsim

@@ -1,0 +1,42 @@
+// A scenario as an ngspice netlist (`ibrsim export --format spice`): the same three-phase
+// circuit and converter control as the EMT engine's ideal-current-source model, written for an
+// independent circuit simulator, so that the EMT engine can be checked against a tool nobody
+// here wrote (tests/reference/spice/, docs/VALIDATION.md).
+//
+// The netlist is in per unit of the peak phase base, as the EMT engine (a 1 pu rms phasor is a
+// 1 pu amplitude sinusoid; R in pu, L = X/ω0, C = B/ω0), time in seconds. The network: every
+// branch a series R-L (R-C) per phase with its charging capacitors, loads likewise to ground,
+// sources e(t) behind their impedance, each fault a switch per phase (on: R_f, at least
+// kIdealSourceR_pu, in series with an R-L for X_f) closed from start_s to clearing_s. The
+// converter: behavioural sources for the Park transform at ω0·t + δ_c, the PLL (eq. 1), the
+// measurement lag T_m on U_cd, U_cq, the traditional LVRT law (eq. 2) on the measured |U|, the
+// transport delay T_d (a matched lossless line, an exact delay), the current lag T_i, and the
+// injected phase currents. Every state starts at the operating point (the inductors' currents,
+// the capacitors' voltages, the control states), so a flat start stays flat.
+//
+// What it cannot express is refused (InputError naming the key, exit code 2), never written as
+// a different circuit: motors, more than one converter, the decoupled LVRT law (its Fig. 11
+// activation and release are a state machine), an averaged EMT converter model or a DC link,
+// exit hysteresis or hold together with a reactive reference current, breakers
+// (`trip_branches`) and interruption at current zero (`emt_interruption = "instant"` is
+// expressible).
+#pragma once
+
+#include <string>
+
+#include "io/scenario.h"
+
+namespace ibrsim {
+
+struct SpiceExportOptions {
+  // The file the netlist's control block writes its results to (ngspice `wrdata`, columns
+  // `time delta ud uq id iq`: s, rad, PLL-frame PCC voltage in pu, PLL-frame current on the
+  // converter base), relative to where ngspice runs.
+  std::string data_file = "spice.dat";
+};
+
+// The netlist text. Throws InputError for what the netlist cannot express (above), and as the
+// steady state does (NumericalError when there is no operating point).
+std::string spice_netlist(const Scenario& s, const SpiceExportOptions& o = {});
+
+}  // namespace ibrsim

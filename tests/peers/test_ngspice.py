@@ -1,0 +1,108 @@
+"""The EMT engine against ngspice on the same circuit: `ibrsim export --format spice` writes the
+scenario as a netlist (studies/spice_export.h), ngspice runs it in batch mode, and its δ_c and
+one-cycle metered U, P, Q are compared with `ibrsim simulate --engine emt` of the same scenario
+(the converter as the ideal current source, the model the netlist expresses).
+
+Tolerances (the issue's): δ_c within 0.1° at every output instant (1 ms) and in its on-fault
+change; U within 0.5 % of its value, P and Q within 0.5 % of the converter rating S_c, at every
+output instant but those within one cycle after a switching (the fault's application and
+clearing, where a one-cycle meter holds the switching transient the two solvers' steps resolve
+differently), and in the SPEC §6 extremes after clearing (from one cycle after it, as the
+metrics are taken). Only the traditional LVRT law: the netlist cannot express the decoupled
+law's Fig. 11 activation and release (the exporter refuses it, tested below)."""
+import json
+import os
+import subprocess
+
+import numpy as np
+import pytest
+
+import peers
+
+pytestmark = pytest.mark.skipif(peers.NGSPICE is None,
+                                reason="ngspice is not installed (scripts/install-deps.sh installs it)")
+
+ICS = "converter.gfl.emt_model=ideal_current_source"
+DELTA_TOL_DEG = 0.1
+REL_TOL = 0.005
+
+
+def both(name, overrides, workdir):
+    scenario = peers.case(name)
+    spice, _ = peers.run_ngspice(scenario, overrides, str(workdir))
+    sets = [a for o in overrides for a in ("--set", o)]
+    peers.ibrsim("simulate", scenario, "--engine", "emt", *sets, "--out", str(workdir / "emt"))
+    emt = peers.read_csv(str(workdir / "emt" / "timeseries.csv"))
+    with open(workdir / "emt" / "summary.json") as f:
+        summary = json.load(f)
+    return peers.at(spice, emt["t_s"]), emt, summary
+
+
+def compare(spice, emt, summary, scenario, whole_run=True):
+    s_base, k, f_hz = peers.scenario_bases(scenario)
+    s_c = k * s_base
+    t = emt["t_s"]
+    (fault,) = summary["faults"].values()
+    t_f, t_c = fault["start_s"], fault["clearing_s"]
+    on = lambda x: np.interp(t_c, t, x) - np.interp(t_f, t, x)  # noqa: E731
+    change = (on(spice["delta_deg"]), on(emt["delta_deg"]))
+    assert abs(change[0] - change[1]) < DELTA_TOL_DEG, change
+    end = t[-1] if whole_run else t_c
+    keep = t <= end + 1e-9
+    assert np.max(np.abs(spice["delta_deg"] - emt["delta_deg"])[keep]) < DELTA_TOL_DEG
+    cycle = 1.0 / f_hz
+    steady = keep & ~(((t >= t_f) & (t < t_f + cycle)) | ((t >= t_c) & (t < t_c + cycle)))
+    du = np.abs(spice["u_pu"] - emt["u_pu"]) / emt["u_pu"]
+    assert np.max(du[steady]) < REL_TOL, (np.max(du[steady]), t[steady][np.argmax(du[steady])])
+    for q in ("p_mw", "q_mvar"):
+        dq = np.abs(spice[q] - emt[q]) / s_c
+        assert np.max(dq[steady]) < REL_TOL, (q, np.max(dq[steady]))
+    if not whole_run:
+        return change
+    post = t >= t_c + cycle
+    for q, f, scale in (("u_pu", np.max, None), ("u_pu", np.min, None), ("q_mvar", np.max, s_c),
+                        ("p_mw", np.min, s_c)):
+        a, b = f(spice[q][post]), f(emt[q][post])
+        assert abs(a - b) / (scale or abs(b)) < REL_TOL, (q, f.__name__, a, b)
+    return change
+
+
+def test_case1_traditional(tmp_path):
+    scenario = peers.case("case1")
+    spice, emt, summary = both("case1", [ICS], tmp_path)
+    compare(spice, emt, summary, scenario)
+
+
+def test_case2_traditional_inside_the_domain(tmp_path):
+    # 0.1 s, shorter than Case 2's CCT: the whole run is compared. At the CCT itself (the
+    # file's 0.144 s, next test) the two runs part after clearing as any two solvers do on a
+    # separatrix.
+    scenario = peers.case("case2")
+    spice, emt, summary = both("case2", [ICS, "fault.f1.duration_s=0.1"], tmp_path)
+    compare(spice, emt, summary, scenario)
+
+
+def test_case2_traditional_at_its_cct_on_fault(tmp_path):
+    scenario = peers.case("case2")
+    spice, emt, summary = both("case2", [ICS], tmp_path)
+    compare(spice, emt, summary, scenario, whole_run=False)
+
+
+EXAMPLES = os.path.join(peers.SOURCE, "cases", "examples")
+
+
+@pytest.mark.parametrize("scenario, overrides, key, why", [
+    (peers.case("case1"), ["converter.gfl.lvrt.strategy=decoupled", ICS],
+     "converter.gfl.lvrt.strategy", "decoupled LVRT law"),
+    (peers.case("case1"), [], "converter.gfl.emt_model", "averaged converter model"),
+    (os.path.join(EXAMPLES, "line_trip.toml"), [ICS], "fault.f1.trip_branches", "breakers"),
+    (os.path.join(EXAMPLES, "two_converters.toml"), [], "converter.", "2 converters"),
+    (peers.case("case3"), [], "motor.", "induction motor"),
+])
+def test_export_refuses_what_the_netlist_cannot_express(scenario, overrides, key, why):
+    sets = [a for o in overrides for a in ("--set", o)]
+    p = subprocess.run([peers.BINARY, "export", scenario, *sets], capture_output=True, text=True)
+    assert p.returncode == 2, p.stderr
+    assert key in p.stderr and "ngspice netlist cannot express" in p.stderr, p.stderr
+    assert why in p.stderr, p.stderr
+    assert p.stdout == ""
