@@ -19,7 +19,7 @@ FUZZ_TIMEOUT_S ?= 30
 FUZZ_RSS_MB ?= 2048
 FUZZ_ENV = FUZZ_JOBS=$(JOBS) FUZZ_TIMEOUT_S=$(FUZZ_TIMEOUT_S) FUZZ_RSS_MB=$(FUZZ_RSS_MB)
 
-.PHONY: all deps configure build run validate figures test test-sanitize bench format clean \
+.PHONY: all deps configure build run validate figures test test-sanitize bench format clean bench-peers \
         fuzz-build fuzz fuzz-ci
 
 all: build
@@ -69,6 +69,12 @@ bench: deps
 	@cmake -S . -B $(BUILD_DIR) -G Ninja -DCMAKE_BUILD_TYPE=Release -DIBRSIM_BUILD_BENCH=ON >/dev/null
 	@cmake --build $(BUILD_DIR) -j $(JOBS) --target ibrsim_bench
 	@$(BUILD_DIR)/bin/ibrsim_bench $(BENCH_ARGS)
+
+# ibrsim beside its independent peers (ngspice, SciPy) on the same circuits, interleaved
+# repetitions, minima and ratios (docs/PERFORMANCE.md).
+PEER_REPS ?= 5
+bench-peers: build
+	@$(PYTHON) bench/peers.py $(IBRSIM) --reps $(PEER_REPS)
 
 # The fuzz programs (tests/fuzz/fuzz_*.cc), Debug (asserts on) at -O1.
 fuzz-build: deps
