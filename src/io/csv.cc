@@ -1,6 +1,6 @@
 #include "io/csv.h"
 
-#include <fmt/format.h>
+#include <charconv>
 
 #include "io/output.h"
 
@@ -8,16 +8,24 @@ namespace ibrsim {
 
 std::string csv_text(const std::vector<std::string>& header,
                      const std::vector<std::vector<double>>& rows) {
-  fmt::memory_buffer out;
-  for (std::size_t i = 0; i < header.size(); ++i)
-    fmt::format_to(std::back_inserter(out), "{}{}", i ? "," : "", header[i]);
+  std::string out;
+  for (std::size_t i = 0; i < header.size(); ++i) (out += i ? "," : "") += header[i];
   out.push_back('\n');
+  // Each number as printf's %.10g (std::to_chars, which says so): a fifth of fmt's cost for
+  // the same text, which was a third of a Case 1 `simulate` process (docs/PERFORMANCE.md).
+  char buf[32];
+  std::size_t width = 1;
+  for (const auto& row : rows) width += 17 * row.size();
+  out.reserve(out.size() + width);
   for (const auto& row : rows) {
-    for (std::size_t i = 0; i < row.size(); ++i)
-      fmt::format_to(std::back_inserter(out), "{}{:.10g}", i ? "," : "", row[i]);
+    for (std::size_t i = 0; i < row.size(); ++i) {
+      if (i) out.push_back(',');
+      const auto r = std::to_chars(buf, buf + sizeof buf, row[i], std::chars_format::general, 10);
+      out.append(buf, r.ptr);
+    }
     out.push_back('\n');
   }
-  return fmt::to_string(out);
+  return out;
 }
 
 void write_csv(const std::string& path, const std::vector<std::string>& header,
