@@ -22,6 +22,11 @@ endforeach()
 # -DIBRSIM_PYTHON_INSTALL_DIR=...).
 set(IBRSIM_PYTHON_INSTALL_DIR "${Python_SITEARCH}" CACHE PATH "Where to install the ibrsim Python package")
 install(TARGETS _ibrsim LIBRARY DESTINATION ${IBRSIM_PYTHON_INSTALL_DIR}/ibrsim)
+# The HDF5 writer, opened beside the extension (io/hdf5_table.h).
+if(TARGET ibrsim_hdf5)
+  add_dependencies(_ibrsim ibrsim_hdf5)
+  install(TARGETS ibrsim_hdf5 LIBRARY DESTINATION ${IBRSIM_PYTHON_INSTALL_DIR}/ibrsim)
+endif()
 foreach(f ${IBRSIM_PY_SOURCES})
   install(FILES ${CMAKE_CURRENT_SOURCE_DIR}/ibrsim/${f} DESTINATION ${IBRSIM_PYTHON_INSTALL_DIR}/ibrsim)
 endforeach()

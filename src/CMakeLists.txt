@@ -66,8 +66,16 @@ target_link_libraries(ibrsim_model PUBLIC ibrsim_core tomlplusplus::tomlplusplus
                                    PRIVATE ${KLU_LIBRARY})
 target_include_directories(ibrsim_model SYSTEM PRIVATE ${KLU_INCLUDE_DIR})
 if(HDF5_FOUND)
-  target_link_libraries(ibrsim_model PRIVATE HDF5::HDF5)
-  set_source_files_properties(io/hdf5_table.cc PROPERTIES COMPILE_DEFINITIONS IBRSIM_HAVE_HDF5=1)
+  # The HDF5 writer as a plugin beside the program, opened when a table is written
+  # (io/hdf5_table.h): a process that writes none does not load HDF5's ~40 libraries.
+  add_library(ibrsim_hdf5 MODULE io/hdf5_plugin.cc)
+  target_link_libraries(ibrsim_hdf5 PRIVATE ibrsim_model HDF5::HDF5)
+  target_link_options(ibrsim_hdf5 PRIVATE -Wl,--as-needed)
+  set_target_properties(ibrsim_hdf5 PROPERTIES LIBRARY_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
+  ibrsim_set_warnings(ibrsim_hdf5)
+  set_source_files_properties(io/hdf5_table.cc PROPERTIES COMPILE_DEFINITIONS
+                              IBRSIM_HDF5_PLUGIN="$<TARGET_FILE:ibrsim_hdf5>")
+  target_link_libraries(ibrsim_model PRIVATE ${CMAKE_DL_LIBS})
   message(STATUS "ibrsim: HDF5 copies of sweep tables (${HDF5_VERSION})")
 else()
   message(STATUS "ibrsim: HDF5 not found, sweep tables are CSV only")

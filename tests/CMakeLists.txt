@@ -20,6 +20,7 @@ target_compile_definitions(ibrsim_unit_tests PRIVATE
 ibrsim_set_warnings(ibrsim_unit_tests)
 if(HDF5_FOUND)
   target_link_libraries(ibrsim_unit_tests PRIVATE HDF5::HDF5)
+  add_dependencies(ibrsim_unit_tests ibrsim_hdf5)
   set_source_files_properties(unit/test_hdf5_table.cc PROPERTIES COMPILE_DEFINITIONS
                                                                  IBRSIM_HAVE_HDF5=1)
 endif()

@@ -24,6 +24,7 @@
 #include "io/csv.h"
 #include "io/output.h"
 #include "io/scenario.h"
+#include "mpi_launch.h"
 #include "studies/analyze.h"
 #include "studies/cct.h"
 #include "studies/simulate.h"
@@ -467,6 +468,12 @@ int main(int argc, char** argv) {
           },
           report_failure);
     }
+#elif defined(IBRSIM_MPI_PROGRAM)
+    // Under mpirun: the sweep over MPI is the program beside this one (mpi_launch.h).
+    if (sweep_cmd->parsed() && launched_by_mpi())
+      throw InputError({}, "sweep",
+                       "started by an MPI launcher, but the MPI program could not run: " +
+                           exec_beside_self(IBRSIM_MPI_PROGRAM, argv));
 #endif
     if (sweep_cmd->parsed()) return run_sweep(sweep_args);
   } catch (...) {

@@ -97,14 +97,6 @@ class MpiRemote : public SweepRemote {
 
 }  // namespace
 
-bool launched_by_mpi() {
-  for (const char* v : {"OMPI_COMM_WORLD_SIZE", "PMI_SIZE", "PMIX_SIZE"}) {
-    const char* s = std::getenv(v);
-    if (s && std::atoi(s) > 1) return true;
-  }
-  return false;
-}
-
 int run_mpi(int argc, char** argv, const std::function<int(int, int)>& body,
             const std::function<int(const std::exception_ptr&)>& on_error) {
   int provided = 0;

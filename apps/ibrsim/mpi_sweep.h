@@ -1,17 +1,14 @@
 // `mpirun -n N ibrsim sweep ...`: the sweep over MPI ranks (built when CMake finds MPI). Rank 0
 // runs the sweep as on one machine (its threads, the one ordered table) and hands points to the
 // other ranks from the same queue (dynamic balancing); they compute them and send their rows
-// back. The table is the same as from one process.
+// back. The table is the same as from one process. Only in the program `ibrsim-mpi`, which
+// `ibrsim` becomes under an MPI launcher (mpi_launch.h).
 #pragma once
 
 #include <exception>
 #include <functional>
 
 namespace ibrsim {
-
-// True when this process was started by an MPI launcher with more than one rank (OpenMPI,
-// MPICH or Slurm's PMI environment).
-bool launched_by_mpi();
 
 // Runs `body` on every rank between MPI_Init and MPI_Finalize: `rank` and `size` of the world,
 // and `remote` (rank 0: the other ranks as a SweepRemote) or `work` (the other ranks: the

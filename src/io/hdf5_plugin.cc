@@ -1,32 +1,29 @@
-#include "io/hdf5_table.h"
-
+// The HDF5 writer of io/hdf5_table.h, built as a plugin of its own (libibrsim_hdf5.so) that
+// io/hdf5_table.cc opens with dlopen when a table is written: Debian's HDF5 loads some 40
+// libraries (curl, OpenSSL, GnuTLS, Kerberos, LDAP, ...) whose loading and initialisers cost
+// every ibrsim process about 18 ms when linked in (docs/PERFORMANCE.md). A C entry point, so no
+// exception crosses the boundary.
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <fstream>
 #include <limits>
+#include <string>
+#include <vector>
 
-#include "core/error.h"
-#include "io/csv.h"
-
-#ifdef IBRSIM_HAVE_HDF5
 #include <hdf5.h>
-#endif
+
+#include "io/csv.h"
+#include "io/hdf5_table.h"
 
 namespace ibrsim {
 
-#ifndef IBRSIM_HAVE_HDF5
-
-bool hdf5_available() {
-  return false;
-}
-
-void csv_to_hdf5(const std::string&, const std::string& h5_path, const std::vector<bool>&) {
-  throw InputError({h5_path, 0, {}}, "", "this build has no HDF5 (install libhdf5-dev)");
-}
-
-#else
-
 namespace {
+
+// What failed: the file and the reason (OutputError's parts, rebuilt by the loader).
+struct Failure {
+  std::string path, reason;
+};
 
 constexpr hsize_t kChunkRows = 4096;
 
@@ -39,7 +36,7 @@ struct Column {
 };
 
 void check(herr_t status, const std::string& path, const char* what) {
-  if (status < 0) throw OutputError(path, std::string("HDF5: ") + what + " failed");
+  if (status < 0) throw Failure{path, std::string("HDF5: ") + what + " failed"};
 }
 
 hid_t string_type() {
@@ -49,21 +46,15 @@ hid_t string_type() {
   return t;
 }
 
-}  // namespace
-
-bool hdf5_available() {
-  return true;
-}
-
-void csv_to_hdf5(const std::string& csv_path, const std::string& h5_path,
+void write_table(const std::string& csv_path, const std::string& h5_path,
                  const std::vector<bool>& numeric) {
   std::ifstream in(csv_path, std::ios::binary);
-  if (!in) throw OutputError(csv_path, "cannot read the table");
+  if (!in) throw Failure{csv_path, "cannot read the table"};
   std::string line;
-  if (!std::getline(in, line)) throw OutputError(csv_path, "the table has no header");
+  if (!std::getline(in, line)) throw Failure{csv_path, "the table has no header"};
   const std::vector<std::string> names = csv_fields(line);
   if (names.size() != numeric.size())
-    throw OutputError(csv_path, "the table's columns are not the ones expected");
+    throw Failure{csv_path, "the table's columns are not the ones expected"};
 
   H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);  // errors are ours to report, not printed
   const std::string tmp = h5_path + ".tmp";
@@ -80,7 +71,7 @@ void csv_to_hdf5(const std::string& csv_path, const std::string& h5_path,
   H5Pset_mdc_config(fapl, &mdc);
   const hid_t file = H5Fcreate(tmp.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, fapl);
   H5Pclose(fapl);
-  if (file < 0) throw OutputError(h5_path, "HDF5: cannot create the file");
+  if (file < 0) throw Failure{h5_path, "HDF5: cannot create the file"};
   const hid_t str = string_type();
   std::vector<Column> cols(names.size());
   hsize_t rows = 0;
@@ -128,11 +119,11 @@ void csv_to_hdf5(const std::string& csv_path, const std::string& h5_path,
       H5Pclose(lcpl);
       H5Pclose(props);
       H5Sclose(space);
-      if (cols[k].set < 0) throw OutputError(h5_path, "HDF5: cannot create column " + names[k]);
+      if (cols[k].set < 0) throw Failure{h5_path, "HDF5: cannot create column " + names[k]};
     }
     while (std::getline(in, line)) {
       const std::vector<std::string> f = csv_fields(line);
-      if (f.size() != names.size()) throw OutputError(csv_path, "a row with other columns");
+      if (f.size() != names.size()) throw Failure{csv_path, "a row with other columns"};
       for (std::size_t k = 0; k < f.size(); ++k) {
         if (!cols[k].numeric) {
           cols[k].texts.push_back(f[k]);
@@ -143,7 +134,7 @@ void csv_to_hdf5(const std::string& csv_path, const std::string& h5_path,
           try {
             v = std::stod(f[k]);
           } catch (const std::exception&) {
-            throw OutputError(csv_path, "a number column holds '" + f[k] + "'");
+            throw Failure{csv_path, "a number column holds '" + f[k] + "'"};
           }
         }
         cols[k].numbers.push_back(v);
@@ -172,14 +163,41 @@ void csv_to_hdf5(const std::string& csv_path, const std::string& h5_path,
   H5Tclose(str);
   if (H5Fclose(file) < 0) {
     std::remove(tmp.c_str());
-    throw OutputError(h5_path, "HDF5: closing the file failed");
+    throw Failure{h5_path, "HDF5: closing the file failed"};
   }
   if (std::rename(tmp.c_str(), h5_path.c_str()) != 0) {
     std::remove(tmp.c_str());
-    throw OutputError(h5_path, "cannot rename the finished file into place");
+    throw Failure{h5_path, "cannot rename the finished file into place"};
   }
 }
 
-#endif
+void copy_text(const std::string& text, char* out, std::size_t size) {
+  if (size == 0) return;
+  const std::size_t n = std::min(text.size(), size - 1);
+  std::memcpy(out, text.data(), n);
+  out[n] = '\0';
+}
+
+}  // namespace
 
 }  // namespace ibrsim
+
+extern "C" int ibrsim_csv_to_hdf5(const char* csv_path, const char* h5_path,
+                                  const unsigned char* numeric, std::size_t columns, char* path,
+                                  char* reason, std::size_t text_size) {
+  std::string failed_path = h5_path, why;
+  try {
+    ibrsim::write_table(csv_path, h5_path, std::vector<bool>(numeric, numeric + columns));
+    return 0;
+  } catch (const ibrsim::Failure& f) {
+    failed_path = f.path;
+    why = f.reason;
+  } catch (const std::exception& e) {
+    why = e.what();
+  } catch (...) {
+    why = "unknown failure";
+  }
+  ibrsim::copy_text(failed_path, path, text_size);
+  ibrsim::copy_text(why, reason, text_size);
+  return 1;
+}
