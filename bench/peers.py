@@ -7,7 +7,7 @@ the shared machine slows all of them alike), the minimum kept; the ratios printe
   tool's own timer (ngspice's "Total analysis time" from `rusage`, added to the bench's copy
   of the netlist; ibrsim's printed wall time of the engine).
 - RMS: SciPy's solve_ivp (LSODA) on the ideal converter of eq. (13) against `ibrsim simulate`
-  on cases/paper/fig12.toml (1 s, a 0.1 s fault), both at rtol 1e-4, atol 1e-6 (ibrsim's
+  on cases/paper/fig12.toml (1 s, a 0.1 s fault), both at rtol 1e-6, atol 1e-6 (ibrsim's
   defaults); the SciPy time is the integration alone, in this process.
 - CCT: a SciPy bisection on those runs (bracket [0.2, 0.4] s, to 1e-4 s) against
   `ibrsim cct` (to 1e-4 s, its default), whole process.
@@ -73,14 +73,14 @@ def main():
         keep("ibrsim emt own timer", float(re.search(r"([0-9.]+) s wall", out).group(1)))
         # RMS
         t0 = time.perf_counter()
-        ideal.simulate(1.0, rtol=1e-4, atol=1e-6, duration=0.1)
+        ideal.simulate(1.0, rtol=1e-6, atol=1e-6, duration=0.1)
         keep("scipy lsoda", time.perf_counter() - t0)
         out, wall = peers.ibrsim("simulate", fig12, "--out", os.path.join(work, "rms"))
         keep("ibrsim rms process", wall)
         keep("ibrsim rms own timer", float(re.search(r"([0-9.]+) s wall", out).group(1)))
         # CCT
         t0 = time.perf_counter()
-        ideal.cct(0.2, 0.4, 1e-4, rtol=1e-4, atol=1e-6)
+        ideal.cct(0.2, 0.4, 1e-4, rtol=1e-6, atol=1e-6)
         keep("scipy cct bisection", time.perf_counter() - t0)
         _, wall = peers.ibrsim("cct", fig12)
         keep("ibrsim cct process", wall)

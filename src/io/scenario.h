@@ -24,7 +24,7 @@ struct SimulationParams {
   double output_step_s = 1e-3;  // one output row per step
   double max_step_s = 0.01;     // RMS engine: largest internal step
   double step_s = 20e-6;        // EMT engine: fixed step
-  double rtol = 1e-4;           // RMS engine: relative tolerance
+  double rtol = 1e-6;           // RMS engine: relative tolerance (docs/PERFORMANCE.md)
   double atol = 1e-6;           // RMS engine: absolute tolerance
   long max_steps = 0;           // RMS engine: step budget (0: from t_end_s and max_step_s)
 };

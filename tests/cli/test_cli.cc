@@ -249,9 +249,13 @@ INSTANTIATE_TEST_SUITE_P(
         Refusal{"motor_inertia_absurd",
                 "simulate " + paper("case3") + " --engine emt --set motor.im.h_s=1e-9", 2,
                 "motor.im.h_s: expected an inertia constant between 0.01 and 100 s"},
-        // A PLL far faster than anything else: bounded work, then a numerical failure.
+        // A PLL far faster than anything else: bounded work, then a numerical failure. (At
+        // the default rtol of 1e-6 IDA gets through K_p = 1e7 in 15 000 steps, a PLL spinning
+        // at the same rate as at rtol 1e-8; rtol 1e-4 needs more steps than the budget.)
         Refusal{"rms_pll_gain_beyond_the_step_budget",
-                "simulate " + paper("case1") + " --set converter.gfl.pll.kp=1e7", 3, "steps for"},
+                "simulate " + paper("case1") +
+                    " --set converter.gfl.pll.kp=1e7 --set simulation.rtol=1e-4",
+                3, "steps for"},
         Refusal{"rms_pll_gain_far_beyond_the_step_budget",
                 "simulate " + paper("case1") + " --set converter.gfl.pll.kp=1e8", 3, "steps for"}),
     RefusalName);
