@@ -73,6 +73,16 @@ def test_case1_traditional(tmp_path):
     compare(spice, emt, summary, scenario)
 
 
+def test_case1_with_a_reactive_fault_charging_and_a_capacitive_load(tmp_path):
+    # The netlist's other elements: a fault with a reactance (switch and series R-L), a
+    # branch's charging capacitors, a load with a negative reactance (series R-C).
+    scenario = peers.case("case1")
+    spice, emt, summary = both("case1", [ICS, "fault.f1.z_ohm=[1.0, 5.0]", "branch.zc.b_pu=0.05",
+                                         "load.zl.z_pu=[0.495, -0.0495]"], tmp_path)
+    change = compare(spice, emt, summary, scenario)
+    assert abs(change[1]) > 5.0, change  # a fault that moves the PLL
+
+
 def test_case2_traditional_inside_the_domain(tmp_path):
     # 0.1 s, shorter than Case 2's CCT: the whole run is compared. At the CCT itself (the
     # file's 0.144 s, next test) the two runs part after clearing as any two solvers do on a
