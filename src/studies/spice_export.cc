@@ -96,17 +96,28 @@ void check_expressible(const Scenario& s) {
            "--set " +
                ck + ".emt_model=ideal_current_source");
   if (c.dc_link.enabled) refuse(s, ck + ".dc_link", "a DC-link model");
-  if (c.lvrt.strategy == LvrtStrategy::kDecoupled)
-    refuse(s, ck + ".lvrt.strategy",
-           "the decoupled LVRT law (its delayed activation and release, Fig. 11, are a state "
-           "machine); use traditional or none");
   // With I_cq,ref = 0 the traditional law equals the references at and above U_low, so the
   // current does not depend on whether LVRT is still active: hysteresis and hold change
-  // nothing. Otherwise the mode is a state the netlist does not hold.
-  if (c.refs.i_q_ref_pu != 0.0 && (c.lvrt.exit_hysteresis_pu > 0.0 || c.lvrt.exit_hold_s > 0.0))
-    refuse(s, ck + ".lvrt.exit_hysteresis_pu",
-           "an LVRT exit hysteresis or hold with a non-zero i_q_ref_pu (the LVRT mode is then "
-           "a state)");
+  // nothing. Otherwise (and for the decoupled law's timer and release) the mode is a state the
+  // netlist does not hold.
+  const bool held = c.lvrt.exit_hysteresis_pu > 0.0 || c.lvrt.exit_hold_s > 0.0;
+  if (held && (c.refs.i_q_ref_pu != 0.0 || c.lvrt.strategy == LvrtStrategy::kDecoupled))
+    refuse(
+        s,
+        ck + (c.lvrt.exit_hysteresis_pu > 0.0 ? ".lvrt.exit_hysteresis_pu" : ".lvrt.exit_hold_s"),
+        "an LVRT exit hysteresis or hold with the decoupled law or a non-zero i_q_ref_pu "
+        "(the LVRT mode is then a state)");
+  // The activation at clearing happens, in the EMT engine, when the fault is gone: with
+  // interruption at current zero that is the last phase's zero, an instant the netlist would
+  // have to detect (three latches and a one-shot); at the clearing instant it is known.
+  if (c.lvrt.strategy == LvrtStrategy::kDecoupled &&
+      c.lvrt.activation == DecoupledActivation::kAtClearing)
+    for (const FaultParams& f : s.faults)
+      if (f.emt_interrupt_at_current_zero)
+        refuse(s, "fault." + f.name + ".emt_interruption",
+               "the decoupled law's activation at clearing after interruption at current zero; "
+               "use --set fault." +
+                   f.name + ".emt_interruption=instant, or activation = timer");
   for (const FaultParams& f : s.faults) {
     if (!f.trip_branches.empty())
       refuse(s, "fault." + f.name + ".trip_branches", "breakers (trip_branches)");
@@ -126,6 +137,7 @@ std::string spice_netlist(const Scenario& s, const SpiceExportOptions& o) {
   const Network& net = s.network;
   const double w0 = s.base.omega0_rad_s();
   const double k = c.s_mva / s.base.s_base_mva;
+  const double sim_step = s.simulation.step_s;
   auto vbus = [&](std::size_t b) { return v0(static_cast<Eigen::Index>(b)); };
 
   Netlist n;
@@ -186,15 +198,13 @@ std::string spice_netlist(const Scenario& s, const SpiceExportOptions& o) {
     for (int ph = 0; ph < 3; ++ph) {
       const std::string id = fmt::format("f_{}{}", f.name, kPhase[ph]);
       const std::string sw_ctl = "c" + id, sense = "i" + id, to = reactive ? "s" + id : "0";
+      n.line(fmt::format("V{} {} {} 0", sense, node(f.bus, ph), sense));  // measures i
       std::string ctl_expr = fmt::format("v({})", ctl);
       if (f.emt_interrupt_at_current_zero) {
         const std::string sign = "g" + id;
-        n.line(fmt::format("V{} {} {} 0", sense, node(f.bus, ph), sense));
         n.state(sign, fmt::format("v({})*(sgn(i(V{}))-v({}))/1e-6", ctl, sense, sign), 0.0);
         ctl_expr = fmt::format("v({0})>0.5 ? 1 : (time>{1} ? 0.2+1e6*i(V{2})*v({3}) : 0)", ctl,
                                num(t2), sense, sign);
-      } else {
-        n.line(fmt::format("V{} {} {} 0", sense, node(f.bus, ph), sense));
       }
       n.signal(sw_ctl, ctl_expr);
       n.line(fmt::format("S{} {} {} {} 0 sw_{}", id, sense, to, sw_ctl, f.name));
@@ -232,19 +242,54 @@ std::string spice_netlist(const Scenario& s, const SpiceExportOptions& o) {
   n.signal("um", "sqrt(v(udm)*v(udm)+v(uqm)*v(uqm))");
   const LvrtParams& l = c.lvrt;
   const CurrentRefs& r = c.refs;
-  if (l.strategy == LvrtStrategy::kTraditional) {
-    n.comment(fmt::format("Traditional LVRT, eq. (2): active while U < U_low = {} pu, K_q = {}",
-                          num(l.u_low_pu), num(l.k_q)));
-    const std::string active = fmt::format("v(um)<{}", num(l.u_low_pu));
-    n.signal("iqc", fmt::format("({}) ? -min(max({}*({}-v(um)),0),{}) : {}", active, num(l.k_q),
-                                num(l.u_low_pu), num(r.i_max_pu), num(r.i_q_ref_pu)));
-    n.signal("idc",
-             fmt::format("({}) ? min(sqrt(max({}-v(iqc)*v(iqc),0)),{}) : {}", active,
-                         num(r.i_max_pu * r.i_max_pu), num(r.i_d_ref_pu), num(r.i_d_ref_pu)));
-  } else {
+  if (l.strategy == LvrtStrategy::kNone) {
     n.comment("No LVRT: the reference currents");
     n.signal("idc", num(r.i_d_ref_pu));
     n.signal("iqc", num(r.i_q_ref_pu));
+  } else {
+    n.comment(fmt::format("LVRT active while U < U_low = {} pu; eq. (2) with K_q = {}",
+                          num(l.u_low_pu), num(l.k_q)));
+    n.signal("lvrt", fmt::format("v(um)<{} ? 1 : 0", num(l.u_low_pu)));
+    const std::string on = "v(lvrt)>0.5";
+    n.signal("iqp", fmt::format("{} ? -min(max({}*({}-v(um)),0),{}) : {}", on, num(l.k_q),
+                                num(l.u_low_pu), num(r.i_max_pu), num(r.i_q_ref_pu)));
+    n.signal("idp",
+             fmt::format("{} ? min(sqrt(max({}-v(iqp)*v(iqp),0)),{}) : {}", on,
+                         num(r.i_max_pu * r.i_max_pu), num(r.i_d_ref_pu), num(r.i_d_ref_pu)));
+    if (l.strategy == LvrtStrategy::kTraditional) {
+      n.signal("idc", "v(idp)");
+      n.signal("iqc", "v(iqp)");
+    } else {
+      // Fig. 11: the compensation switches on t_act after LVRT entry (a timer of the time
+      // since entry, reset while LVRT is off) or at the first clearing, and stays on until
+      // LVRT is off and |θ_v| < the release angle. The latch is a state driven to 1 (set) or 0
+      // (release) in about a microsecond and held otherwise.
+      std::string set;
+      if (l.activation == DecoupledActivation::kTimer) {
+        n.comment(fmt::format("Decoupled LVRT, eqs. (8)-(9): on {} s after LVRT entry",
+                              num(l.activation_delay_s)));
+        n.state("tlvrt", fmt::format("{} ? 1 : -v(tlvrt)*1e6", on), 0.0);
+        set = fmt::format("{} && v(tlvrt)>={}", on, num(l.activation_delay_s - 1e-9));
+      } else {
+        double t_clear = s.faults.front().clearing_s();
+        for (const FaultParams& f : s.faults) t_clear = std::min(t_clear, f.clearing_s());
+        n.comment(fmt::format("Decoupled LVRT, eqs. (8)-(9): on at the first clearing, {} s",
+                              num(t_clear)));
+        // A window of one EMT step from the clearing (breakpoints at both ends), in which the
+        // latch is set if LVRT is active.
+        n.line(fmt::format("Vdecwin decwin 0 PWL(0 0 {} 0 {} 1 {} 1 {} 0)", num(t_clear),
+                           num(t_clear + 1e-9), num(t_clear + sim_step),
+                           num(t_clear + sim_step + 1e-9)));
+        set = fmt::format("{} && v(decwin)>0.5", on);
+      }
+      const std::string release = fmt::format("v(lvrt)<0.5 && v(udm)>0 && abs(v(uqm))<{}*v(udm)",
+                                              num(std::tan(deg_to_rad(l.release_theta_deg))));
+      n.state("dec", fmt::format("({}) ? (1-v(dec))*1e6 : (({}) ? -v(dec)*1e6 : 0)", set, release),
+              0.0);
+      // I = I'·e^{jθ_v}, cos θ_v = U_cd,m/U, sin θ_v = U_cq,m/U.
+      n.signal("idc", "v(dec)>0.5 ? (v(idp)*v(udm)-v(iqp)*v(uqm))/v(um) : v(idp)");
+      n.signal("iqc", "v(dec)>0.5 ? (v(iqp)*v(udm)+v(idp)*v(uqm))/v(um) : v(iqp)");
+    }
   }
   std::string cmd_d = "v(idc)", cmd_q = "v(iqc)";
   if (d.delay_s > 0.0) {
@@ -276,13 +321,12 @@ std::string spice_netlist(const Scenario& s, const SpiceExportOptions& o) {
   // BDF2 (second-order Gear) (BDF2) rather than the trapezoidal rule: a fault switch that opens an
   // inductive current against the converter's current source starts the trapezoidal rule's
   // undamped numerical oscillation (the EMT engine damps it with two backward-Euler half steps).
-  n.comment("BDF2 (second-order Gear), at most the EMT engine's step; results on the step grid");
+  n.comment("BDF2 (second-order Gear), at most the EMT engine's step; results at its time points");
   n.line(".options method=gear maxord=2");
   n.line(fmt::format(".tran {} {} 0 {} uic", num(sim.step_s), num(sim.t_end_s), num(sim.step_s)));
   n.line(".control");
   n.line("set noaskquit");
   n.line("run");
-  n.line("linearize v(delta) v(ud) v(uq) v(id) v(iq)");
   n.line("set wr_singlescale");
   n.line("set wr_vecnames");
   n.line("option numdgt=12");

@@ -9,17 +9,17 @@
 // sources e(t) behind their impedance, each fault a switch per phase (on: R_f, at least
 // kIdealSourceR_pu, in series with an R-L for X_f) closed from start_s to clearing_s. The
 // converter: behavioural sources for the Park transform at ω0·t + δ_c, the PLL (eq. 1), the
-// measurement lag T_m on U_cd, U_cq, the traditional LVRT law (eq. 2) on the measured |U|, the
+// measurement lag T_m on U_cd, U_cq, the LVRT law (eq. 2; the decoupled law of eqs. 8-9 with
+// its Fig. 11 timer, activation at clearing and release as latches) on the measured U, the
 // transport delay T_d (a matched lossless line, an exact delay), the current lag T_i, and the
 // injected phase currents. Every state starts at the operating point (the inductors' currents,
 // the capacitors' voltages, the control states), so a flat start stays flat.
 //
 // What it cannot express is refused (InputError naming the key, exit code 2), never written as
-// a different circuit: motors, more than one converter, the decoupled LVRT law (its Fig. 11
-// activation and release are a state machine), an averaged EMT converter model or a DC link,
-// exit hysteresis or hold together with a reactive reference current, breakers
-// (`trip_branches`) and interruption at current zero (`emt_interruption = "instant"` is
-// expressible).
+// a different circuit: motors, more than one converter, an averaged EMT converter model or a DC
+// link, exit hysteresis or hold with the decoupled law or a reactive reference current,
+// breakers (`trip_branches`), and the decoupled activation at clearing with a fault opening at
+// current zero (the EMT engine activates it when the last phase has opened).
 #pragma once
 
 #include <string>
@@ -29,9 +29,9 @@
 namespace ibrsim {
 
 struct SpiceExportOptions {
-  // The file the netlist's control block writes its results to (ngspice `wrdata`, columns
-  // `time delta ud uq id iq`: s, rad, PLL-frame PCC voltage in pu, PLL-frame current on the
-  // converter base), relative to where ngspice runs.
+  // The file the netlist's control block writes its results to (ngspice `wrdata` at its own
+  // time points, columns `time delta ud uq id iq`: s, rad, PLL-frame PCC voltage in pu,
+  // PLL-frame current on the converter base), relative to where ngspice runs.
   std::string data_file = "spice.dat";
 };
 

@@ -85,11 +85,18 @@ def run_ngspice(scenario, overrides, workdir):
     return spice_series(read_wrdata(os.path.join(workdir, "spice.dat")), scenario), wall
 
 
-def spice_series(d, scenario):
+def spice_series(d, scenario, h=20e-6):
+    """ngspice's points (its own steps) interpolated onto a uniform grid of step h, then
+    metered. Points less than 1 ns after the previous one are left out: after a breakpoint
+    ngspice takes steps of 1e-13 s in which a behavioural source's discontinuity shows as a
+    spike of up to 3e4 pu (Case 2 decoupled); over 1e-13 s it moves no state (δ_c agrees to
+    0.05° through them), but interpolation onto the grid would carry it into the meters."""
     s_base, k, f_hz = scenario_bases(scenario)
-    t = d["time"]
-    h = t[1] - t[0]
-    ud, uq, i_d, i_q = d["ud"], d["uq"], d["id"], d["iq"]
+    t_raw = d["time"]
+    keep = np.append(np.diff(t_raw) > 1e-9, True)
+    t = np.arange(0.0, t_raw[-1] + h / 2, h)
+    ud, uq, i_d, i_q = (np.interp(t, t_raw[keep], d[n][keep]) for n in ("ud", "uq", "id", "iq"))
+    d = {"delta": np.interp(t, t_raw[keep], d["delta"][keep])}
     u = np.hypot(ud, uq)
     p = k * s_base * (ud * i_d + uq * i_q)  # eq. (5)
     q = k * s_base * (uq * i_d - ud * i_q)

@@ -8,8 +8,8 @@ change; U within 0.5 % of its value, P and Q within 0.5 % of the converter ratin
 output instant but those within one cycle after a switching (the fault's application and
 clearing, where a one-cycle meter holds the switching transient the two solvers' steps resolve
 differently), and in the SPEC §6 extremes after clearing (from one cycle after it, as the
-metrics are taken). Only the traditional LVRT law: the netlist cannot express the decoupled
-law's Fig. 11 activation and release (the exporter refuses it, tested below)."""
+metrics are taken). Both LVRT laws; the decoupled law's activation at clearing only with the
+fault opened at the clearing instant (what the exporter refuses is tested below)."""
 import json
 import os
 import subprocess
@@ -83,6 +83,25 @@ def test_case1_with_a_reactive_fault_charging_and_a_capacitive_load(tmp_path):
     assert abs(change[1]) > 5.0, change  # a fault that moves the PLL
 
 
+DECOUPLED = "converter.gfl.lvrt.strategy=decoupled"
+
+
+@pytest.mark.parametrize("name, overrides", [
+    ("case1", []),
+    ("case2", []),  # the file's 0.144 s: the decoupled law keeps synchronism (the paper's claim)
+    ("case2", ["fault.f1.duration_s=0.1"]),
+    # At clearing: the EMT engine switches when the fault is gone, which the netlist knows only
+    # for a fault opened at the clearing instant.
+    ("case1", ["converter.gfl.lvrt.activation=at_clearing", "fault.f1.emt_interruption=instant"]),
+])
+def test_decoupled(name, overrides, tmp_path):
+    scenario = peers.case(name)
+    spice, emt, summary = both(name, [ICS, DECOUPLED, *overrides], tmp_path)
+    compare(spice, emt, summary, scenario)
+    # The compensation was in force: the decoupled law, not the traditional one, was compared.
+    assert np.max(emt["decoupled_active"]) == 1.0
+
+
 def test_case2_traditional_inside_the_domain(tmp_path):
     # 0.1 s, shorter than Case 2's CCT: the whole run is compared. At the CCT itself (the
     # file's 0.144 s, next test) the two runs part after clearing as any two solvers do on a
@@ -102,8 +121,10 @@ EXAMPLES = os.path.join(peers.SOURCE, "cases", "examples")
 
 
 @pytest.mark.parametrize("scenario, overrides, key, why", [
-    (peers.case("case1"), ["converter.gfl.lvrt.strategy=decoupled", ICS],
-     "converter.gfl.lvrt.strategy", "decoupled LVRT law"),
+    (peers.case("case1"), [DECOUPLED, ICS, "converter.gfl.lvrt.activation=at_clearing"],
+     "fault.f1.emt_interruption", "activation at clearing"),
+    (peers.case("case1"), [DECOUPLED, ICS, "converter.gfl.lvrt.exit_hold_s=0.01"],
+     "converter.gfl.lvrt.exit_hold_s", "hold"),
     (peers.case("case1"), [], "converter.gfl.emt_model", "averaged converter model"),
     (os.path.join(EXAMPLES, "line_trip.toml"), [ICS], "fault.f1.trip_branches", "breakers"),
     (os.path.join(EXAMPLES, "two_converters.toml"), [], "converter.", "2 converters"),
