@@ -10,6 +10,7 @@ packages=(
   pybind11-dev python3-dev python3-numpy python3-matplotlib python3-pytest python3-pandas python3-scipy
   libopenmpi-dev openmpi-bin libhdf5-dev
   clang libclang-rt-14-dev llvm
+  ngspice
 )
 missing=()
 for p in "${packages[@]}"; do

@@ -24,10 +24,12 @@
 #include "io/csv.h"
 #include "io/output.h"
 #include "io/scenario.h"
+#include "mpi_launch.h"
 #include "studies/analyze.h"
 #include "studies/cct.h"
 #include "studies/powerflow.h"
 #include "studies/simulate.h"
+#include "studies/spice_export.h"
 #include "studies/sweep.h"
 #ifdef IBRSIM_HAVE_MPI
 #include "mpi_sweep.h"
@@ -251,6 +253,23 @@ int run_powerflow(const PowerFlowArgs& a) {
   return kExitOk;
 }
 
+struct ExportArgs {
+  std::string format = "spice";
+  std::string out_file;  // empty: stdout
+  SpiceExportOptions spice;
+};
+
+// The scenario as another tool's input (studies/spice_export.h): to FILE or stdout.
+int run_export(const CommonArgs& common, const ExportArgs& a) {
+  const Scenario s = load_scenario(common.scenario, common.overrides);
+  const std::string text = spice_netlist(s, a.spice);
+  if (a.out_file.empty())
+    print(text);
+  else
+    write_text_file(a.out_file, text);
+  return kExitOk;
+}
+
 struct SweepArgs {
   CommonArgs common;  // the sweep file; --set applies to every point
   std::string out_dir;
@@ -437,6 +456,20 @@ int main(int argc, char** argv) {
       pf_cmd->add_option("--max-iter", pf_args.max_iter, "Newton iterations (1 to 1000)")
           ->capture_default_str();
 
+  CommonArgs export_args;
+  ExportArgs export_opt;
+  CLI::App* export_cmd = app.add_subcommand(
+      "export", "The scenario as an ngspice netlist (one converter, ideal current source)");
+  add_common(export_cmd, export_args);
+  export_cmd->add_option("--format", export_opt.format, "Format: spice")
+      ->check(CLI::IsMember({"spice"}))
+      ->capture_default_str();
+  export_cmd->add_option("-o,--out", export_opt.out_file, "Output file (default: stdout)");
+  export_cmd
+      ->add_option("--data", export_opt.spice.data_file,
+                   "The file the netlist's ngspice run writes its results to")
+      ->capture_default_str();
+
   SweepArgs sweep_args;
   CLI::App* sweep_cmd = app.add_subcommand(
       "sweep", "One study at every point of a parameter space (a sweep file, docs/CLI.md)");
@@ -479,6 +512,7 @@ int main(int argc, char** argv) {
     if (domain_cmd->parsed()) return run_domain(domain_args, dom);
     if (cct_cmd->parsed()) return run_cct(cct_args, cct_opt);
     if (pf_cmd->parsed()) return run_powerflow(pf_args);
+    if (export_cmd->parsed()) return run_export(export_args, export_opt);
 #ifdef IBRSIM_HAVE_MPI
     // Under mpirun: rank 0 runs the sweep, the others compute its points (mpi_sweep.h). Each
     // rank computes with one thread unless --threads says otherwise.
@@ -494,6 +528,12 @@ int main(int argc, char** argv) {
           },
           report_failure);
     }
+#elif defined(IBRSIM_MPI_PROGRAM)
+    // Under mpirun: the sweep over MPI is the program beside this one (mpi_launch.h).
+    if (sweep_cmd->parsed() && launched_by_mpi())
+      throw InputError({}, "sweep",
+                       "started by an MPI launcher, but the MPI program could not run: " +
+                           exec_beside_self(IBRSIM_MPI_PROGRAM, argv));
 #endif
     if (sweep_cmd->parsed()) return run_sweep(sweep_args);
   } catch (...) {

@@ -4,6 +4,7 @@
 
 #include <fmt/format.h>
 #include <Eigen/Dense>
+#include <Eigen/SparseLU>
 
 #include "core/error.h"
 
@@ -108,6 +109,27 @@ SteadyState solve_steady_state(DeviceSet& d, PortNetwork& ports) {
     d.all[i]->set_operating_point(ss.v_port[ports.port_of_device(i)], ss.x.back().data());
   }
   return ss;
+}
+
+Eigen::VectorXcd network_phasors(const Scenario& s, const DeviceSet& d) {
+  const Network& net = s.network;
+  const auto nb = static_cast<Eigen::Index>(net.buses.size());
+  Eigen::SparseMatrix<Complex> y_full = admittance_matrix(net);
+  Eigen::VectorXcd inj = Eigen::VectorXcd::Zero(nb);
+  for (const auto& src : net.sources) {
+    const auto b = static_cast<Eigen::Index>(src.bus);
+    if (std::abs(src.z_pu) > kZeroImpedancePu) {
+      inj(b) += src.u_pu / src.z_pu;
+    } else {  // an ideal source stands behind kIdealSourceR_pu here (it is not in Y)
+      inj(b) += src.u_pu / kIdealSourceR_pu;
+      y_full.coeffRef(b, b) += 1.0 / kIdealSourceR_pu;
+    }
+  }
+  for (const auto& dev : d.all)
+    inj(static_cast<Eigen::Index>(dev->bus())) += dev->operating_injection();
+  Eigen::SparseLU<Eigen::SparseMatrix<Complex>, Eigen::COLAMDOrdering<int>> lu(y_full);
+  IBRSIM_CHECK(lu.info() == Eigen::Success, "the reduced network was solvable, the full one not");
+  return lu.solve(inj);
 }
 
 }  // namespace ibrsim
