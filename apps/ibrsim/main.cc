@@ -94,6 +94,10 @@ std::string fmt_metric(const nlohmann::json& v, const char* spec) {
 
 int run_simulate(const CommonArgs& common, const SimulateArgs& a) {
   const Scenario s = load_scenario(common.scenario, common.overrides);
+  if ((a.waveforms || a.comtrade) && s.converters.empty())
+    throw InputError({}, a.comtrade ? "--comtrade" : "--waveforms",
+                     "the waveforms are recorded at a converter's terminal, and the scenario "
+                     "has no converter");
   if ((a.waveforms || a.comtrade) && a.engine != "emt")
     throw InputError({}, a.comtrade ? "--comtrade" : "--waveforms",
                      "instantaneous waveforms need --engine emt");
@@ -149,6 +153,17 @@ int run_simulate(const CommonArgs& common, const SimulateArgs& a) {
   out.write("summary.json", summary.dump(2) + "\n");
   out.commit();
   const auto& m = r.summary;
+  if (r.converter.empty()) {  // no converter: the devices' own summaries
+    std::string text = fmt::format("{} ({} engine): {} steps, {:.3f} s wall\n", s.name, r.engine,
+                                   r.steps, r.wall_time_s);
+    for (const auto& [name, motor] : m["motors"].items())
+      text +=
+          fmt::format("  motor {:<16} max slip {:.4f}{}\n", name, motor["max_slip"].get<double>(),
+                      motor["stalled"].get<bool>() ? ", stalled" : "");
+    text += fmt::format("  written to {}/timeseries.csv, summary.json\n", dir);
+    print(text);
+    return kExitOk;
+  }
   print(fmt::format(
       "{} ({} engine, {} LVRT): {} steps, {:.3f} s wall\n"
       "  delta change on fault   {} deg\n"

@@ -10,7 +10,8 @@ nlohmann::json simulation_summary(const Scenario& s, const SimulationResult& r) 
   nlohmann::json j = r.summary;
   j["scenario"] = s.name;
   j["converter"] = r.converter;
-  j["strategy"] = to_string(s.select_converter(r.converter).lvrt.strategy);
+  if (!r.converter.empty())
+    j["strategy"] = to_string(s.select_converter(r.converter).lvrt.strategy);
   j["t_end_s"] = s.simulation.t_end_s;
   j["events"] = r.events;
   j["warnings"] = r.warnings;

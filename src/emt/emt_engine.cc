@@ -275,10 +275,16 @@ SimulationResult simulate_emt(const Scenario& s, const EmtOptions& options) {
   SimulationResult res;
   res.warnings = warnings;
   res.engine = "emt";
-  res.converter = s.converters[layout.selected()].name;
+  res.converter = layout.selected_name();
   TimeSeries& ts = res.series;
   ts.columns = layout.columns();
-  const Device& wave_dev = *devices.converters[layout.selected()];
+  // The waveforms are the selected converter's terminal.
+  if (options.waveforms && layout.selected() == OutputLayout::kNone)
+    throw InputError({}, "--waveforms",
+                     "the waveforms are recorded at a converter's terminal, and the scenario "
+                     "has no converter");
+  const Device* wave_dev =
+      layout.selected() == OutputLayout::kNone ? nullptr : devices.converters[layout.selected()];
   if (options.waveforms)
     res.waveforms.columns = {"t_s", "v_a_pu", "v_b_pu", "v_c_pu", "i_a_pu", "i_b_pu", "i_c_pu"};
   auto event_text = [](double t, const std::string& what) {
@@ -370,8 +376,8 @@ SimulationResult simulate_emt(const Scenario& s, const EmtOptions& options) {
     if (options.waveforms) {
       std::vector<double> w(7, 0.0);
       w[0] = t;
-      for (int k = 0; k < 3; ++k) w[1 + k] = circuit.voltage(bus_node(wave_dev.bus(), k));
-      wave_dev.emt_bus_currents(w.data() + 4);
+      for (int k = 0; k < 3; ++k) w[1 + k] = circuit.voltage(bus_node(wave_dev->bus(), k));
+      wave_dev->emt_bus_currents(w.data() + 4);
       res.waveforms.rows.push_back(std::move(w));
     }
   };

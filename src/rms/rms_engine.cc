@@ -209,7 +209,7 @@ SimulationResult simulate_rms(const Scenario& s, const RmsOptions& options) {
 
   SimulationResult res;
   res.engine = "rms";
-  res.converter = s.converters[layout.selected()].name;
+  res.converter = layout.selected_name();
   TimeSeries& ts = res.series;
   ts.columns = layout.columns();
   // States right after each event: not part of the uniform output, but the metrics see them, so

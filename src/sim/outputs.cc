@@ -10,9 +10,13 @@
 namespace ibrsim {
 
 OutputLayout::OutputLayout(const Scenario& s, const DeviceSet& d, const std::string& converter) {
-  const GflConverterParams& sel = s.select_converter(converter);
-  selected_ = static_cast<std::size_t>(&sel - s.converters.data());
-  const bool unprefixed = !converter.empty() || s.converters.size() == 1;
+  // A scenario without converters (motors and sources alone) has no top-level metrics.
+  if (!s.converters.empty() || !converter.empty()) {
+    const GflConverterParams& sel = s.select_converter(converter);
+    selected_ = static_cast<std::size_t>(&sel - s.converters.data());
+    selected_name_ = sel.name;
+  }
+  const bool unprefixed = selected_ != kNone && (!converter.empty() || s.converters.size() == 1);
   columns_ = {"t_s"};
   // The unprefixed block: its sources are filled in below, once the device columns are known.
   std::vector<std::pair<std::string, std::string>> block;  // (column, source column)

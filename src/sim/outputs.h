@@ -34,15 +34,19 @@ class OutputLayout {
   void fill_unprefixed(std::vector<double>& row) const;
   bool discrete(std::size_t column) const { return discrete_[column]; }
   bool metered(std::size_t column) const { return metered_[column]; }
-  // The converter the top-level metrics are for (index in DeviceSet::converters).
+  // The converter the top-level metrics are for (index in DeviceSet::converters; kNone in a
+  // scenario without converters) and its name ("" then).
+  static constexpr std::size_t kNone = static_cast<std::size_t>(-1);
   std::size_t selected() const { return selected_; }
+  const std::string& selected_name() const { return selected_name_; }
 
  private:
   std::vector<std::string> columns_;
   std::vector<std::size_t> device_col_;
   std::vector<std::pair<std::size_t, std::size_t>> unprefixed_;  // (column, source column)
   std::vector<bool> discrete_, metered_;
-  std::size_t selected_ = 0;
+  std::size_t selected_ = kNone;
+  std::string selected_name_;
 };
 
 // The summary of a run from its merged series (rows in time order; the states right after each

@@ -32,6 +32,37 @@ TEST(Cli, AnalyzePrintsOneJsonObject) {
   EXPECT_TRUE(r.err.empty()) << r.err;
 }
 
+// A network of sources and motors alone (Case 3 without its converter): both engines run it and
+// summarise the motors; the converter's metrics and waveforms are not there to report.
+TEST(Cli, AScenarioWithoutAConverterSimulates) {
+  std::string text = slurp(std::string(IBRSIM_SOURCE_DIR) + "/cases/paper/case3.toml");
+  const auto from = text.find("[converter.gfl]"), to = text.find("[fault.f1]");
+  ASSERT_NE(from, std::string::npos);
+  text.erase(from, to - from);
+  const fs::path file = temp_dir() / "motor_only.toml";
+  std::ofstream(file) << text;
+  for (const char* engine : {"rms", "emt"}) {
+    const fs::path out = temp_dir() / (std::string("motor_only_") + engine);
+    const CliRun r = ibrsim("simulate '" + file.string() + "' --engine " + engine + " --out '" +
+                            out.string() + "'");
+    ASSERT_EQ(r.code, 0) << engine << ": " << r.err;
+    EXPECT_NE(r.out.find("motor im"), std::string::npos) << r.out;
+    const auto j = nlohmann::json::parse(slurp(out / "summary.json"));
+    EXPECT_EQ(j["converter"], "");
+    EXPECT_TRUE(j["converters"].empty());
+    EXPECT_FALSE(j.contains("strategy"));
+    EXPECT_FALSE(j["motors"]["im"]["stalled"].get<bool>()) << engine;
+    EXPECT_GT(j["motors"]["im"]["max_slip"].get<double>(), 0.03) << engine;  // the fault slowed it
+    EXPECT_EQ(slurp(out / "timeseries.csv").rfind("t_s,im.slip,", 0), 0u);
+  }
+  const CliRun w = ibrsim("simulate '" + file.string() + "' --engine emt --waveforms --out '" +
+                          (temp_dir() / "motor_only_w").string() + "'");
+  EXPECT_EQ(w.code, 2);
+  EXPECT_NE(w.err.find("the scenario has no converter"), std::string::npos) << w.err;
+  // The studies judged at a converter still need one.
+  EXPECT_EQ(ibrsim("cct '" + file.string() + "'").code, 2);
+}
+
 TEST(Cli, SetOverridesTheStrategy) {
   const CliRun r =
       ibrsim("analyze " + paper("case1") + " --set converter.gfl.lvrt.strategy=decoupled");
