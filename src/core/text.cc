@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cctype>
 
+#include <fmt/format.h>
+
 namespace ibrsim {
 
 int edit_distance(std::string_view a, std::string_view b) {
@@ -78,6 +80,10 @@ std::string printable(std::string_view text, std::size_t max_chars) {
     }
   }
   return out;
+}
+
+std::string number_text(double v) {
+  return fmt::format("{}", v);
 }
 
 }  // namespace ibrsim

@@ -27,6 +27,9 @@ std::string option_name(OptionNaming naming, std::string_view dashed);
 // letters, digits, '_' and '-' (no dots, spaces, separators or control characters).
 bool is_plain_name(std::string_view name);
 
+// A number as the shortest text that reads back to the same double ("0.1", "1e-06").
+std::string number_text(double v);
+
 // `text` for a message: control characters written as \xNN (UTF-8 kept), at most `max_chars`
 // characters.
 std::string printable(std::string_view text, std::size_t max_chars = 80);

@@ -235,15 +235,22 @@ class ScenarioReader {
   // The case's bus `text` ("5"), or a refusal naming the key.
   static std::size_t case_bus(const PowerSystemCase& c, TableReader& t, const std::string& text,
                               const std::string& what) {
-    int id = 0;
-    const auto [ptr, ec] = std::from_chars(text.data(), text.data() + text.size(), id);
-    if (ec != std::errc() || ptr != text.data() + text.size())
+    const std::optional<int> id = whole_number(text);
+    if (!id)
       t.fail_table(
           fmt::format("expected [network.{}.N] with N a bus number of the case, got "
                       "\"{}\"",
                       what, text));
-    if (auto i = c.find_bus(id)) return *i;
-    t.fail_table(fmt::format("the case has no bus {}", id));
+    if (auto i = c.find_bus(*id)) return *i;
+    t.fail_table(fmt::format("the case has no bus {}", *id));
+  }
+
+  // All of `text` as a decimal integer, or nothing.
+  static std::optional<int> whole_number(const std::string& text) {
+    int v = 0;
+    const auto [ptr, ec] = std::from_chars(text.data(), text.data() + text.size(), v);
+    if (ec != std::errc() || ptr != text.data() + text.size()) return std::nullopt;
+    return v;
   }
 
   // "N" or "N-K": the K-th (1-based) of the bus's elements `at`; "N" only when it has one.
@@ -276,19 +283,14 @@ class ScenarioReader {
   }
 
   static int ordinal(TableReader& t, const std::string& text) {
-    int k = 0;
-    const auto [ptr, ec] = std::from_chars(text.data(), text.data() + text.size(), k);
-    if (ec != std::errc() || ptr != text.data() + text.size() || k < 1)
+    const std::optional<int> k = whole_number(text);
+    if (!k || *k < 1)
       t.fail_table(fmt::format("expected a unit number 1, 2, ... after the '-', got \"{}\"", text));
-    return k;
+    return *k;
   }
 
   void edit_buses(PowerSystemCase& c, TableReader& network) {
-    if (!network.has("bus")) {
-      network.accept("bus");
-      return;
-    }
-    for (auto& [name, t] : network.table("bus").named_tables()) {
+    for (auto& [name, t] : group_of(network, "bus")) {
       PfBus& b = c.buses[case_bus(c, t, name, "bus")];
       b.pd_mw = t.number_or("pd_mw", b.pd_mw);
       b.qd_mvar = t.number_or("qd_mvar", b.qd_mvar);
@@ -305,11 +307,7 @@ class ScenarioReader {
   }
 
   void edit_generators(PowerSystemCase& c, TableReader& network) {
-    if (!network.has("generator")) {
-      network.accept("generator");
-      return;
-    }
-    for (auto& [name, t] : network.table("generator").named_tables()) {
+    for (auto& [name, t] : group_of(network, "generator")) {
       const auto parts = split_dash(name);
       if (parts.size() > 2)
         t.fail_table(
@@ -335,11 +333,7 @@ class ScenarioReader {
   }
 
   void edit_branches(PowerSystemCase& c, TableReader& network) {
-    if (!network.has("branch")) {
-      network.accept("branch");
-      return;
-    }
-    for (auto& [name, t] : network.table("branch").named_tables()) {
+    for (auto& [name, t] : group_of(network, "branch")) {
       const auto parts = split_dash(name);
       if (parts.size() < 2 || parts.size() > 3)
         t.fail_table(
@@ -387,13 +381,18 @@ class ScenarioReader {
     t.finish();
   }
 
-  // The [GROUP.NAME] tables of an optional group, in file order.
-  std::vector<std::pair<std::string, TableReader>> group(const char* key) {
-    if (!root_.has(key)) {
-      root_.accept(key);
+  // The [GROUP.NAME] tables of an optional group of `parent` (the root by default), in file
+  // order.
+  static std::vector<std::pair<std::string, TableReader>> group_of(TableReader& parent,
+                                                                   const char* key) {
+    if (!parent.has(key)) {
+      parent.accept(key);
       return {};
     }
-    return root_.table(key).named_tables();
+    return parent.table(key).named_tables();
+  }
+  std::vector<std::pair<std::string, TableReader>> group(const char* key) {
+    return group_of(root_, key);
   }
 
   void read_buses(Scenario& s) {

@@ -30,6 +30,7 @@ using RSparse = Eigen::SparseMatrix<double>;
 // + y_tt V_t (MATPOWER's convention: the ideal transformer 1:t sits at the from end).
 struct BranchAdmittance {
   Complex ff, ft, tf, tt;
+  Complex t;  // the complex tap ratio·e^{j·shift}
 };
 
 BranchAdmittance branch_admittance(const PfBranch& br) {
@@ -37,7 +38,15 @@ BranchAdmittance branch_admittance(const PfBranch& br) {
   const double tap = br.ratio == 0.0 ? 1.0 : br.ratio;
   const Complex t = std::polar(tap, deg_to_rad(br.shift_deg));
   const Complex ytt = ys + Complex(0.0, br.b_pu / 2.0);
-  return {ytt / (tap * tap), -ys / std::conj(t), -ys / t, ytt};
+  return {ytt / (tap * tap), -ys / std::conj(t), -ys / t, ytt, t};
+}
+
+// The currents injected into the buses, I = Y·V.
+void bus_currents(const CSparse& y, const std::vector<Complex>& v, std::vector<Complex>& out) {
+  out.assign(v.size(), Complex(0.0));
+  for (Eigen::Index k = 0; k < y.outerSize(); ++k)
+    for (CSparse::InnerIterator e(y, k); e; ++e)
+      out[static_cast<std::size_t>(e.row())] += e.value() * v[static_cast<std::size_t>(k)];
 }
 
 InputLocation where(const PowerSystemCase& c, int line) {
@@ -242,34 +251,25 @@ class NewtonSolver {
       }
     const auto m = static_cast<Eigen::Index>(pvpq.size() + pq.size());
     Eigen::VectorXd f(m), dx(m);
-    std::vector<Complex> current(n);
+    std::vector<Complex> current;
     Eigen::KLU<RSparse> lu;
     bool analysed = false;
     for (int it = 0;; ++it) {
-      // Mismatch S(V) − S_spec.
-      for (std::size_t i = 0; i < n; ++i) current[i] = 0.0;
-      for (Eigen::Index k = 0; k < y_.outerSize(); ++k)
-        for (CSparse::InnerIterator e(y_, k); e; ++e)
-          current[static_cast<std::size_t>(e.row())] += e.value() * v[static_cast<std::size_t>(k)];
+      // Mismatch S(V) − S_spec, and where it is largest (a NaN counts as the largest).
+      bus_currents(y_, v, current);
       double worst = -1.0;
+      auto put = [&](Eigen::Index row, double value, std::size_t bus, bool is_q) {
+        f[row] = value;
+        if (!(std::abs(value) <= worst)) {
+          worst = std::abs(value);
+          r.max_mismatch_bus = bus;
+          r.max_mismatch_is_q = is_q;
+        }
+      };
       for (std::size_t i = 0; i < n; ++i) {
         const Complex mis = v[i] * std::conj(current[i]) - s_[i];
-        if (th_col[i] >= 0) {
-          f[th_col[i]] = mis.real();
-          if (!(std::abs(mis.real()) <= worst)) {
-            worst = std::abs(mis.real());
-            r.max_mismatch_bus = i;
-            r.max_mismatch_is_q = false;
-          }
-        }
-        if (vm_col[i] >= 0) {
-          f[vm_col[i]] = mis.imag();
-          if (!(std::abs(mis.imag()) <= worst)) {
-            worst = std::abs(mis.imag());
-            r.max_mismatch_bus = i;
-            r.max_mismatch_is_q = true;
-          }
-        }
+        if (th_col[i] >= 0) put(th_col[i], mis.real(), i, false);
+        if (vm_col[i] >= 0) put(vm_col[i], mis.imag(), i, true);
       }
       r.max_mismatch_pu = std::max(worst, 0.0);
       if (!std::isfinite(worst)) {
@@ -396,16 +396,14 @@ PowerFlowResult solve_power_flow(const PowerSystemCase& c, const PowerFlowOption
     }
   };
   specify();
+  std::vector<Complex> current;
   for (;;) {
     NewtonSolver newton(y, s);
     r.converged = newton.solve(type, v, opt, r);
     if (!r.converged || !opt.enforce_q_limits) break;
     // Reactive output each PV bus needs, against its generators' summed limits.
     bool switched = false;
-    std::vector<Complex> current(n, 0.0);
-    for (Eigen::Index k = 0; k < y.outerSize(); ++k)
-      for (CSparse::InnerIterator e(y, k); e; ++e)
-        current[static_cast<std::size_t>(e.row())] += e.value() * v[static_cast<std::size_t>(k)];
+    bus_currents(y, v, current);
     for (std::size_t i = 0; i < n; ++i) {
       if (type[i] != PfBusType::kPV) continue;
       const double q_need = (v[i] * std::conj(current[i])).imag() * c.base_mva + c.buses[i].qd_mvar;
@@ -441,10 +439,7 @@ PowerFlowResult solve_power_flow(const PowerSystemCase& c, const PowerFlowOption
     r.va_deg[i] = type[i] == PfBusType::kIsolated ? 0.0 : rad_to_deg(std::arg(v[i]));
   }
   // Injections at the solution, generator outputs, branch flows.
-  std::vector<Complex> current(n, 0.0);
-  for (Eigen::Index k = 0; k < y.outerSize(); ++k)
-    for (CSparse::InnerIterator e(y, k); e; ++e)
-      current[static_cast<std::size_t>(e.row())] += e.value() * v[static_cast<std::size_t>(k)];
+  bus_currents(y, v, current);
   r.gen_p_mw.assign(c.generators.size(), 0.0);
   r.gen_q_mvar.assign(c.generators.size(), 0.0);
   r.gen_at_q_limit.assign(c.generators.size(), false);
@@ -479,11 +474,10 @@ PowerFlowResult solve_power_flow(const PowerSystemCase& c, const PowerFlowOption
     r.loss_mw += sf.real() + st.real();
     r.loss_mvar += sf.imag() + st.imag();
     // The series current flows from the tap's secondary (V_f / t) to the to end.
-    const double tap = br.ratio == 0.0 ? 1.0 : br.ratio;
-    const Complex i_series =
-        (vf / std::polar(tap, deg_to_rad(br.shift_deg)) - vt) / Complex(br.r_pu, br.x_pu);
+    const Complex vf_secondary = vf / a.t;
+    const Complex i_series = (vf_secondary - vt) / Complex(br.r_pu, br.x_pu);
     r.series_loss_mvar += std::norm(i_series) * br.x_pu * c.base_mva;
-    r.charging_mvar += br.b_pu / 2.0 * (std::norm(vf) / (tap * tap) + std::norm(vt)) * c.base_mva;
+    r.charging_mvar += br.b_pu / 2.0 * (std::norm(vf_secondary) + std::norm(vt)) * c.base_mva;
   }
   return r;
 }

@@ -17,14 +17,18 @@ PowerFlowStudy solve(PowerSystemCase c, const PowerFlowOptions& o) {
   return s;
 }
 
+const PowerSystemCase& power_system_of(const Scenario& s) {
+  if (!s.power_system)
+    throw InputError({s.file, 0, {}}, "network.matpower",
+                     "expected a MATPOWER case file (.m) or a scenario with [network] "
+                     "matpower = \"case.m\"");
+  return *s.power_system;
+}
+
 }  // namespace
 
 PowerFlowStudy power_flow_study(const Scenario& s) {
-  if (!s.power_system)
-    throw InputError({s.file, 0, {}}, "network.matpower",
-                     "a power flow needs a MATPOWER case: a case file (.m) or a scenario with "
-                     "[network] matpower = \"case.m\"");
-  return solve(*s.power_system, s.powerflow);
+  return solve(power_system_of(s), s.powerflow);
 }
 
 PowerFlowStudy power_flow_study(const std::string& path, const std::vector<std::string>& overrides,
@@ -38,12 +42,8 @@ PowerFlowStudy power_flow_study(const std::string& path, const std::vector<std::
                        "[network] matpower (docs/CLI.md)");
     c = read_matpower_case(path);
   } else {
-    Scenario s = load_scenario(path, overrides);
-    if (!s.power_system)
-      throw InputError({path, 0, {}}, "network.matpower",
-                       "expected a MATPOWER case file (.m) or a scenario with [network] "
-                       "matpower = \"case.m\"");
-    c = std::move(*s.power_system);
+    const Scenario s = load_scenario(path, overrides);
+    c = power_system_of(s);
     o = s.powerflow;
   }
   if (given.flat_start) o.flat_start = *given.flat_start;

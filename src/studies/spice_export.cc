@@ -6,6 +6,7 @@
 #include <fmt/format.h>
 
 #include "core/error.h"
+#include "core/text.h"
 #include "network/three_phase.h"
 #include "sim/device_set.h"
 #include "sim/ports.h"
@@ -14,11 +15,6 @@
 namespace ibrsim {
 
 namespace {
-
-// Numbers as the shortest text that reads back to the same double.
-std::string num(double x) {
-  return fmt::format("{}", x);
-}
 
 const char kPhase[3] = {'a', 'b', 'c'};
 
@@ -38,27 +34,29 @@ class Netlist {
     const std::string to = b.empty() ? "0" : b;
     const double i_init = phase_value(i0, 0.0, k);
     if (z.imag() == 0.0) {
-      line(fmt::format("R{} {} {} {}", name, a, to, num(std::max(z.real(), kIdealSourceR_pu))));
+      line(fmt::format("R{} {} {} {}", name, a, to,
+                       number_text(std::max(z.real(), kIdealSourceR_pu))));
       return;
     }
     // A series resistor only where there is one (the EMT engine's R-L takes R = 0).
     std::string from = a;
     if (z.real() > 0.0) {
       from = "m" + name;
-      line(fmt::format("R{} {} {} {}", name, a, from, num(z.real())));
+      line(fmt::format("R{} {} {} {}", name, a, from, number_text(z.real())));
     }
     if (z.imag() > 0.0) {
-      line(fmt::format("L{} {} {} {} IC={}", name, from, to, num(z.imag() / w0), num(i_init)));
+      line(fmt::format("L{} {} {} {} IC={}", name, from, to, number_text(z.imag() / w0),
+                       number_text(i_init)));
     } else {  // the capacitor's voltage is the current through −jX
       const double c = -1.0 / (w0 * z.imag());
-      line(fmt::format("C{} {} {} {} IC={}", name, from, to, num(c),
-                       num(phase_value(i0 * Complex(0.0, z.imag()), 0.0, k))));
+      line(fmt::format("C{} {} {} {} IC={}", name, from, to, number_text(c),
+                       number_text(phase_value(i0 * Complex(0.0, z.imag()), 0.0, k))));
     }
   }
   // A control state x (a 1 F capacitor to ground charged by the current `rate`), dx/dt = rate.
   void state(const std::string& name, const std::string& rate, double x0) {
     line(fmt::format("B{} 0 {} I={}", name, name, rate));
-    line(fmt::format("C{} {} 0 1 IC={}", name, name, num(x0)));
+    line(fmt::format("C{} {} 0 1 IC={}", name, name, number_text(x0)));
   }
   // A signal: the node voltage is the expression.
   void signal(const std::string& name, const std::string& expr) {
@@ -67,7 +65,7 @@ class Netlist {
   // A first-order lag with time constant tau (0: the input itself) of `input`, from x0.
   void lag(const std::string& name, const std::string& input, double tau, double x0) {
     if (tau > 0.0)
-      state(name, fmt::format("({}-v({}))/{}", input, name, num(tau)), x0);
+      state(name, fmt::format("({}-v({}))/{}", input, name, number_text(tau)), x0);
     else
       signal(name, input);
   }
@@ -144,7 +142,8 @@ std::string spice_netlist(const Scenario& s, const SpiceExportOptions& o) {
   n.comment(fmt::format("ibrsim export --format spice: {} ({})", s.name,
                         s.title.empty() ? s.file : s.title));
   n.comment("Per unit of the peak phase base (a 1 pu rms phasor is a 1 pu amplitude sinusoid),");
-  n.comment(fmt::format("R in pu, L = X/w0, C = B/w0 with w0 = {} rad/s; time in s.", num(w0)));
+  n.comment(
+      fmt::format("R in pu, L = X/w0, C = B/w0 with w0 = {} rad/s; time in s.", number_text(w0)));
   n.comment("Every state starts at the operating point (IC=, tran ... uic).");
   for (std::size_t b = 0; b < net.buses.size(); ++b)
     n.comment(fmt::format("bus {} = nodes {} {} {}", net.buses[b].name, node(b, 0), node(b, 1),
@@ -159,8 +158,9 @@ std::string spice_netlist(const Scenario& s, const SpiceExportOptions& o) {
       n.impedance(id, node(br.from, ph), node(br.to, ph), br.z_pu, i0, w0, ph);
       if (br.b_pu > 0.0)
         for (auto [end, bus] : {std::pair{"f", br.from}, std::pair{"t", br.to}})
-          n.line(fmt::format("C{}{} {} 0 {} IC={}", id, end, node(bus, ph), num(br.b_pu / 2.0 / w0),
-                             num(phase_value(vbus(bus), 0.0, ph))));
+          n.line(fmt::format("C{}{} {} 0 {} IC={}", id, end, node(bus, ph),
+                             number_text(br.b_pu / 2.0 / w0),
+                             number_text(phase_value(vbus(bus), 0.0, ph))));
     }
   }
   for (const Shunt& sh : net.shunts)
@@ -173,9 +173,9 @@ std::string spice_netlist(const Scenario& s, const SpiceExportOptions& o) {
     const Complex i0 = (src.u_pu - vbus(src.bus)) / z;  // into the bus
     for (int ph = 0; ph < 3; ++ph) {
       const std::string e = fmt::format("e_{}{}", src.name, kPhase[ph]);
-      n.line(fmt::format("V{} {} 0 SIN(0 {} {} 0 0 {})", e, e, num(std::abs(src.u_pu)),
-                         num(s.base.f_hz),
-                         num(rad_to_deg(std::arg(src.u_pu) - ph * kTwoPiThird) + 90.0)));
+      n.line(fmt::format("V{} {} 0 SIN(0 {} {} 0 0 {})", e, e, number_text(std::abs(src.u_pu)),
+                         number_text(s.base.f_hz),
+                         number_text(rad_to_deg(std::arg(src.u_pu) - ph * kTwoPiThird) + 90.0)));
       n.impedance(fmt::format("src_{}{}", src.name, kPhase[ph]), e, node(src.bus, ph), z, i0, w0,
                   ph);
     }
@@ -192,9 +192,9 @@ std::string spice_netlist(const Scenario& s, const SpiceExportOptions& o) {
     const double t1 = f.start_s, t2 = f.clearing_s();
     const bool reactive = std::fabs(f.z_pu.imag()) > 0.0;
     n.line(fmt::format(".model sw_{} sw vt=0.5 vh=0.25 ron={} roff=1e12", f.name,
-                       num(std::max(reactive ? 0.0 : f.z_pu.real(), kIdealSourceR_pu))));
-    n.line(fmt::format("V{} {} 0 PWL(0 0 {} 0 {} 1 {} 1 {} 0)", ctl, ctl, num(t1), num(t1 + 1e-9),
-                       num(t2), num(t2 + 1e-9)));
+                       number_text(std::max(reactive ? 0.0 : f.z_pu.real(), kIdealSourceR_pu))));
+    n.line(fmt::format("V{} {} 0 PWL(0 0 {} 0 {} 1 {} 1 {} 0)", ctl, ctl, number_text(t1),
+                       number_text(t1 + 1e-9), number_text(t2), number_text(t2 + 1e-9)));
     for (int ph = 0; ph < 3; ++ph) {
       const std::string id = fmt::format("f_{}{}", f.name, kPhase[ph]);
       const std::string sw_ctl = "c" + id, sense = "i" + id, to = reactive ? "s" + id : "0";
@@ -204,7 +204,7 @@ std::string spice_netlist(const Scenario& s, const SpiceExportOptions& o) {
         const std::string sign = "g" + id;
         n.state(sign, fmt::format("v({})*(sgn(i(V{}))-v({}))/1e-6", ctl, sense, sign), 0.0);
         ctl_expr = fmt::format("v({0})>0.5 ? 1 : (time>{1} ? 0.2+1e6*i(V{2})*v({3}) : 0)", ctl,
-                               num(t2), sense, sign);
+                               number_text(t2), sense, sign);
       }
       n.signal(sw_ctl, ctl_expr);
       n.line(fmt::format("S{} {} {} {} 0 sw_{}", id, sense, to, sw_ctl, f.name));
@@ -221,9 +221,9 @@ std::string spice_netlist(const Scenario& s, const SpiceExportOptions& o) {
   n.comment(
       fmt::format("Converter {} at bus {}: S_c/S_b = {}, ideal current source (EMT "
                   "emt_model = ideal_current_source)",
-                  c.name, net.buses[c.bus].name, num(k)));
-  const std::string th = fmt::format("({}*time+v(delta))", num(w0));
-  auto th_k = [&](int ph) { return fmt::format("({}-{})", th, num(ph * kTwoPiThird)); };
+                  c.name, net.buses[c.bus].name, number_text(k)));
+  const std::string th = fmt::format("({}*time+v(delta))", number_text(w0));
+  auto th_k = [&](int ph) { return fmt::format("({}-{})", th, number_text(ph * kTwoPiThird)); };
   auto vk = [&](int ph) { return "v(" + node(c.bus, ph) + ")"; };
   n.comment("Park transform at w0*t + delta_c (amplitude-invariant)");
   std::string ud = "2/3*(", uq = "-2/3*(";
@@ -233,10 +233,11 @@ std::string spice_netlist(const Scenario& s, const SpiceExportOptions& o) {
   }
   n.signal("ud", ud + ")");
   n.signal("uq", uq + ")");
-  n.comment(fmt::format("PLL, eq. (1): K_p = {}, K_i = {}", num(c.pll.kp), num(c.pll.ki)));
-  n.state("delta", fmt::format("{}*v(uq)+v(xi)", num(c.pll.kp)), delta0);
-  n.state("xi", fmt::format("{}*v(uq)", num(c.pll.ki)), 0.0);
-  n.comment(fmt::format("Measurement lag T_m = {} s", num(d.measurement_tau_s)));
+  n.comment(fmt::format("PLL, eq. (1): K_p = {}, K_i = {}", number_text(c.pll.kp),
+                        number_text(c.pll.ki)));
+  n.state("delta", fmt::format("{}*v(uq)+v(xi)", number_text(c.pll.kp)), delta0);
+  n.state("xi", fmt::format("{}*v(uq)", number_text(c.pll.ki)), 0.0);
+  n.comment(fmt::format("Measurement lag T_m = {} s", number_text(d.measurement_tau_s)));
   n.lag("udm", "v(ud)", d.measurement_tau_s, u0.real());
   n.lag("uqm", "v(uq)", d.measurement_tau_s, u0.imag());
   n.signal("um", "sqrt(v(udm)*v(udm)+v(uqm)*v(uqm))");
@@ -244,18 +245,19 @@ std::string spice_netlist(const Scenario& s, const SpiceExportOptions& o) {
   const CurrentRefs& r = c.refs;
   if (l.strategy == LvrtStrategy::kNone) {
     n.comment("No LVRT: the reference currents");
-    n.signal("idc", num(r.i_d_ref_pu));
-    n.signal("iqc", num(r.i_q_ref_pu));
+    n.signal("idc", number_text(r.i_d_ref_pu));
+    n.signal("iqc", number_text(r.i_q_ref_pu));
   } else {
     n.comment(fmt::format("LVRT active while U < U_low = {} pu; eq. (2) with K_q = {}",
-                          num(l.u_low_pu), num(l.k_q)));
-    n.signal("lvrt", fmt::format("v(um)<{} ? 1 : 0", num(l.u_low_pu)));
+                          number_text(l.u_low_pu), number_text(l.k_q)));
+    n.signal("lvrt", fmt::format("v(um)<{} ? 1 : 0", number_text(l.u_low_pu)));
     const std::string on = "v(lvrt)>0.5";
-    n.signal("iqp", fmt::format("{} ? -min(max({}*({}-v(um)),0),{}) : {}", on, num(l.k_q),
-                                num(l.u_low_pu), num(r.i_max_pu), num(r.i_q_ref_pu)));
-    n.signal("idp",
-             fmt::format("{} ? min(sqrt(max({}-v(iqp)*v(iqp),0)),{}) : {}", on,
-                         num(r.i_max_pu * r.i_max_pu), num(r.i_d_ref_pu), num(r.i_d_ref_pu)));
+    n.signal("iqp", fmt::format("{} ? -min(max({}*({}-v(um)),0),{}) : {}", on, number_text(l.k_q),
+                                number_text(l.u_low_pu), number_text(r.i_max_pu),
+                                number_text(r.i_q_ref_pu)));
+    n.signal("idp", fmt::format("{} ? min(sqrt(max({}-v(iqp)*v(iqp),0)),{}) : {}", on,
+                                number_text(r.i_max_pu * r.i_max_pu), number_text(r.i_d_ref_pu),
+                                number_text(r.i_d_ref_pu)));
     if (l.strategy == LvrtStrategy::kTraditional) {
       n.signal("idc", "v(idp)");
       n.signal("iqc", "v(iqp)");
@@ -267,23 +269,24 @@ std::string spice_netlist(const Scenario& s, const SpiceExportOptions& o) {
       std::string set;
       if (l.activation == DecoupledActivation::kTimer) {
         n.comment(fmt::format("Decoupled LVRT, eqs. (8)-(9): on {} s after LVRT entry",
-                              num(l.activation_delay_s)));
+                              number_text(l.activation_delay_s)));
         n.state("tlvrt", fmt::format("{} ? 1 : -v(tlvrt)*1e6", on), 0.0);
-        set = fmt::format("{} && v(tlvrt)>={}", on, num(l.activation_delay_s - 1e-9));
+        set = fmt::format("{} && v(tlvrt)>={}", on, number_text(l.activation_delay_s - 1e-9));
       } else {
         double t_clear = s.faults.front().clearing_s();
         for (const FaultParams& f : s.faults) t_clear = std::min(t_clear, f.clearing_s());
         n.comment(fmt::format("Decoupled LVRT, eqs. (8)-(9): on at the first clearing, {} s",
-                              num(t_clear)));
+                              number_text(t_clear)));
         // A window of one EMT step from the clearing (breakpoints at both ends), in which the
         // latch is set if LVRT is active.
-        n.line(fmt::format("Vdecwin decwin 0 PWL(0 0 {} 0 {} 1 {} 1 {} 0)", num(t_clear),
-                           num(t_clear + 1e-9), num(t_clear + sim_step),
-                           num(t_clear + sim_step + 1e-9)));
+        n.line(fmt::format("Vdecwin decwin 0 PWL(0 0 {} 0 {} 1 {} 1 {} 0)", number_text(t_clear),
+                           number_text(t_clear + 1e-9), number_text(t_clear + sim_step),
+                           number_text(t_clear + sim_step + 1e-9)));
         set = fmt::format("{} && v(decwin)>0.5", on);
       }
-      const std::string release = fmt::format("v(lvrt)<0.5 && v(udm)>0 && abs(v(uqm))<{}*v(udm)",
-                                              num(std::tan(deg_to_rad(l.release_theta_deg))));
+      const std::string release =
+          fmt::format("v(lvrt)<0.5 && v(udm)>0 && abs(v(uqm))<{}*v(udm)",
+                      number_text(std::tan(deg_to_rad(l.release_theta_deg))));
       n.state("dec", fmt::format("({}) ? (1-v(dec))*1e6 : (({}) ? -v(dec)*1e6 : 0)", set, release),
               0.0);
       // I = I'·e^{jθ_v}, cos θ_v = U_cd,m/U, sin θ_v = U_cq,m/U.
@@ -296,25 +299,25 @@ std::string spice_netlist(const Scenario& s, const SpiceExportOptions& o) {
     n.comment(
         fmt::format("Transport delay T_d = {} s: a matched lossless line (exact), carrying "
                     "the command's change from its initial value",
-                    num(d.delay_s)));
+                    number_text(d.delay_s)));
     for (auto [ax, cmd, x0] :
          {std::tuple{'d', cmd_d, i0.real()}, std::tuple{'q', cmd_q, i0.imag()}}) {
-      n.line(fmt::format("Bdly{0}s dly{0}s 0 V=2*({1}-{2})", ax, cmd, num(x0)));
+      n.line(fmt::format("Bdly{0}s dly{0}s 0 V=2*({1}-{2})", ax, cmd, number_text(x0)));
       n.line(fmt::format("Rdly{0}s dly{0}s dly{0}i 1", ax));
-      n.line(fmt::format("Tdly{0} dly{0}i 0 dly{0}o 0 Z0=1 TD={1}", ax, num(d.delay_s)));
+      n.line(fmt::format("Tdly{0} dly{0}i 0 dly{0}o 0 Z0=1 TD={1}", ax, number_text(d.delay_s)));
       n.line(fmt::format("Rdly{0}o dly{0}o 0 1", ax));
     }
-    cmd_d = fmt::format("(v(dlydo)+{})", num(i0.real()));
-    cmd_q = fmt::format("(v(dlyqo)+{})", num(i0.imag()));
+    cmd_d = fmt::format("(v(dlydo)+{})", number_text(i0.real()));
+    cmd_q = fmt::format("(v(dlyqo)+{})", number_text(i0.imag()));
   }
-  n.comment(
-      fmt::format("Current lag T_i = {} s (PLL frame, converter base)", num(d.current_tau_s)));
+  n.comment(fmt::format("Current lag T_i = {} s (PLL frame, converter base)",
+                        number_text(d.current_tau_s)));
   n.lag("id", cmd_d, d.current_tau_s, i0.real());
   n.lag("iq", cmd_q, d.current_tau_s, i0.imag());
   n.comment("Injected phase currents (system pu): k*Re((I_cd + j*I_cq)*e^{j(w0*t + delta_c)})");
   for (int ph = 0; ph < 3; ++ph)
     n.line(fmt::format("Bi{} 0 {} I={}*(v(id)*cos{}-v(iq)*sin{})", kPhase[ph], node(c.bus, ph),
-                       num(k), th_k(ph), th_k(ph)));
+                       number_text(k), th_k(ph), th_k(ph)));
 
   const SimulationParams& sim = s.simulation;
   n.line("");
@@ -323,7 +326,8 @@ std::string spice_netlist(const Scenario& s, const SpiceExportOptions& o) {
   // undamped numerical oscillation (the EMT engine damps it with two backward-Euler half steps).
   n.comment("BDF2 (second-order Gear), at most the EMT engine's step; results at its time points");
   n.line(".options method=gear maxord=2");
-  n.line(fmt::format(".tran {} {} 0 {} uic", num(sim.step_s), num(sim.t_end_s), num(sim.step_s)));
+  n.line(fmt::format(".tran {} {} 0 {} uic", number_text(sim.step_s), number_text(sim.t_end_s),
+                     number_text(sim.step_s)));
   n.line(".control");
   n.line("set noaskquit");
   n.line("run");

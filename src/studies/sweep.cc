@@ -47,11 +47,6 @@ const std::vector<std::string> kSimulateColumns = {"delta_change_on_fault_deg",
                                                    "max_udc_pu",
                                                    "synchronism"};
 
-// A number as the shortest text that reads back to the same double.
-std::string number_text(double v) {
-  return fmt::format("{}", v);
-}
-
 // A TOML value as --set value text (and as the table shows it).
 std::string value_text(const toml::node& n, const std::string& file, const std::string& key) {
   const int line = static_cast<int>(n.source().begin.line);
