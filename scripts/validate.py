@@ -369,7 +369,7 @@ def main(argv):
     w("- **Case 3, LVRT curve.** The paper does not name its curve; we use GB/T 19963.1-2021 (the")
     w("  authors' grid code) and require the recovery, the voltage from clearing on, to stay above it.")
     w("- **Case 3, motor.** Rating, inertia and loading are not in the paper. Ours: 400 MVA, 200 MW,")
-    w("  constant torque, and H = 1.57 s calibrated once so that the EMT engine's fifth-order motor")
+    w("  constant torque, and H = 1.58 s calibrated once so that the EMT engine's fifth-order motor")
     w("  rides through exactly the paper's 0.180 s traditional fault (`scripts/calibrate_motor.py`,")
     w("  docs/MODEL.md §9); the traditional EMT row above is therefore a calibration, not a")
     w("  prediction, and the decoupled row is the prediction. The RMS engine runs Case 3 with the")

@@ -14,6 +14,7 @@ add_library(ibrsim_core STATIC
 )
 add_library(ibrsim_model STATIC
   network/network.cc
+  network/case_network.cc
   network/thevenin.cc
   network/powerflow.cc
   network/emt_circuit.cc
@@ -26,6 +27,7 @@ add_library(ibrsim_model STATIC
   devices/induction_motor/induction_motor_model.cc
   devices/induction_motor/induction_motor.cc
   devices/sync_machine/sync_machine_model.cc
+  devices/sync_machine/sync_machine.cc
   io/toml_reader.cc
   io/overrides.cc
   io/scenario.cc
@@ -45,6 +47,7 @@ add_library(ibrsim_engines STATIC
   sim/device_set.cc
   sim/ports.cc
   sim/steady_state.cc
+  sim/power_flow_init.cc
   sim/outputs.cc
   rms/dense_lu.cc
   rms/rms_model.cc

@@ -179,7 +179,12 @@ void check_options(const DomainOptions& o) {
 }  // namespace
 
 DomainResult stability_domain(const Scenario& s, const DomainOptions& opt) {
-  s.require_dynamic("domain");
+  if (s.power_system || !s.machines.empty())
+    throw InputError(s.where(s.power_system ? "network.matpower" : "machine"),
+                     s.power_system ? "network.matpower" : "machine",
+                     "`domain` studies one converter's ideal model against a Thevenin "
+                     "equivalent; a network with synchronous machines has none (use `simulate` or "
+                     "`cct`)");
   check_options(opt);
   const GflConverterParams& conv = s.select_converter(opt.converter);
   const std::string pll_key = "converter." + conv.name + ".pll";

@@ -16,6 +16,7 @@
 #include "network/thevenin.h"
 #include "network/three_phase.h"
 #include "sim/outputs.h"
+#include "sim/power_flow_init.h"
 #include "sim/steady_state.h"
 
 namespace ibrsim {
@@ -226,8 +227,10 @@ class Window {
 
 }  // namespace
 
-SimulationResult simulate_emt(const Scenario& s, const EmtOptions& options) {
+SimulationResult simulate_emt(const Scenario& scenario, const EmtOptions& options) {
   const auto wall_start = std::chrono::steady_clock::now();
+  std::optional<Scenario> initialized;
+  const Scenario& s = dynamic_scenario(scenario, initialized, "simulate");
   const SimulationParams& sim = s.simulation;
   const double w0 = s.base.omega0_rad_s(), h = sim.step_s;
 

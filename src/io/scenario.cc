@@ -17,6 +17,7 @@
 #include "io/matpower.h"
 #include "io/overrides.h"
 #include "io/toml_reader.h"
+#include "network/case_network.h"
 
 namespace ibrsim {
 
@@ -59,11 +60,27 @@ const FaultParams* Scenario::find_fault(std::string_view wanted) const {
 
 void Scenario::require_dynamic(std::string_view what) const {
   if (!power_system) return;
-  throw InputError(where("network.matpower"), "network.matpower",
-                   fmt::format("`{}` needs dynamic models, and a scenario built on a MATPOWER "
-                               "case has none yet (synchronous machines are planned): use "
-                               "`ibrsim powerflow` on it",
-                               what));
+  const PowerSystemCase& c = *power_system;
+  for (const PfGenerator& g : c.generators) {
+    if (!g.in_service || c.buses[g.bus].type == PfBusType::kIsolated) continue;
+    const bool modelled = std::any_of(machines.begin(), machines.end(),
+                                      [&](const MachineUnitParams& m) { return m.bus == g.bus; });
+    if (modelled) continue;
+    const int id = c.buses[g.bus].id;
+    throw InputError(where("network.matpower"), "machine",
+                     fmt::format("`{}` needs a dynamic model of every generator in service: the "
+                                 "generator at bus {} ({}line {}) has none; add a "
+                                 "[machine.NAME] table with bus = \"{}\", or take it out of "
+                                 "service with [network.generator.{}] in_service = false",
+                                 what, id, c.file.empty() ? "" : c.file + ", ", g.line, id, id));
+  }
+  for (const PfBranch& br : c.branches)
+    if (br.in_service && ((br.ratio != 0.0 && br.ratio != 1.0) || br.shift_deg != 0.0))
+      throw InputError(where("network.matpower"), "network.matpower",
+                       fmt::format("`{}`: the branch {}-{} ({}line {}) has an off-nominal tap or "
+                                   "a phase shift, which the dynamic network does not model yet",
+                                   what, c.buses[br.from].id, c.buses[br.to].id,
+                                   c.file.empty() ? "" : c.file + ", ", br.line));
 }
 
 std::string tripped_branches_text(const Scenario& s, const FaultParams& f) {
@@ -115,6 +132,11 @@ class ScenarioReader {
     read_system(s);
     read_simulation(s);
     if (read_power_system(s)) {
+      s.network = network_of_case(*s.power_system);
+      read_converters(s);
+      read_motors(s);
+      read_machines(s);
+      read_faults(s);
       root_.finish();
       s.file = root_.location_of("").file;
       return s;
@@ -125,6 +147,7 @@ class ScenarioReader {
     read_loads(s);
     read_converters(s);
     read_motors(s);
+    read_machines(s);
     read_faults(s);
     root_.finish();
     s.file = root_.location_of("").file;
@@ -208,6 +231,12 @@ class ScenarioReader {
     if (fs::exists(case_file, ec) && !fs::is_regular_file(case_file, ec))
       t.fail("matpower", fmt::format("{} is not a regular file", case_file));
     PowerSystemCase c = read_matpower_case(case_file);
+    if (std::fabs(c.base_mva - s.base.s_base_mva) > 1e-9 * c.base_mva)
+      TableReader(root_.table("system"))
+          .fail("s_base_mva",
+                fmt::format("expected the case's baseMVA = {} (the network's per-unit "
+                            "base), got {}",
+                            c.base_mva, s.base.s_base_mva));
     const double load_scale = t.non_negative_or("load_scale", 1.0);
     if (load_scale > 100.0)
       t.fail("load_scale", fmt::format("expected at most 100, got {}", load_scale));
@@ -218,14 +247,14 @@ class ScenarioReader {
     edit_buses(c, t);
     edit_generators(c, t);
     edit_branches(c, t);
+    read_motor_load(s, t);
     t.finish();
-    for (const char* key : {"bus", "source", "branch", "load", "converter", "motor", "fault"})
+    for (const char* key : {"bus", "source", "branch", "load"})
       if (root_.has(key))
         root_.fail(key, fmt::format("with [network] matpower the network comes from the case "
                                     "(edit it in [network.bus.N], [network.generator.N], "
-                                    "[network.branch.F-T]); [{}] tables are not read with it: "
-                                    "devices on MATPOWER networks come with synchronous "
-                                    "machines (planned)",
+                                    "[network.branch.F-T], [network.motor_load]); [{}] tables "
+                                    "are not read with it",
                                     key));
     read_powerflow_options(s);
     s.power_system = std::move(c);
@@ -438,8 +467,16 @@ class ScenarioReader {
   }
 
   void read_sources(Scenario& s) {
-    if (!root_.has("source"))
-      root_.fail("source", "missing required table: at least one [source.NAME]");
+    if (!root_.has("source")) {
+      // A network of machines holds its own angle (a slack machine, checked with them).
+      if (root_.has("machine")) {
+        root_.accept("source");
+        return;
+      }
+      root_.fail("source",
+                 "missing required table: at least one [source.NAME] (or [machine.NAME] tables "
+                 "with a slack machine)");
+    }
     TableReader group = root_.table("source");
     for (auto& [name, t] : group.named_tables()) {
       Source src;
@@ -625,46 +662,64 @@ class ScenarioReader {
     }
   }
 
+  // The motor's circuit, model, inertia and torque law: every key of [motor.NAME] but bus,
+  // s_mva and p_mw.
+  static void read_motor_body(TableReader& t, InductionMotorParams& m) {
+    m.model = t.choice("model", {"first_order", "third_order"}, "first_order") == "third_order"
+                  ? MotorModel::kThirdOrder
+                  : MotorModel::kFirstOrder;
+    m.x_m_pu = t.positive_or("x_m_pu", m.x_m_pu);
+    m.x_r_pu = t.positive_or("x_r_pu", m.x_r_pu);
+    m.r_r_pu = t.positive_or("r_r_pu", m.r_r_pu);
+    if (t.has("z_s_pu")) {
+      m.z_s_pu = t.complex("z_s_pu");
+      if (m.z_s_pu.real() < 0.0) t.fail("z_s_pu", "expected a non-negative resistance");
+      if (m.z_s_pu.imag() < 0.0)
+        t.fail("z_s_pu", "expected a non-negative stator leakage reactance (second element)");
+    } else {
+      t.accept("z_s_pu");
+    }
+    m.h_s = t.positive_or("h_s", m.h_s);
+    // Industrial motors have inertia constants of 0.1 to a few seconds.
+    if (m.h_s < 0.01 || m.h_s > 100.0)
+      t.fail("h_s",
+             fmt::format("expected an inertia constant between 0.01 and 100 s, got {} s", m.h_s));
+    if (t.has("torque")) {
+      TableReader q = t.table("torque");
+      m.torque.a = q.non_negative_or("a", m.torque.a);
+      m.torque.b = q.non_negative_or("b", m.torque.b);
+      m.torque.c = q.non_negative_or("c", m.torque.c);
+      if (m.torque.a + m.torque.b + m.torque.c <= 0.0)
+        q.fail("a", "a + b + c must be positive (T_m = T_0·(a + b·ω + c·ω²))");
+      q.finish();
+    } else {
+      t.accept("torque");
+    }
+  }
+
+  // Device names head their output channels (gfl.u_pu, im.slip, g1.delta_deg): unique.
+  static void check_unique_device(const Scenario& s, TableReader& t, const std::string& name) {
+    const bool motor = std::any_of(s.motors.begin(), s.motors.end(),
+                                   [&](const InductionMotorParams& m) { return m.name == name; });
+    const bool machine = std::any_of(s.machines.begin(), s.machines.end(),
+                                     [&](const MachineUnitParams& m) { return m.name == name; });
+    const char* other = s.find_converter(name) ? "converter"
+                        : motor                ? "motor"
+                        : machine              ? "machine"
+                                               : nullptr;
+    if (other)
+      t.fail_table(
+          fmt::format("a {} is also named '{}': device names must be unique", other, name));
+  }
+
   void read_motors(Scenario& s) {
     for (auto& [name, t] : group("motor")) {
       InductionMotorParams m;
       m.name = name;
-      // Devices are named in the output by their names alone (gfl.u_pu, im.slip).
-      if (s.find_converter(name))
-        t.fail_table(
-            fmt::format("a converter is also named '{}': device names must be unique", name));
+      check_unique_device(s, t, name);
       m.bus = lookup_bus(s, t, "bus");
-      m.model = t.choice("model", {"first_order", "third_order"}, "first_order") == "third_order"
-                    ? MotorModel::kThirdOrder
-                    : MotorModel::kFirstOrder;
       m.s_mva = t.positive("s_mva");
-      m.x_m_pu = t.positive_or("x_m_pu", m.x_m_pu);
-      m.x_r_pu = t.positive_or("x_r_pu", m.x_r_pu);
-      m.r_r_pu = t.positive_or("r_r_pu", m.r_r_pu);
-      if (t.has("z_s_pu")) {
-        m.z_s_pu = t.complex("z_s_pu");
-        if (m.z_s_pu.real() < 0.0) t.fail("z_s_pu", "expected a non-negative resistance");
-        if (m.z_s_pu.imag() < 0.0)
-          t.fail("z_s_pu", "expected a non-negative stator leakage reactance (second element)");
-      } else {
-        t.accept("z_s_pu");
-      }
-      m.h_s = t.positive_or("h_s", m.h_s);
-      // Industrial motors have inertia constants of 0.1 to a few seconds.
-      if (m.h_s < 0.01 || m.h_s > 100.0)
-        t.fail("h_s",
-               fmt::format("expected an inertia constant between 0.01 and 100 s, got {} s", m.h_s));
-      if (t.has("torque")) {
-        TableReader q = t.table("torque");
-        m.torque.a = q.non_negative_or("a", m.torque.a);
-        m.torque.b = q.non_negative_or("b", m.torque.b);
-        m.torque.c = q.non_negative_or("c", m.torque.c);
-        if (m.torque.a + m.torque.b + m.torque.c <= 0.0)
-          q.fail("a", "a + b + c must be positive (T_m = T_0·(a + b·ω + c·ω²))");
-        q.finish();
-      } else {
-        t.accept("torque");
-      }
+      read_motor_body(t, m);
       m.p_mw = t.positive("p_mw");
       // A motor at a millionth of its rating has a slip below 1e-8: beyond what its steady
       // state resolves, and no load anyone models.
@@ -678,6 +733,174 @@ class ScenarioReader {
       t.finish();
       s.motors.push_back(m);
     }
+  }
+
+  // `[network.motor_load]`: share, loading_pu and the motor's body.
+  static void read_motor_load(Scenario& s, TableReader& network) {
+    if (!network.has("motor_load")) {
+      network.accept("motor_load");
+      return;
+    }
+    TableReader t = network.table("motor_load");
+    MotorLoadShare ml;
+    ml.share = t.positive("share");
+    if (ml.share > 1.0) t.fail("share", fmt::format("expected at most 1, got {}", ml.share));
+    ml.loading_pu = t.positive("loading_pu");
+    if (ml.loading_pu < 0.01 || ml.loading_pu > 1.5)
+      t.fail("loading_pu",
+             fmt::format("expected a loading P/S_m from 0.01 to 1.5, got {}", ml.loading_pu));
+    read_motor_body(t, ml.motor);
+    t.finish();
+    s.motor_load = ml;
+  }
+
+  void read_machines(Scenario& s) {
+    for (auto& [name, t] : group("machine")) {
+      MachineUnitParams u;
+      u.name = name;
+      check_unique_device(s, t, name);
+      u.bus = lookup_bus(s, t, "bus");
+      for (const auto& other : s.machines)
+        if (other.bus == u.bus)
+          t.fail("bus", fmt::format("machine '{}' is already at bus '{}': one machine per bus",
+                                    other.name, s.network.buses[u.bus].name));
+      SyncMachineParams& m = u.machine;
+      static const std::vector<std::string> models{"classical", "two_axis", "subtransient"};
+      const std::string model = t.choice("model", models, "two_axis");
+      m.model = model == "classical"  ? MachineModel::kClassical
+                : model == "two_axis" ? MachineModel::kTwoAxis
+                                      : MachineModel::kSubtransient;
+      m.h_s = t.positive("h_s");
+      m.d_pu = t.non_negative_or("d_pu", 0.0);
+      m.ra_pu = t.non_negative_or("ra_pu", 0.0);
+      m.xd1_pu = t.positive("xd1_pu");
+      if (m.model != MachineModel::kClassical) {
+        m.xd_pu = t.positive("xd_pu");
+        m.xq_pu = t.positive("xq_pu");
+        m.xq1_pu = t.positive("xq1_pu");
+        m.td01_s = t.positive("td01_s");
+        m.tq01_s = t.positive("tq01_s");
+      }
+      if (m.model == MachineModel::kSubtransient) {
+        m.xl_pu = t.non_negative_or("xl_pu", 0.0);
+        m.xd2_pu = t.positive("xd2_pu");
+        m.xq2_pu = t.positive("xq2_pu");
+        m.td02_s = t.positive("td02_s");
+        m.tq02_s = t.positive("tq02_s");
+      }
+      try {
+        check_machine_params(m, "");
+      } catch (const InputError& e) {
+        t.fail(e.key(), e.message());
+      }
+      if (m.h_s > 1000.0)
+        t.fail("h_s", fmt::format("expected an inertia constant up to 1000 s, got {} s", m.h_s));
+      if (t.has("exciter")) {
+        TableReader x = t.table("exciter");
+        x.choice("type", {"dc1a"}, "dc1a");
+        Dc1aParams& e = u.exciter;
+        e.k_a = x.positive_or("k_a", e.k_a);
+        e.t_a_s = x.positive_or("t_a_s", e.t_a_s);
+        e.k_e = x.non_negative_or("k_e", e.k_e);
+        e.t_e_s = x.positive_or("t_e_s", e.t_e_s);
+        e.k_f = x.non_negative_or("k_f", e.k_f);
+        e.t_f_s = x.positive_or("t_f_s", e.t_f_s);
+        e.v_rmax_pu = x.number_or("v_rmax_pu", e.v_rmax_pu);
+        e.v_rmin_pu = x.number_or("v_rmin_pu", e.v_rmin_pu);
+        e.se_a = x.non_negative_or("se_a", e.se_a);
+        e.se_b = x.non_negative_or("se_b", e.se_b);
+        try {
+          check_dc1a_params(e, "");
+        } catch (const InputError& err) {
+          x.fail(err.key(), err.message());
+        }
+        x.finish();
+        u.has_exciter = true;
+      } else {
+        t.accept("exciter");
+      }
+      if (t.has("governor")) {
+        TableReader x = t.table("governor");
+        x.choice("type", {"tgov1"}, "tgov1");
+        Tgov1Params& g = u.governor;
+        g.r_pu = x.positive_or("r_pu", g.r_pu);
+        g.t1_s = x.positive_or("t1_s", g.t1_s);
+        g.v_max_pu = x.number_or("v_max_pu", g.v_max_pu);
+        g.v_min_pu = x.number_or("v_min_pu", g.v_min_pu);
+        g.t2_s = x.non_negative_or("t2_s", g.t2_s);
+        g.t3_s = x.positive_or("t3_s", g.t3_s);
+        g.dt_pu = x.non_negative_or("dt_pu", g.dt_pu);
+        try {
+          check_tgov1_params(g, "");
+        } catch (const InputError& err) {
+          x.fail(err.key(), err.message());
+        }
+        x.finish();
+        u.has_governor = true;
+      } else {
+        t.accept("governor");
+      }
+      if (s.power_system) {
+        read_case_machine(s, t, u);
+      } else {
+        MachineDispatch& d = u.dispatch;
+        u.s_mva = t.positive("s_mva");
+        d.slack = t.boolean_or("slack", false);
+        d.v_pu = t.positive_or("v_pu", 1.0);
+        if (d.v_pu < 0.5 || d.v_pu > 1.5)
+          t.fail("v_pu",
+                 fmt::format("expected a voltage set-point from 0.5 to 1.5 pu, got {}", d.v_pu));
+        if (d.slack) {
+          d.angle_deg = t.number_or("angle_deg", 0.0);
+          if (t.has("p_mw"))
+            t.fail("p_mw",
+                   "a slack machine takes the P the network needs: give p_mw or "
+                   "slack = true, not both");
+        } else {
+          t.accept("angle_deg");
+          d.p_mw = t.number("p_mw");
+          if (std::fabs(d.p_mw) > 10.0 * u.s_mva)
+            t.fail("p_mw", fmt::format("expected at most 10·s_mva = {} MW in magnitude, got {}",
+                                       10.0 * u.s_mva, d.p_mw));
+        }
+      }
+      t.finish();
+      s.machines.push_back(u);
+    }
+    // Without a source the network's angle is held by a slack machine: exactly one per network.
+    if (!s.power_system && !s.machines.empty()) {
+      const auto slacks =
+          std::count_if(s.machines.begin(), s.machines.end(),
+                        [](const MachineUnitParams& m) { return m.dispatch.slack; });
+      if (s.network.sources.empty() && slacks != 1)
+        root_.fail("machine", fmt::format("a network without a [source] needs exactly one "
+                                          "machine with slack = true (it holds the angle), got {}",
+                                          slacks));
+      if (!s.network.sources.empty() && slacks > 0)
+        root_.fail("machine",
+                   "a network with a [source] has its angle held by the source: no "
+                   "machine can be slack = true");
+    }
+  }
+
+  // A machine of a MATPOWER case: at a bus with a generator in service, dispatched by the power
+  // flow; its base is the generators' M_base unless s_mva is given.
+  static void read_case_machine(const Scenario& s, TableReader& t, MachineUnitParams& u) {
+    const PowerSystemCase& c = *s.power_system;
+    double mbase = 0.0;
+    for (const PfGenerator& g : c.generators)
+      if (g.in_service && g.bus == u.bus) mbase += g.mbase_mva;
+    if (mbase <= 0.0)
+      t.fail("bus", fmt::format("bus {} has no generator in service for the machine (a machine "
+                                "stands for the case's generators at its bus)",
+                                c.buses[u.bus].id));
+    u.s_mva = t.positive_or("s_mva", mbase);
+    for (const char* key : {"p_mw", "v_pu", "slack", "angle_deg"})
+      if (t.has(key))
+        t.fail(key, fmt::format("on a MATPOWER case the machine's dispatch comes from the power "
+                                "flow: set it in [network.generator.{}] (pg_mw, vg_pu) or "
+                                "[network.bus.{}] (type)",
+                                c.buses[u.bus].id, c.buses[u.bus].id));
   }
 
   void read_faults(Scenario& s) {
@@ -737,20 +960,29 @@ class ScenarioReader {
                             names.empty() ? "(none)" : join(names)));
   }
 
+  // What holds the network's angle: the first source, else the slack machine (its bus, words).
+  static std::pair<std::size_t, std::string> reference(const Scenario& s) {
+    if (!s.network.sources.empty())
+      return {s.network.sources.front().bus, "source '" + s.network.sources.front().name + "'"};
+    for (const auto& m : s.machines)
+      if (m.dispatch.slack) return {m.bus, "slack machine '" + m.name + "'"};
+    return {0, "bus '" + s.network.buses.front().name + "'"};
+  }
+
   // Tripping must leave every bus connected to the sources: an island would be de-energised
   // (or, with a converter and no load, have no solution at all).
   void check_trip_keeps_connected(const Scenario& s, const FaultParams& f, TableReader& t) {
     const auto groups = islands(s.network_after(f));
     if (groups.size() <= 1) return;
-    const std::size_t main_bus = s.network.sources.front().bus;
+    const auto [main_bus, main_name] = reference(s);
     std::vector<std::string> cut;
     for (const auto& g : groups)
       if (std::find(g.begin(), g.end(), main_bus) == g.end())
         for (auto i : g) cut.push_back(s.network.buses[i].name);
     t.fail("trip_branches",
-           fmt::format("opening these branches disconnects bus(es) {} from source '{}'; islanded "
+           fmt::format("opening these branches disconnects bus(es) {} from {}; islanded "
                        "operation is not modelled",
-                       join(cut), s.network.sources.front().name));
+                       join(cut), main_name));
   }
 
   // Every bus must be reachable from the first source's bus; the first island that is not is
@@ -758,7 +990,7 @@ class ScenarioReader {
   void check_connected(const Scenario& s) {
     const auto groups = islands(s.network);
     if (groups.size() <= 1) return;
-    const std::size_t main_bus = s.network.sources.front().bus;
+    const auto [main_bus, main_name] = reference(s);
     const auto main_it = std::find_if(groups.begin(), groups.end(), [&](const auto& g) {
       return std::find(g.begin(), g.end(), main_bus) != g.end();
     });
@@ -769,8 +1001,8 @@ class ScenarioReader {
     const auto where = where_named_.find(names[0]);
     throw InputError(where != where_named_.end() ? where->second : InputLocation{s.file, 0, {}}, "",
                      fmt::format("the network is disconnected: bus(es) {} have no branch to {} "
-                                 "(where source '{}' is); add a [branch] between them",
-                                 join(names), join(main_names), s.network.sources.front().name));
+                                 "(where {} is); add a [branch] between them",
+                                 join(names), join(main_names), main_name));
   }
 
   TableReader root_;

@@ -15,6 +15,7 @@
 #include "devices/fault.h"
 #include "devices/gfl_converter/gfl_control.h"
 #include "devices/induction_motor/induction_motor_model.h"
+#include "devices/sync_machine/sync_machine_model.h"
 #include "network/network.h"
 #include "network/powerflow.h"
 
@@ -34,6 +35,16 @@ struct SimulationParams {
 // values (WECC REGC_A/REEC_A defaults T_rv = 0.02 s, T_g = 0.02 s; no transport delay).
 inline constexpr ConverterDynamics kDefaultDynamics{0.02, 0.02, 0.0};
 
+// `[network.motor_load]` of a scenario built on a MATPOWER case: a share of the active power of
+// every load of the case is drawn by an induction motor ("m<bus>") of the given loading
+// (P / S_m), the rest of the load by an impedance (sim/power_flow_init.h).
+struct MotorLoadShare {
+  double share = 0.5;       // of each load's P
+  double loading_pu = 0.5;  // P_motor / S_m: sets each motor's rating
+  InductionMotorParams
+      motor;  // the circuit, model, inertia and torque law (bus, s_mva, p_mw unset)
+};
+
 struct Scenario {
   std::string name;  // the file's stem, used for default output folders
   std::string file;  // the path it was read from
@@ -42,13 +53,20 @@ struct Scenario {
   Network network;
   std::vector<GflConverterParams> converters;
   std::vector<InductionMotorParams> motors;
+  std::vector<MachineUnitParams> machines;
   std::vector<FaultParams> faults;
   SimulationParams simulation;
   // A scenario built on a MATPOWER case (`[network] matpower`): the case with the scenario's
-  // edits, and the `[powerflow]` options. Its power flow is `ibrsim powerflow SCENARIO`; the
-  // dynamic studies refuse it (require_dynamic) until the case's machines can be modelled.
+  // edits, and the `[powerflow]` options. Its power flow is `ibrsim powerflow SCENARIO`. Its
+  // `network` holds the case's buses, branches and fixed shunts; the loads (impedances and
+  // motors) and the machines' dispatch come from the power flow when a dynamic run is
+  // initialised (sim/power_flow_init.h), which sets `initialized`.
   std::optional<PowerSystemCase> power_system;
   PowerFlowOptions powerflow;
+  std::optional<MotorLoadShare> motor_load;
+  bool initialized = false;
+  // The solved bus voltages of that power flow (by bus): where the devices' steady state starts.
+  std::vector<Complex> bus_voltage_start;
   // Where each key read was written (file:line or its --set argument), by dotted key.
   std::shared_ptr<const std::map<std::string, InputLocation>> locations;
 
@@ -64,7 +82,9 @@ struct Scenario {
                                              const std::string& option = "--converter") const;
   const FaultParams* find_fault(std::string_view wanted) const;
   // Throws InputError when `what` (a dynamic study: "simulate", "analyze", ...) cannot run on
-  // this scenario: one built on a MATPOWER case has no dynamic models yet.
+  // this scenario built on a MATPOWER case: a generator in service without a [machine] table,
+  // a converter at a bus whose generator is still in service, a branch the dynamic network
+  // cannot represent.
   void require_dynamic(std::string_view what) const;
   // The network after `f` has cleared: without the branches it trips.
   Network network_after(const FaultParams& f) const {

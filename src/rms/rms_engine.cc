@@ -18,6 +18,7 @@
 #include "rms/dense_lu.h"
 #include "rms/rms_model.h"
 #include "sim/outputs.h"
+#include "sim/power_flow_init.h"
 #include "sim/steady_state.h"
 
 namespace ibrsim {
@@ -188,8 +189,10 @@ constexpr double kEventMergeS = 1e-9;
 
 }  // namespace
 
-SimulationResult simulate_rms(const Scenario& s, const RmsOptions& options) {
+SimulationResult simulate_rms(const Scenario& scenario, const RmsOptions& options) {
   const auto wall_start = std::chrono::steady_clock::now();
+  std::optional<Scenario> initialized;
+  const Scenario& s = dynamic_scenario(scenario, initialized, "simulate");
   const SimulationParams& sim = s.simulation;
 
   DeviceSet devices = make_devices(s);

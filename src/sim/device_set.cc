@@ -28,6 +28,11 @@ DeviceSet make_devices(const Scenario& s) {
     set.motors.push_back(d.get());
     set.all.push_back(std::move(d));
   }
+  for (const auto& p : s.machines) {
+    auto d = std::make_unique<SyncMachine>(p, s.base);
+    set.machines.push_back(d.get());
+    set.all.push_back(std::move(d));
+  }
   return set;
 }
 

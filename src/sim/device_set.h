@@ -9,14 +9,17 @@
 #include "devices/device.h"
 #include "devices/gfl_converter/gfl_converter.h"
 #include "devices/induction_motor/induction_motor.h"
+#include "devices/sync_machine/sync_machine.h"
 #include "io/scenario.h"
 
 namespace ibrsim {
 
 struct DeviceSet {
-  std::vector<std::unique_ptr<Device>> all;  // converters first, in file order, then motors
-  std::vector<GflConverter*> converters;     // Scenario::converters order
-  std::vector<InductionMotor*> motors;       // Scenario::motors order
+  // Converters first, in file order, then motors, then machines.
+  std::vector<std::unique_ptr<Device>> all;
+  std::vector<GflConverter*> converters;  // Scenario::converters order
+  std::vector<InductionMotor*> motors;    // Scenario::motors order
+  std::vector<SyncMachine*> machines;     // Scenario::machines order
 
   std::vector<std::size_t> buses() const;
   // Index in `all` of the device named `name`; throws std::out_of_range when absent.

@@ -19,6 +19,7 @@ class PortNetwork {
   std::size_t size() const { return buses_.size(); }
   std::size_t port_of_device(std::size_t device) const { return device_port_[device]; }
   std::size_t bus_of_port(std::size_t port) const { return buses_[port]; }
+  const Scenario& scenario() const { return *scenario_; }
 
   // V_ports = u_open + Z·I_ports with the faults flagged in `active` applied and the branches
   // of the faults flagged in `tripped` open (empty: none). Throws InputError when that topology

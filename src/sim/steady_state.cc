@@ -57,11 +57,20 @@ SteadyState solve_steady_state(DeviceSet& d, PortNetwork& ports) {
     x(2 * p) = eq.u_open(static_cast<Eigen::Index>(p)).real();
     x(2 * p + 1) = eq.u_open(static_cast<Eigen::Index>(p)).imag();
   }
+  // A run initialised from a power flow starts from its voltages: each device's guess against
+  // its bus held at the solved voltage.
+  const std::vector<Complex>& v_start = ports.scenario().bus_voltage_start;
   for (std::size_t i = 0; i < d.all.size(); ++i) {
     const auto p = static_cast<Eigen::Index>(ports.port_of_device(i));
+    Thevenin alone{eq.u_open(p), eq.z(p, p)};
+    if (!v_start.empty()) {
+      alone = {v_start[ports.bus_of_port(static_cast<std::size_t>(p))], Complex(0.0, 0.0)};
+      x(2 * p) = alone.u_pu.real();
+      x(2 * p + 1) = alone.u_pu.imag();
+    }
     Complex v_guess;
-    if (d.all[i]->steady_guess({eq.u_open(p), eq.z(p, p)},
-                               x.data() + static_cast<Eigen::Index>(L.offset[i]), &v_guess)) {
+    if (d.all[i]->steady_guess(alone, x.data() + static_cast<Eigen::Index>(L.offset[i]),
+                               &v_guess)) {
       x(2 * p) = v_guess.real();
       x(2 * p + 1) = v_guess.imag();
     }

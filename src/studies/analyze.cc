@@ -12,6 +12,7 @@
 #include "rms/rms_engine.h"
 #include "sim/device_set.h"
 #include "sim/ports.h"
+#include "sim/power_flow_init.h"
 #include "sim/steady_state.h"
 
 namespace ibrsim {
@@ -102,8 +103,9 @@ ClearingState clearing_by_rms(const Scenario& s, const GflConverterParams& conv,
 
 }  // namespace
 
-AnalysisResult analyze(const Scenario& s, const AnalyzeOptions& opt) {
-  s.require_dynamic("analyze");
+AnalysisResult analyze(const Scenario& scenario, const AnalyzeOptions& opt) {
+  std::optional<Scenario> initialized;
+  const Scenario& s = dynamic_scenario(scenario, initialized, "analyze");
   // PLL angles a user asked for: finite and within a few turns (one period is 360°).
   auto check_angle = [&](double d, const char* dashed) {
     if (!(std::fabs(d) <= 3600.0))

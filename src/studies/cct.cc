@@ -14,6 +14,7 @@
 #include "core/work_pool.h"
 #include "sim/device_set.h"
 #include "sim/outputs.h"
+#include "sim/power_flow_init.h"
 #include "studies/simulate.h"
 
 namespace ibrsim {
@@ -109,8 +110,9 @@ void check_cct_options(const CctOptions& opt) {
                      fmt::format("expected 1 to 64 probes per round, got {}", opt.probes));
 }
 
-CctResult critical_clearing_time(const Scenario& s, const CctOptions& opt) {
-  s.require_dynamic("cct");
+CctResult critical_clearing_time(const Scenario& scenario, const CctOptions& opt) {
+  std::optional<Scenario> initialized;
+  const Scenario& s = dynamic_scenario(scenario, initialized, "cct");
   check_cct_options(opt);  // before any run
   const std::size_t fi = fault_index(s, opt.fault);
   CctResult r;

@@ -4,6 +4,7 @@
 
 #include "core/error.h"
 #include "io/matpower.h"
+#include "sim/power_flow_init.h"
 
 namespace ibrsim {
 
@@ -28,7 +29,9 @@ const PowerSystemCase& power_system_of(const Scenario& s) {
 }  // namespace
 
 PowerFlowStudy power_flow_study(const Scenario& s) {
-  return solve(power_system_of(s), s.powerflow);
+  if (s.converters.empty() || !s.power_system) return solve(power_system_of(s), s.powerflow);
+  ConverterPowerFlow f = power_flow_with_converters(s);
+  return {std::move(f.flow_case), s.powerflow, std::move(f.result)};
 }
 
 PowerFlowStudy power_flow_study(const std::string& path, const std::vector<std::string>& overrides,
@@ -42,9 +45,14 @@ PowerFlowStudy power_flow_study(const std::string& path, const std::vector<std::
                        "[network] matpower (docs/CLI.md)");
     c = read_matpower_case(path);
   } else {
-    const Scenario s = load_scenario(path, overrides);
-    c = power_system_of(s);
-    o = s.powerflow;
+    Scenario s = load_scenario(path, overrides);
+    power_system_of(s);
+    if (given.flat_start) s.powerflow.flat_start = *given.flat_start;
+    if (given.q_limits) s.powerflow.enforce_q_limits = *given.q_limits;
+    if (given.tol) s.powerflow.tolerance_pu = *given.tol;
+    if (given.max_iter) s.powerflow.max_iterations = *given.max_iter;
+    s.powerflow.naming = given.naming;
+    return power_flow_study(s);
   }
   if (given.flat_start) o.flat_start = *given.flat_start;
   if (given.q_limits) o.enforce_q_limits = *given.q_limits;

@@ -5,6 +5,7 @@
 #include "core/error.h"
 #include "emt/emt_engine.h"
 #include "rms/rms_engine.h"
+#include "sim/power_flow_init.h"
 
 namespace ibrsim {
 
@@ -14,8 +15,10 @@ void check_engine_name(const std::string& engine, const std::string& option) {
                      fmt::format("engine \"{}\" is not available; available: rms, emt", engine));
 }
 
-SimulationResult simulate(const Scenario& s, const SimulateOptions& o, const std::string& option) {
-  s.require_dynamic("simulate");
+SimulationResult simulate(const Scenario& scenario, const SimulateOptions& o,
+                          const std::string& option) {
+  std::optional<Scenario> initialized;
+  const Scenario& s = dynamic_scenario(scenario, initialized, "simulate");
   check_engine_name(o.engine, option);
   if (o.engine == "emt") {
     EmtOptions e;

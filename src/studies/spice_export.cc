@@ -81,6 +81,9 @@ void refuse(const Scenario& s, const std::string& key, const std::string& why) {
 
 // What the netlist cannot express, refused before anything is solved.
 void check_expressible(const Scenario& s) {
+  if (s.power_system) refuse(s, "network.matpower", "a network built on a MATPOWER case");
+  if (!s.machines.empty())
+    refuse(s, "machine." + s.machines.front().name, "a synchronous machine (remove the machines)");
   if (!s.motors.empty())
     refuse(s, "motor." + s.motors.front().name, "an induction motor (remove the motors)");
   if (s.converters.size() != 1)

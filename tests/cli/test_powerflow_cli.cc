@@ -129,7 +129,8 @@ TEST(PowerFlowCli, DynamicCommandsRefuseAPowerFlowScenario) {
     EXPECT_EQ(r.code, 2) << cmd;
     std::string expected = "`";
     expected += cmd;
-    expected += "` needs dynamic models";
+    expected += std::string(cmd) == "domain" ? "` studies one converter's ideal model"
+                                             : "` needs a dynamic model of every generator";
     EXPECT_NE(r.err.find(expected), std::string::npos) << cmd << ": " << r.err;
   }
 }

@@ -454,7 +454,7 @@ TEST(MatpowerScenario, SetReachesTheCaseAndDynamicStudiesRefuse) {
     s.require_dynamic("simulate");
     FAIL();
   } catch (const InputError& e) {
-    EXPECT_NE(std::string(e.what()).find("`simulate` needs dynamic models"), std::string::npos)
+    EXPECT_NE(std::string(e.what()).find("`simulate` needs a dynamic model of every generator in service: the generator at bus 1"), std::string::npos)
         << e.what();
   }
 }

@@ -187,7 +187,7 @@ TEST(Sweep, BadSweepFilesAreRefusedWithLineAndKey) {
             std::string::npos);
   EXPECT_NE(refusal(sweep_file("dyn", "study = \"cct\"\n[axes]\n\"network.load_scale\" = [1, 2]\n",
                                "examples/case9_powerflow.toml"))
-                .find("`cct` needs dynamic models"),
+                .find("`cct` needs a dynamic model of every generator"),
             std::string::npos);
 }
 

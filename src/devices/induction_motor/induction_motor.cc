@@ -228,8 +228,12 @@ void InductionMotor::emt_measure(double /*dt*/) {
 void InductionMotor::emt_advance(double dt) {
   if (dt <= 0.0) return;
   Emt& e = emt_;
-  const Complex vs = e.vs;
-  auto f = [&](const Flux& y, Complex& dps, Complex& dpr, double& ds) {
+  // The voltage space vector, sampled at the end of the step (the circuit is at t + dt), turns
+  // at ω0 over it (the stationary frame): held still it would lead by half a step, ω0·h/2, and
+  // shift the motor's P by about Q·ω0·h/2 (0.3 % in Case 3 at 20 µs).
+  const Complex back = unit_phasor(-0.5 * e.w0 * dt);
+  const Complex v1 = e.vs, v_half = v1 * back, v0 = v_half * back;
+  auto f = [&](const Flux& y, Complex vs, Complex& dps, Complex& dpr, double& ds) {
     Complex is, ir;
     currents(y, is, ir);
     dps = vs - p_.z_s_pu.real() * is;
@@ -237,26 +241,26 @@ void InductionMotor::emt_advance(double dt) {
     const double te = e.w0 * std::imag(std::conj(y.psi_s) * is);
     ds = net_torque(y.slip, te) / (2.0 * p_.h_s);
   };
-  // RK4 over dt with the sampled voltage.
+  // RK4 over dt.
   const Flux& x = e.x;
   Complex a1, b1, a2, b2, a3, b3, a4, b4;
   double c1, c2, c3, c4;
-  f(x, a1, b1, c1);
+  f(x, v0, a1, b1, c1);
   Flux k = x;
   k.psi_s += 0.5 * dt * a1;
   k.psi_r += 0.5 * dt * b1;
   k.slip += 0.5 * dt * c1;
-  f(k, a2, b2, c2);
+  f(k, v_half, a2, b2, c2);
   k = x;
   k.psi_s += 0.5 * dt * a2;
   k.psi_r += 0.5 * dt * b2;
   k.slip += 0.5 * dt * c2;
-  f(k, a3, b3, c3);
+  f(k, v_half, a3, b3, c3);
   k = x;
   k.psi_s += dt * a3;
   k.psi_r += dt * b3;
   k.slip += dt * c3;
-  f(k, a4, b4, c4);
+  f(k, v1, a4, b4, c4);
   e.x.psi_s += dt / 6.0 * (a1 + 2.0 * a2 + 2.0 * a3 + a4);
   e.x.psi_r += dt / 6.0 * (b1 + 2.0 * b2 + 2.0 * b3 + b4);
   e.x.slip += dt / 6.0 * (c1 + 2.0 * c2 + 2.0 * c3 + c4);

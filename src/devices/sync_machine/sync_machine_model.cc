@@ -185,4 +185,41 @@ Dc1aInit initialize_dc1a(const Dc1aParams& p, double e_fd, double v_t) {
   return in;
 }
 
+// ---- TGOV1 ----------------------------------------------------------------------------------
+
+void check_tgov1_params(const Tgov1Params& p, const std::string& k) {
+  for (const auto& [v, field] :
+       {std::pair{p.r_pu, "r_pu"}, std::pair{p.t1_s, "t1_s"}, std::pair{p.t3_s, "t3_s"}})
+    if (!(v > 0.0) || !std::isfinite(v))
+      refuse(k, field, fmt::format("expected a positive number, got {}", v));
+  for (const auto& [v, field] : {std::pair{p.t2_s, "t2_s"}, std::pair{p.dt_pu, "dt_pu"}})
+    if (!(v >= 0.0) || !std::isfinite(v))
+      refuse(k, field, fmt::format("expected at least 0, got {}", v));
+  if (!(p.v_max_pu > p.v_min_pu) || !std::isfinite(p.v_max_pu) || !std::isfinite(p.v_min_pu))
+    refuse(k, "v_max_pu",
+           fmt::format("expected above v_min_pu = {}, got {}", p.v_min_pu, p.v_max_pu));
+}
+
+Tgov1State tgov1_rates(const Tgov1Params& p, const Tgov1State& x, double omega, double p_ref) {
+  Tgov1State d;
+  d.x1 = (p_ref - (omega - 1.0) / p.r_pu - x.x1) / p.t1_s;
+  if ((x.x1 >= p.v_max_pu && d.x1 > 0.0) || (x.x1 <= p.v_min_pu && d.x1 < 0.0)) d.x1 = 0.0;
+  d.x2 = (x.x1 - x.x2) / p.t3_s;
+  return d;
+}
+
+double tgov1_torque(const Tgov1Params& p, const Tgov1State& x, double omega) {
+  return x.x2 + p.t2_s / p.t3_s * (x.x1 - x.x2) - p.dt_pu * (omega - 1.0);
+}
+
+Tgov1State initialize_tgov1(const Tgov1Params& p, double t_m) {
+  if (t_m > p.v_max_pu || t_m < p.v_min_pu)
+    throw NumericalError(-1.0, fmt::format("valve position {:.4f} pu", t_m),
+                         fmt::format("the governor cannot hold the operating point: the valve is "
+                                     "outside [{}, {}]",
+                                     p.v_min_pu, p.v_max_pu),
+                         NumericalError::Kind::kNoSolution);
+  return {t_m, t_m};
+}
+
 }  // namespace ibrsim

@@ -1,7 +1,6 @@
 // Synchronous machine and IEEE DC1A exciter equations (Sauer & Pai, Power System Dynamics and
 // Stability, ch. 6–7; IEEE Std 421.5 DC1A), in machine per unit on the machine's MVA base, for
-// the synchronous-machine device of issue #11. These are the equations only: the device (both
-// engines' faces, the scenario tables) is built on them next; docs/MODEL.md §13.
+// the synchronous-machine device (sync_machine.h); docs/MODEL.md §13.
 //
 // Conventions (Sauer & Pai): generator currents (out of the machine); the network frame turns
 // at ω0 and the rotor's q axis leads it by δ, so a network phasor X maps to the rotor's dq frame
@@ -13,6 +12,7 @@
 // Saturation of the machine is not modelled (documented choice); the exciter's is.
 #pragma once
 
+#include <cstddef>
 #include <string>
 
 #include "core/complex.h"
@@ -119,5 +119,52 @@ struct Dc1aInit {
   double v_ref = 0.0;
 };
 Dc1aInit initialize_dc1a(const Dc1aParams& p, double e_fd, double v_t);
+
+// ---- TGOV1 governor (IEEE PES-TR1 2013, PSS/E TGOV1) ----------------------------------------
+// Valve: T_1·dx_1/dt = (P_ref − Δω/R) − x_1 within [V_min, V_max] (non-windup);
+// turbine lead-lag: T_3·dx_2/dt = x_1 − x_2, P_m = x_2 + (T_2/T_3)·(x_1 − x_2) − D_t·Δω;
+// the mechanical torque is P_m (ω ≈ 1, as the stator equations assume). Machine pu.
+struct Tgov1Params {
+  double r_pu = 0.05;  // droop
+  double t1_s = 0.5;
+  double v_max_pu = 1.0, v_min_pu = 0.0;
+  double t2_s = 1.0, t3_s = 3.0;
+  double dt_pu = 0.0;
+};
+void check_tgov1_params(const Tgov1Params& p, const std::string& key_prefix);
+
+struct Tgov1State {
+  double x1 = 0.0, x2 = 0.0;
+};
+Tgov1State tgov1_rates(const Tgov1Params& p, const Tgov1State& x, double omega, double p_ref);
+double tgov1_torque(const Tgov1Params& p, const Tgov1State& x, double omega);
+// The steady state delivering torque t_m at ω = 1 (P_ref = t_m). Throws NumericalError when the
+// valve would be outside its limits.
+Tgov1State initialize_tgov1(const Tgov1Params& p, double t_m);
+
+// ---- The machine as a unit of a scenario -----------------------------------------------------
+// How the unit is dispatched at the operating point: P and |V| (a PV generator), or |V| and
+// angle (the reference machine of a network without a source).
+struct MachineDispatch {
+  double p_mw = 0.0;
+  double v_pu = 1.0;
+  bool slack = false;
+  double angle_deg = 0.0;  // the slack's terminal angle
+  // A starting point for the steady state (the power flow's solution); 0: none.
+  Complex v_start{0.0, 0.0};
+  Complex s_start_mva{0.0, 0.0};
+};
+
+struct MachineUnitParams {
+  std::string name;
+  std::size_t bus = 0;
+  double s_mva = 100.0;  // the machine base
+  SyncMachineParams machine;
+  bool has_exciter = false;  // without: constant field voltage
+  Dc1aParams exciter;
+  bool has_governor = false;  // without: constant mechanical torque
+  Tgov1Params governor;
+  MachineDispatch dispatch;
+};
 
 }  // namespace ibrsim

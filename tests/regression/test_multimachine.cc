@@ -1,0 +1,248 @@
+// Synchronous machines in both engines and the paper's Cases 4 and 5 (the modified IEEE 9-bus
+// system, issue #11): the steady state equals the power flow, a flat start stays flat, the
+// engines agree, a classical machine on an infinite bus swings at the closed-form frequency,
+// and the paper's directions.
+#include <algorithm>
+#include <cmath>
+
+#include <gtest/gtest.h>
+
+#include "common.h"
+#include "core/complex.h"
+#include "core/error.h"
+#include "emt/emt_engine.h"
+#include "io/scenario.h"
+#include "rms/rms_engine.h"
+#include "sim/power_flow_init.h"
+
+namespace ibrsim {
+namespace {
+
+using namespace test_support;
+
+// The largest drift of every column named "*.<suffix>" over [0, t_end].
+double drift(const SimulationResult& r, const std::string& suffix, double t_end) {
+  const auto t = r.series.column("t_s");
+  double worst = 0.0;
+  for (const auto& c : r.series.columns) {
+    if (c.size() < suffix.size() ||
+        c.compare(c.size() - suffix.size(), suffix.size(), suffix) != 0 ||
+        c.find('.') == std::string::npos)
+      continue;
+    const auto x = r.series.column(c);
+    for (std::size_t i = 0; i < x.size() && t[i] <= t_end; ++i)
+      worst = std::max(worst, std::fabs(x[i] - x[0]));
+  }
+  return worst;
+}
+
+double first(const SimulationResult& r, const std::string& col) {
+  return r.series.column(col).front();
+}
+
+// A fault that starts after the end of the first second: a flat start over [0, 1] s.
+const std::vector<std::string> kFlat = {"fault.f1.start_s=1.45", "fault.f1.duration_s=0.01"};
+
+TEST(MultiMachine, Case4SteadyStateIsThePowerFlow) {
+  const Scenario s = paper("case4");
+  const ConverterPowerFlow pf = power_flow_with_converters(s);
+  ASSERT_TRUE(pf.result.converged);
+  const SimulationResult r = simulate_rms(s, {});
+  // Generator 1 (slack) and 3 (PV): the machines deliver the flow's P and Q at its voltage.
+  for (const auto& [name, gen, bus] : {std::tuple{"g1", 0, 0}, std::tuple{"g3", 2, 2}}) {
+    EXPECT_NEAR(first(r, std::string(name) + ".p_mw"), pf.result.gen_p_mw[gen], 1e-6) << name;
+    EXPECT_NEAR(first(r, std::string(name) + ".q_mvar"), pf.result.gen_q_mvar[gen], 1e-6) << name;
+    EXPECT_NEAR(first(r, std::string(name) + ".u_pu"), pf.result.vm_pu[bus], 1e-9) << name;
+  }
+  EXPECT_NEAR(first(r, "gfl.u_pu"), pf.result.vm_pu[1], 1e-9);
+  // The converter injects I_cd,ref at that voltage (unity power factor).
+  EXPECT_NEAR(first(r, "gfl.p_mw"), 0.817 * 200.0 * pf.result.vm_pu[1], 1e-6);
+  // Half of each load's P is a motor: bus 5 (90 MW), 7 (100 MW), 9 (125 MW).
+  EXPECT_NEAR(first(r, "m5.p_mw"), 45.0, 1e-6);
+  EXPECT_NEAR(first(r, "m9.p_mw"), 62.5, 1e-6);
+}
+
+TEST(MultiMachine, Case4FlatStartStaysFlatInBothEngines) {
+  // Issue #11 item 3: ≤ 1e-4 pu over 1 s in RMS, ≤ 1e-3 pu in EMT.
+  const Scenario s = paper("case4", kFlat);
+  const SimulationResult rms = simulate_rms(s, {}), emt = simulate_emt(s, {});
+  EXPECT_LE(drift(rms, ".u_pu", 1.0), 1e-4);
+  EXPECT_LE(drift(emt, ".u_pu", 1.0), 1e-3);
+  EXPECT_LE(drift(rms, ".speed_pu", 1.0), 1e-6);
+  EXPECT_LE(drift(emt, ".speed_pu", 1.0), 1e-4);
+}
+
+TEST(MultiMachine, Case5FlatStartWithoutMotorsIsFlatToMicroUnits) {
+  const Scenario s = paper("case5", kFlat);
+  EXPECT_LE(drift(simulate_rms(s, {}), ".u_pu", 1.0), 1e-6);
+  EXPECT_LE(drift(simulate_emt(s, {}), ".u_pu", 1.0), 1e-4);
+}
+
+// The paper's Case 4 (remote: δ_c rises on fault, the traditional law's lowest U_c after the
+// overvoltage below the decoupled law's) and Case 5 (nearby: δ_c falls on fault, as in
+// Case 1), in both engines, and their agreement: δ_c change within 5°, voltage extremes within
+// 0.05 pu (measured: 3.1° and 0.045 pu at most) (the EMT engine's machines carry stator transients
+// the phasor model does not).
+TEST(MultiMachine, Case4And5DirectionsAndCrossEngineAgreement) {
+  for (const char* c : {"case4", "case5"}) {
+    for (const char* st : {"traditional", "decoupled"}) {
+      const Scenario s = paper(c, {std::string("converter.gfl.lvrt.strategy=") + st});
+      const SimulationResult rms = simulate_rms(s, {}), emt = simulate_emt(s, {});
+      const std::string what = std::string(c) + " " + st;
+      for (const auto* r : {&rms, &emt}) {
+        EXPECT_EQ(r->summary["synchronism"], "kept") << what;
+        const double dd = metric(*r, "delta_change_on_fault_deg");
+        if (std::string(c) == "case4")
+          EXPECT_GT(dd, 10.0) << what;
+        else
+          EXPECT_LT(dd, -5.0) << what;
+      }
+      EXPECT_NEAR(metric(emt, "delta_change_on_fault_deg"),
+                  metric(rms, "delta_change_on_fault_deg"), 5.0)
+          << what;
+      EXPECT_NEAR(metric(emt, "min_voltage_pu_post"), metric(rms, "min_voltage_pu_post"), 0.05)
+          << what;
+      EXPECT_NEAR(metric(emt, "max_voltage_pu_post"), metric(rms, "max_voltage_pu_post"), 0.05)
+          << what;
+    }
+  }
+  for (const char* engine : {"rms", "emt"}) {
+    auto run = [&](const char* st) {
+      const Scenario s = paper("case4", {std::string("converter.gfl.lvrt.strategy=") + st});
+      return std::string(engine) == "rms" ? simulate_rms(s, {}) : simulate_emt(s, {});
+    };
+    EXPECT_LT(metric(run("traditional"), "min_voltage_pu_post") + 0.05,
+              metric(run("decoupled"), "min_voltage_pu_post"))
+        << engine;
+  }
+}
+
+// A classical machine behind x'_d on an infinite bus through X: small oscillations at
+// ω_n = √(ω0·K_s/(2H)), K_s = E'·V·cos δ0 / (x'_d + X) (machine base), undamped (D = 0).
+TEST(MultiMachine, ClassicalMachineSwingsAtTheClosedFormFrequency) {
+  const std::string text = R"(
+[system]
+s_base_mva = 100
+u_base_kv = 230
+f_hz = 60
+[source.inf]
+bus = "inf"
+u_pu = 1.0
+z_pu = [0.0, 0.0]
+[branch.l1]
+from = "g"
+to = "inf"
+z_pu = [0.0, 0.4]
+[machine.g1]
+bus = "g"
+model = "classical"
+s_mva = 100
+h_s = 4.0
+xd1_pu = 0.2
+p_mw = 80
+v_pu = 1.0
+[fault.f1]
+bus = "g"
+z_pu = [0.0, 2.0]
+start_s = 0.1
+duration_s = 0.02
+[simulation]
+t_end_s = 5.0
+rtol = 1e-8
+atol = 1e-10
+)";
+  const Scenario s = parse_scenario(text, "smib.toml");
+  const SimulationResult r = simulate_rms(s, {});
+  // E' and δ0 from the steady state: V = 1 at the terminal, P = 0.8.
+  const double x = 0.4, p = 0.8;
+  const double theta = std::asin(p * x / 1.0);  // terminal angle against the infinite bus
+  const Complex v = std::polar(1.0, theta), i = std::conj(Complex(p, 0.0) / v) + Complex(0.0, 0.0);
+  const Complex vt = v;
+  const Complex i_line = (vt - 1.0) / Complex(0.0, x);
+  const double q = std::imag(vt * std::conj(i_line));
+  const Complex e = vt + Complex(0.0, 0.2) * std::conj(Complex(p, q) / vt);
+  (void)i;
+  const double ks = std::abs(e) * 1.0 * std::cos(std::arg(e)) / (0.2 + x);
+  const double wn = std::sqrt(2.0 * kPi * 60.0 * ks / (2.0 * 4.0));
+  // The period from the upward zero crossings of the speed deviation after the disturbance.
+  const auto t = r.series.column("t_s"), w = r.series.column("g1.speed_pu");
+  std::vector<double> ups;
+  for (std::size_t k = 1; k < t.size(); ++k)
+    if (t[k] > 0.5 && w[k - 1] < 1.0 && w[k] >= 1.0)
+      ups.push_back(t[k - 1] + (1.0 - w[k - 1]) / (w[k] - w[k - 1]) * (t[k] - t[k - 1]));
+  ASSERT_GE(ups.size(), 3u);
+  const double period = (ups.back() - ups.front()) / static_cast<double>(ups.size() - 1);
+  EXPECT_NEAR(2.0 * kPi / period, wn, 0.005 * wn);  // small-signal: within 0.5 %
+}
+
+// Every model with an exciter and a governor starts with zero derivatives in both engines.
+TEST(MultiMachine, EveryModelStartsFlatWithExciterAndGovernor) {
+  for (const char* model : {"classical", "two_axis", "subtransient"}) {
+    std::string text = R"(
+[system]
+s_base_mva = 100
+u_base_kv = 230
+f_hz = 60
+[source.inf]
+bus = "inf"
+u_pu = 1.0
+z_pu = [0.0, 0.0]
+[branch.l1]
+from = "g"
+to = "inf"
+z_pu = [0.01, 0.3]
+[load.ld]
+bus = "g"
+z_pu = [2.0, 0.5]
+[machine.g1]
+bus = "g"
+s_mva = 200
+h_s = 5.0
+d_pu = 1.0
+ra_pu = 0.003
+xd_pu = 1.8
+xq_pu = 1.7
+xd1_pu = 0.3
+xq1_pu = 0.55
+xd2_pu = 0.25
+xq2_pu = 0.25
+xl_pu = 0.15
+td01_s = 8.0
+tq01_s = 0.4
+td02_s = 0.03
+tq02_s = 0.05
+p_mw = 120
+v_pu = 1.02
+exciter = { se_a = 0.0039, se_b = 1.555 }
+governor = { r_pu = 0.05, t1_s = 0.5, t2_s = 1.0, t3_s = 3.0, v_max_pu = 1.2 }
+[fault.f1]
+bus = "g"
+start_s = 1.2
+duration_s = 0.01
+[simulation]
+t_end_s = 1.3
+)";
+    // Each model reads only its own data (a key it does not use is refused).
+    const std::string m(model);
+    std::vector<std::string> unused;
+    if (m != "subtransient") unused = {"xd2_pu", "xq2_pu", "xl_pu", "td02_s", "tq02_s"};
+    if (m == "classical")
+      for (const char* k : {"xd_pu", "xq_pu", "xq1_pu", "td01_s", "tq01_s"}) unused.push_back(k);
+    for (const auto& k : unused) {
+      const auto at = text.find(k + " = ");
+      text.erase(at, text.find('\n', at) - at + 1);
+    }
+    text.replace(text.find("h_s = 5.0"), 0, "model = \"" + m + "\"\n");
+    const Scenario s = parse_scenario(text, m + ".toml");
+    const SimulationResult rms = simulate_rms(s, {}), emt = simulate_emt(s, {});
+    EXPECT_LE(drift(rms, ".u_pu", 1.0), 1e-9) << model;
+    EXPECT_LE(drift(rms, ".delta_deg", 1.0), 1e-7) << model;
+    EXPECT_LE(drift(emt, ".u_pu", 1.0), 1e-4) << model;
+    EXPECT_LE(drift(emt, ".delta_deg", 1.0), 0.01) << model;
+    EXPECT_NEAR(first(rms, "g1.p_mw"), 120.0, 1e-6) << model;
+    EXPECT_NEAR(first(rms, "g1.u_pu"), 1.02, 1e-9) << model;
+  }
+}
+
+}  // namespace
+}  // namespace ibrsim
