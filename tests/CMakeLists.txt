@@ -30,7 +30,8 @@ gtest_discover_tests(ibrsim_unit_tests NO_PRETTY_VALUES TEST_PREFIX "unit." PROP
 
 # Analytic reference problems and the paper's cases (RMS engine).
 add_executable(ibrsim_reference_tests reference/test_rms_reference.cc reference/test_domain_cct.cc
-                                      reference/test_emt_reference.cc reference/test_line_trip.cc)
+                                      reference/test_emt_reference.cc reference/test_line_trip.cc
+                                      reference/test_taps.cc)
 target_link_libraries(ibrsim_reference_tests PRIVATE ibrsim_lib GTest::gtest_main)
 target_compile_definitions(ibrsim_reference_tests PRIVATE IBRSIM_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 ibrsim_set_warnings(ibrsim_reference_tests)
@@ -45,7 +46,7 @@ gtest_discover_tests(ibrsim_regression_tests NO_PRETTY_VALUES TEST_PREFIX "regre
 
 # The command-line program as a user runs it: exit codes and messages.
 add_executable(ibrsim_cli_tests cli/test_cli.cc cli/test_hostile_input.cc cli/test_sweep_cli.cc
-                               cli/test_powerflow_cli.cc)
+                               cli/test_powerflow_cli.cc cli/test_taps_cli.cc)
 target_link_libraries(ibrsim_cli_tests PRIVATE GTest::gtest_main nlohmann_json::nlohmann_json)
 target_compile_definitions(ibrsim_cli_tests PRIVATE
   IBRSIM_BINARY="$<TARGET_FILE:ibrsim>"

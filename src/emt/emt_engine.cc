@@ -54,17 +54,18 @@ EmtNetwork build_network(const Scenario& s, const Eigen::VectorXcd& v0, double w
   auto init = [&](const int el[3], Complex i0) {
     for (int k = 0; k < 3; ++k) circuit.set_initial_current(el[k], phase_value(i0, 0.0, k));
   };
-  auto add_impedance = [&](int a_base, int b_base, Complex z, Complex i0) {
-    // Series R-L (X > 0), R-C (X < 0) or R (X = 0), one per phase; b_base < 0: to ground.
+  auto add_impedance = [&](int a_base, int b_base, Complex z, Complex i0, double ratio = 1.0) {
+    // Series R-L (X > 0), R-C (X < 0) or R (X = 0), one per phase; b_base < 0: to ground. With
+    // a tap ratio t, seen through an ideal t:1 transformer at a (i0: the secondary's current).
     int el[3];
     for (int k = 0; k < 3; ++k) {
       const int a = a_base + k, b = b_base < 0 ? -1 : b_base + k;
       if (z.imag() > 0.0)
-        el[k] = circuit.add_series_rl(a, b, z.real(), z.imag() / w0);
+        el[k] = circuit.add_series_rl(a, b, z.real(), z.imag() / w0, ratio);
       else if (z.imag() < 0.0)
-        el[k] = circuit.add_series_rc(a, b, z.real(), -1.0 / (w0 * z.imag()));
+        el[k] = circuit.add_series_rc(a, b, z.real(), -1.0 / (w0 * z.imag()), ratio);
       else
-        el[k] = circuit.add_resistor(a, b, std::max(z.real(), kSmallR));
+        el[k] = circuit.add_resistor(a, b, std::max(z.real(), kSmallR), ratio);
     }
     init(el, i0);
   };
@@ -85,7 +86,16 @@ EmtNetwork build_network(const Scenario& s, const Eigen::VectorXcd& v0, double w
     if (std::fabs(f.z_pu.imag()) > 0.0) next_node += 3;
   for (std::size_t bi = 0; bi < net.branches.size(); ++bi) {
     const auto& br = net.branches[bi];
-    const Complex i0 = (vbus(br.from) - vbus(br.to)) / br.z_pu;
+    IBRSIM_CHECK(br.shift_deg == 0.0, "a phase shifter reached the EMT network (refused before)");
+    // MATPOWER's model (Branch): the ideal tap t:1 at the from end, the pi section on its
+    // secondary. The series element is stamped through the ratio, the secondary's b/2 as a
+    // capacitor b/(2t²) on the primary (the same admittance seen through the transformer).
+    const double t = br.tap_ratio;
+    const Complex i0 = (vbus(br.from) / t - vbus(br.to)) / br.z_pu;  // on the secondary
+    const BranchAdmittance y = branch_admittance(br);
+    // The currents into the branch at its two ends (through the breakers).
+    const Complex i_from = y.ff * vbus(br.from) + y.ft * vbus(br.to);
+    const Complex i_to = y.tf * vbus(br.from) + y.tt * vbus(br.to);
     int a = bus_node(br.from, 0), b = bus_node(br.to, 0);
     if (breakered[bi]) {
       for (auto [bus_n, line_n, bus] :
@@ -97,19 +107,20 @@ EmtNetwork build_network(const Scenario& s, const Eigen::VectorXcd& v0, double w
           circuit.add_resistor(bus_n + k, line_n + k, kBreakerOpenR);
           en.v_init[line_n + k] = phase_value(vbus(bus), 0.0, k);
         }
-        init(sw, bus == br.from ? i0 : -i0);
+        init(sw, bus == br.from ? i_from : i_to);
       }
       a = next_node;
       b = next_node + 3;
       next_node += 6;
     }
-    add_impedance(a, b, br.z_pu, i0);
+    add_impedance(a, b, br.z_pu, i0, t);
     if (br.b_pu > 0.0)
-      for (auto [end_node, end] : {std::pair{a, br.from}, std::pair{b, br.to}}) {
+      for (auto [end_node, end, scale] :
+           {std::tuple{a, br.from, 1.0 / (t * t)}, std::tuple{b, br.to, 1.0}}) {
+        const double b_end = br.b_pu / 2.0 * scale;
         int el[3];
-        for (int k = 0; k < 3; ++k)
-          el[k] = circuit.add_capacitor(end_node + k, -1, br.b_pu / 2.0 / w0);
-        init(el, Complex(0.0, br.b_pu / 2.0) * vbus(end));
+        for (int k = 0; k < 3; ++k) el[k] = circuit.add_capacitor(end_node + k, -1, b_end / w0);
+        init(el, Complex(0.0, b_end) * vbus(end));
       }
   }
   for (const auto& sh : net.shunts)
@@ -238,6 +249,15 @@ SimulationResult simulate_emt(const Scenario& s, const EmtOptions& options) {
                      fmt::format("{:.3g} EMT steps of {} s: expected at most {:.0e} (shorten "
                                  "t_end_s or lengthen step_s)",
                                  sim.t_end_s / h, h, kMaxEmtSteps));
+  // A phase shifter couples the phases (a rotation about the zero-sequence axis): not modelled.
+  for (const Branch& br : s.network.branches)
+    if (br.shift_deg != 0.0) {
+      const std::string key = "branch." + br.name + ".shift_deg";
+      throw InputError(s.where(key), key,
+                       fmt::format("the EMT engine does not model a phase shifter ({} deg); use "
+                                   "the RMS engine, or shift_deg = 0",
+                                   br.shift_deg));
+    }
   std::vector<std::string> warnings;
   // The fundamental: at least about 60 steps per cycle (ω0·h ≤ 0.1).
   check_step(s, h, {{0.1 / w0, "the fundamental frequency (ω0·h ≤ 0.1)"}}, "the network", warnings);

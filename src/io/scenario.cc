@@ -477,6 +477,14 @@ class ScenarioReader {
       if (br.from == br.to) t.fail("to", "expected a bus different from 'from'");
       br.z_pu = read_impedance(t, s.base, "z", /*allow_zero=*/false);
       br.b_pu = t.non_negative_or("b_pu", 0.0);
+      // MATPOWER's tap at the from end (network.h Branch).
+      br.tap_ratio = t.positive_or("tap_ratio", 1.0);
+      br.shift_deg = t.number_or("shift_deg", 0.0);
+      if (br.tap_ratio < 1e-3 || br.tap_ratio > 1e3)
+        t.fail("tap_ratio", fmt::format("expected between 0.001 and 1000, got {}", br.tap_ratio));
+      if (std::fabs(br.shift_deg) > 90.0)
+        t.fail("shift_deg",
+               fmt::format("expected between -90 and 90 degrees, got {}", br.shift_deg));
       t.finish();
       s.network.branches.push_back(br);
     }

@@ -19,20 +19,23 @@ struct EmtCircuit::Factor {
 EmtCircuit::EmtCircuit(int nodes) : n_(nodes), v_(nodes, 0.0), injection_(nodes, 0.0) {}
 EmtCircuit::~EmtCircuit() = default;
 
-int EmtCircuit::add_resistor(int a, int b, double r) {
+int EmtCircuit::add_with_ratio(Element el, double ratio) {
+  IBRSIM_CHECK(ratio > 0.0 && std::isfinite(ratio), "a tap ratio must be positive");
+  el.ratio = ratio;
+  el_.push_back(std::move(el));
+  return static_cast<int>(el_.size()) - 1;
+}
+int EmtCircuit::add_resistor(int a, int b, double r, double ratio) {
   IBRSIM_CHECK(r > 0.0, "resistance must be positive");
-  el_.push_back({Kind::kR, a, b, r, 0.0, 0.0, {}, true});
-  return static_cast<int>(el_.size()) - 1;
+  return add_with_ratio({Kind::kR, a, b, r, 0.0, 0.0, {}, true}, ratio);
 }
-int EmtCircuit::add_series_rl(int a, int b, double r, double l) {
+int EmtCircuit::add_series_rl(int a, int b, double r, double l, double ratio) {
   IBRSIM_CHECK(l > 0.0 && r >= 0.0, "series RL needs L > 0, R >= 0");
-  el_.push_back({Kind::kRL, a, b, r, l, 0.0, {}, true});
-  return static_cast<int>(el_.size()) - 1;
+  return add_with_ratio({Kind::kRL, a, b, r, l, 0.0, {}, true}, ratio);
 }
-int EmtCircuit::add_series_rc(int a, int b, double r, double c) {
+int EmtCircuit::add_series_rc(int a, int b, double r, double c, double ratio) {
   IBRSIM_CHECK(c > 0.0 && r >= 0.0, "series RC needs C > 0, R >= 0");
-  el_.push_back({Kind::kRC, a, b, r, 0.0, c, {}, true});
-  return static_cast<int>(el_.size()) - 1;
+  return add_with_ratio({Kind::kRC, a, b, r, 0.0, c, {}, true}, ratio);
 }
 int EmtCircuit::add_capacitor(int a, int b, double c) {
   IBRSIM_CHECK(c > 0.0, "capacitance must be positive");
@@ -78,19 +81,19 @@ void EmtCircuit::initialize(double t0, const std::vector<double>& v) {
   v_ = v;
   // An R-C's capacitor voltage: v_ab = R·i + v_c.
   for (auto& e : el_)
-    if (e.kind == Kind::kRC) e.vc = voltage(e.a) - voltage(e.b) - e.r * e.i;
+    if (e.kind == Kind::kRC) e.vc = element_voltage(e) - e.r * e.i;
 }
 
 double EmtCircuit::power(int k) const {
   const Element& e = el_[k];
-  return (voltage(e.a) - voltage(e.b)) * e.i;
+  return element_voltage(e) * e.i;
 }
 
 // i_n = g·v_ab,n + hist, from the state at the previous step.
 EmtCircuit::Companion EmtCircuit::companion(const Element& e, double h, Integration rule,
                                             double t_next) const {
   const bool trap = rule == Integration::kTrapezoidal;
-  const double vab = voltage(e.a) - voltage(e.b);
+  const double vab = element_voltage(e);
   switch (e.kind) {
     case Kind::kR:
       return {1.0 / e.r, 0.0};
@@ -156,12 +159,12 @@ const EmtCircuit::Factor& EmtCircuit::factor(double h, Integration rule) {
   for (const auto& e : el_) {
     const double g = companion(e, h, rule, t_ + h).g;
     if (g == 0.0) continue;
-    // A source stamps like a branch from ground.
-    if (e.a >= 0) trip.emplace_back(e.a, e.a, g);
+    // A source stamps like a branch from ground; a tap ratio t scales node a's side by 1/t.
+    if (e.a >= 0) trip.emplace_back(e.a, e.a, g / (e.ratio * e.ratio));
     if (e.b >= 0) trip.emplace_back(e.b, e.b, g);
     if (e.a >= 0 && e.b >= 0) {
-      trip.emplace_back(e.a, e.b, -g);
-      trip.emplace_back(e.b, e.a, -g);
+      trip.emplace_back(e.a, e.b, -g / e.ratio);
+      trip.emplace_back(e.b, e.a, -g / e.ratio);
     }
   }
   auto f = std::make_unique<Factor>();
@@ -191,8 +194,8 @@ void EmtCircuit::step(double h, Integration rule) {
       rhs(e.b) += comp[k].hist;  // injection into node a (= e.b) from the source branch
       continue;
     }
-    // i_ab = g·v_ab + hist flows out of a into b: −hist at a, +hist at b.
-    if (e.a >= 0) rhs(e.a) -= comp[k].hist;
+    // i_ab = g·v_ab + hist flows out of a into b: −hist at a, +hist at b (node a sees i/t).
+    if (e.a >= 0) rhs(e.a) -= comp[k].hist / e.ratio;
     if (e.b >= 0) rhs(e.b) += comp[k].hist;
   }
   solution_ = f.lu.solve(rhs);  // same size every step: no reallocation
@@ -204,7 +207,7 @@ void EmtCircuit::step(double h, Integration rule) {
       e.e_prev = e.e_next;
       continue;
     }
-    const double vab = voltage(e.a) - voltage(e.b);
+    const double vab = element_voltage(e);
     const double i_prev = e.i;
     e.i = comp[k].g * vab + comp[k].hist;
     if (e.kind == Kind::kRC)

@@ -25,9 +25,13 @@ class EmtCircuit {
 
   int nodes() const { return n_; }
   // Elements; each returns its index. R in pu, L and C in pu·s (X/ω0 and B/ω0).
-  int add_resistor(int a, int b, double r);
-  int add_series_rl(int a, int b, double r, double l);  // l > 0
-  int add_series_rc(int a, int b, double r, double c);  // c > 0
+  // `ratio` t > 0 puts an ideal transformer t:1 between node a and the element (an off-nominal
+  // tap at the from end): the element sees v_a/t − v_b, its current i flows on the secondary,
+  // node a draws i/t, and the companion i = g·(v_a/t − v_b) + hist stamps the conductance block
+  // [g/t², −g/t; −g/t, g] with −hist/t injected at a and +hist at b (exact for either rule).
+  int add_resistor(int a, int b, double r, double ratio = 1.0);
+  int add_series_rl(int a, int b, double r, double l, double ratio = 1.0);  // l > 0
+  int add_series_rc(int a, int b, double r, double c, double ratio = 1.0);  // c > 0
   int add_capacitor(int a, int b, double c);
   // An ideal voltage e(t) behind a series R-L from ground to node a (e on the ground side).
   int add_source(int a, double r, double l, std::function<double(double)> e);
@@ -56,8 +60,9 @@ class EmtCircuit {
 
   double t() const { return t_; }
   double voltage(int node) const { return node < 0 ? 0.0 : v_[node]; }
-  double current(int element) const { return el_[element].i; }  // from a to b
-  // Instantaneous power absorbed by an element (v_a − v_b)·i.
+  // From a to b (on the secondary of an element with a tap ratio).
+  double current(int element) const { return el_[element].i; }
+  // Instantaneous power absorbed by an element (v_a/t − v_b)·i (t = 1 without a tap ratio).
   double power(int element) const;
   // Number of distinct factorisations made so far (topology × step × rule).
   int factorisations() const { return static_cast<int>(lu_.size()); }
@@ -73,7 +78,11 @@ class EmtCircuit {
     double i = 0.0;                     // current a -> b at the last step
     double vc = 0.0;                    // RC: capacitor voltage
     double e_prev = 0.0, e_next = 0.0;  // controlled source: voltage at t and at t + h
+    double ratio = 1.0;                 // ideal transformer ratio:1 at node a (R, RL, RC)
   };
+  // The voltage across the element itself: v_a/ratio − v_b.
+  double element_voltage(const Element& e) const { return voltage(e.a) / e.ratio - voltage(e.b); }
+  int add_with_ratio(Element el, double ratio);
   struct Companion {
     double g, hist;  // i = g·v_ab + hist
   };

@@ -55,6 +55,14 @@ std::vector<std::vector<std::size_t>> islands(const Network& net) {
   return groups;
 }
 
+BranchAdmittance branch_admittance(const Branch& br) {
+  const Complex ys = 1.0 / br.z_pu;
+  const Complex yss = ys + Complex(0.0, br.b_pu / 2.0);
+  if (!has_tap(br)) return {yss, -ys, -ys, yss};
+  const Complex tau = std::polar(br.tap_ratio, deg_to_rad(br.shift_deg));
+  return {yss / (br.tap_ratio * br.tap_ratio), -ys / std::conj(tau), -ys / tau, yss};
+}
+
 Eigen::SparseMatrix<Complex> admittance_matrix(const Network& net,
                                                const std::vector<Shunt>& extra) {
   const auto n = static_cast<Eigen::Index>(net.buses.size());
@@ -62,12 +70,11 @@ Eigen::SparseMatrix<Complex> admittance_matrix(const Network& net,
   t.reserve(4 * net.branches.size() + net.shunts.size() + extra.size() + net.sources.size());
   for (const auto& br : net.branches) {
     const auto f = static_cast<Eigen::Index>(br.from), k = static_cast<Eigen::Index>(br.to);
-    const Complex ys = 1.0 / br.z_pu;
-    const Complex ysh{0.0, br.b_pu / 2.0};
-    t.emplace_back(f, f, ys + ysh);
-    t.emplace_back(k, k, ys + ysh);
-    t.emplace_back(f, k, -ys);
-    t.emplace_back(k, f, -ys);
+    const BranchAdmittance y = branch_admittance(br);
+    t.emplace_back(f, f, y.ff);
+    t.emplace_back(f, k, y.ft);
+    t.emplace_back(k, f, y.tf);
+    t.emplace_back(k, k, y.tt);
   }
   auto add_shunt = [&](const Shunt& sh) {
     if (std::abs(sh.z_pu) > kZeroImpedancePu) {

@@ -19,14 +19,32 @@ struct Bus {
   std::string name;
 };
 
-// Series impedance z_pu between two buses with total line charging b_pu split at both ends.
+// Series impedance z_pu between two buses with total line charging b_pu split at both ends, and
+// an ideal transformer τ:1 at the from end, τ = tap_ratio·e^{j·shift_deg} (MATPOWER's branch
+// model, the same as the power flow's): the pi section sits on the transformer's secondary, so
+// with y_s = 1/z_pu and y_c = j·b_pu/2
+//   I_from = (y_s + y_c)/t²·V_from − y_s/conj(τ)·V_to,   I_to = −y_s/τ·V_from + (y_s + y_c)·V_to
+// (currents injected into the branch). A phase shift makes the admittance matrix non-symmetric.
 struct Branch {
   std::string name;
   std::size_t from = 0;
   std::size_t to = 0;
   Complex z_pu;
   double b_pu = 0.0;
+  double tap_ratio = 1.0;  // off-nominal ratio t at the from end, > 0
+  double shift_deg = 0.0;  // phase shift θ of the from-end tap (V_from leads the secondary by θ)
 };
+
+// The four entries of a branch's admittance block (see Branch).
+struct BranchAdmittance {
+  Complex ff, ft, tf, tt;
+};
+BranchAdmittance branch_admittance(const Branch& br);
+
+// Whether a branch has an off-nominal tap or a phase shift (anything but a plain pi section).
+inline bool has_tap(const Branch& br) {
+  return br.tap_ratio != 1.0 || br.shift_deg != 0.0;
+}
 
 // A constant shunt impedance to ground (impedance load, fault, capacitor bank).
 struct Shunt {

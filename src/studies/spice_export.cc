@@ -116,6 +116,12 @@ void check_expressible(const Scenario& s) {
                "the decoupled law's activation at clearing after interruption at current zero; "
                "use --set fault." +
                    f.name + ".emt_interruption=instant, or activation = timer");
+  for (const Branch& br : s.network.branches) {
+    if (br.tap_ratio != 1.0)
+      refuse(s, "branch." + br.name + ".tap_ratio", "an off-nominal tap (tap_ratio = 1 only)");
+    if (br.shift_deg != 0.0)
+      refuse(s, "branch." + br.name + ".shift_deg", "a phase shifter (shift_deg = 0 only)");
+  }
   for (const FaultParams& f : s.faults) {
     if (!f.trip_branches.empty())
       refuse(s, "fault." + f.name + ".trip_branches", "breakers (trip_branches)");

@@ -18,8 +18,9 @@
 // What it cannot express is refused (InputError naming the key, exit code 2), never written as
 // a different circuit: motors, more than one converter, an averaged EMT converter model or a DC
 // link, exit hysteresis or hold with the decoupled law or a reactive reference current,
-// breakers (`trip_branches`), and the decoupled activation at clearing with a fault opening at
-// current zero (the EMT engine activates it when the last phase has opened).
+// breakers (`trip_branches`), branches with an off-nominal tap or a phase shift
+// (`tap_ratio` ≠ 1, `shift_deg` ≠ 0), and the decoupled activation at clearing with a fault opening
+// at current zero (the EMT engine activates it when the last phase has opened).
 #pragma once
 
 #include <string>

@@ -111,6 +111,66 @@ TEST(Network, PiBranchAdmittanceMatrix) {
   EXPECT_NEAR(std::abs(y(1, 0) - Complex(0, 2.0)), 0.0, 1e-14);
 }
 
+// MATPOWER's tap model (network.h Branch), by hand: z = j0.5 (y_s = −j2), b = 0.2 (j0.1 at
+// each end of the pi section), tap 2: Y_ff = (−j2 + j0.1)/4 = −j0.475, Y_tt = −j1.9.
+Eigen::MatrixXcd tap_branch_y(double shift_deg) {
+  Network n;
+  n.add_bus("a");
+  n.add_bus("b");
+  Branch br{"t", 0, 1, {0.0, 0.5}, 0.2};
+  br.tap_ratio = 2.0;
+  br.shift_deg = shift_deg;
+  n.branches.push_back(br);
+  return Eigen::MatrixXcd(admittance_matrix(n));
+}
+
+TEST(Network, OffNominalTapAdmittanceEntries) {
+  const Eigen::MatrixXcd y = tap_branch_y(0.0);
+  // Y_ft = Y_tf = j2/2 = j1.
+  EXPECT_NEAR(std::abs(y(0, 0) - Complex(0, -0.475)), 0.0, 1e-14);
+  EXPECT_NEAR(std::abs(y(0, 1) - Complex(0, 1.0)), 0.0, 1e-14);
+  EXPECT_NEAR(std::abs(y(1, 0) - Complex(0, 1.0)), 0.0, 1e-14);
+  EXPECT_NEAR(std::abs(y(1, 1) - Complex(0, -1.9)), 0.0, 1e-14);
+  Branch plain{"l", 0, 1, {0.0, 0.5}, 0.2};
+  EXPECT_FALSE(has_tap(plain));
+  plain.shift_deg = 1.0;
+  EXPECT_TRUE(has_tap(plain));
+}
+
+TEST(Network, PhaseShifterAdmittanceIsNotSymmetric) {
+  // θ = 90°, τ = 2j: Y_ft = −y_s/conj(τ) = j2/(−2j) = −1, Y_tf = −y_s/τ = j2/(2j) = 1; the
+  // diagonal as without the shift.
+  const Eigen::MatrixXcd y = tap_branch_y(90.0);
+  EXPECT_NEAR(std::abs(y(0, 0) - Complex(0, -0.475)), 0.0, 1e-14);
+  EXPECT_NEAR(std::abs(y(0, 1) - Complex(-1.0, 0.0)), 0.0, 1e-14);
+  EXPECT_NEAR(std::abs(y(1, 0) - Complex(1.0, 0.0)), 0.0, 1e-14);
+  EXPECT_NEAR(std::abs(y(1, 1) - Complex(0, -1.9)), 0.0, 1e-14);
+}
+
+// The Kron reduction does not assume a symmetric Y: across a phase shifter the transfer
+// impedances differ (Z_ab ≠ Z_ba), and the port equivalent equals the dense inverse.
+TEST(Network, KronReductionAcrossAPhaseShifter) {
+  Network n;
+  const auto a = n.add_bus("a"), b = n.add_bus("b"), c = n.add_bus("c");
+  n.sources.push_back({"s", a, 1.0, {0.01, 0.1}});
+  Branch ps{"ps", a, b, {0.005, 0.2}, 0.05};
+  ps.tap_ratio = 1.05;
+  ps.shift_deg = 20.0;
+  n.branches.push_back(ps);
+  n.branches.push_back({"l", b, c, {0.02, 0.3}, 0.0});
+  n.shunts.push_back({"ld", c, {1.0, 0.2}});
+  const PortEquivalent eq = reduce_to_ports(n, {a, c});
+  const Eigen::MatrixXcd z = Eigen::MatrixXcd(admittance_matrix(n)).inverse();
+  EXPECT_NEAR(std::abs(eq.z(0, 1) - z(a, c)), 0.0, 1e-12);
+  EXPECT_NEAR(std::abs(eq.z(1, 0) - z(c, a)), 0.0, 1e-12);
+  EXPECT_GT(std::abs(eq.z(0, 1) - eq.z(1, 0)), 0.1 * std::abs(eq.z(0, 1)));
+  Eigen::VectorXcd inj = Eigen::VectorXcd::Zero(3);
+  inj(a) = 1.0 / Complex(0.01, 0.1);
+  const Eigen::VectorXcd v = z * inj;
+  EXPECT_NEAR(std::abs(eq.u_open(0) - v(a)), 0.0, 1e-12);
+  EXPECT_NEAR(std::abs(eq.u_open(1) - v(c)), 0.0, 1e-12);
+}
+
 TEST(Network, TrippingOneOfTwoParallelLinesDoublesTheirImpedance) {
   Network n;
   const auto a = n.add_bus("a"), b = n.add_bus("b");

@@ -10,6 +10,7 @@
 #include "core/error.h"
 #include "io/matpower.h"
 #include "io/scenario.h"
+#include "network/network.h"
 #include "network/powerflow.h"
 
 namespace ibrsim {
@@ -40,6 +41,34 @@ PowerSystemCase two_bus(Complex z, double b, Complex s_load_mva, double ratio = 
   br.shift_deg = shift_deg;
   c.branches = {br};
   return c;
+}
+
+// The dynamic network's branch (network.h Branch) equals the power flow's own Y-bus: at the
+// solved voltages of a two-bus flow through a tap with a shift, S = V·conj(Y·V) of the dynamic
+// network's admittance matrix is the flow's branch flow at both ends, and the load at bus 2.
+TEST(PowerFlow, TheDynamicNetworksTapBranchIsThePowerFlows) {
+  const Complex z(0.01, 0.12);
+  const PowerFlowResult pf = solve_power_flow(two_bus(z, 0.3, {80.0, 25.0}, 0.97, -7.5));
+  ASSERT_TRUE(pf.converged);
+  Network n;
+  n.add_bus("1");
+  n.add_bus("2");
+  Branch br{"tx", 0, 1, z, 0.3};
+  br.tap_ratio = 0.97;
+  br.shift_deg = -7.5;
+  n.branches.push_back(br);
+  Eigen::VectorXcd v(2);
+  v << std::polar(pf.vm_pu[0], deg_to_rad(pf.va_deg[0])),
+      std::polar(pf.vm_pu[1], deg_to_rad(pf.va_deg[1]));
+  const Eigen::VectorXcd i = Eigen::MatrixXcd(admittance_matrix(n)) * v;
+  const Complex s_from = v(0) * std::conj(i(0)) * 100.0, s_to = v(1) * std::conj(i(1)) * 100.0;
+  EXPECT_NEAR(s_from.real(), pf.branch_flows[0].p_from_mw, 1e-9);
+  EXPECT_NEAR(s_from.imag(), pf.branch_flows[0].q_from_mvar, 1e-9);
+  EXPECT_NEAR(s_to.real(), pf.branch_flows[0].p_to_mw, 1e-9);
+  EXPECT_NEAR(s_to.imag(), pf.branch_flows[0].q_to_mvar, 1e-9);
+  // Bus 2's injection is its load, to the flow's tolerance (1e-8 pu = 1e-6 MW).
+  EXPECT_NEAR(s_to.real(), -80.0, 1e-5);
+  EXPECT_NEAR(s_to.imag(), -25.0, 1e-5);
 }
 
 TEST(PowerFlow, TwoBusLoadMatchesTheClosedForm) {
