@@ -43,6 +43,19 @@ int bus_node(std::size_t bus, int phase) {
   return static_cast<int>(3 * bus) + phase;
 }
 
+// A three-phase phase shifter's voltage ratio: v_secondary = T·v_primary/t rotates the space
+// vector by −θ (the positive sequence by −θ, the negative by +θ) and keeps the zero sequence,
+// T_kj = 1/3 + (2/3)·cos((j − k)·2π/3 − θ): a rotation about the zero-sequence axis, so Tᵀ·T = I
+// and a set's b/2 on the secondary is b/(2t²) on each primary phase. A balanced set V_primary
+// becomes V_primary/τ, τ = t·e^{jθ}: the phasor model's (network.h Branch).
+std::array<std::array<double, 3>, 3> phase_shifter_ratio(double tap, double shift_rad) {
+  std::array<std::array<double, 3>, 3> a{};
+  for (int k = 0; k < 3; ++k)
+    for (int j = 0; j < 3; ++j)
+      a[k][j] = (1.0 / 3.0 + 2.0 / 3.0 * std::cos((j - k) * kTwoPiThird - shift_rad)) / tap;
+  return a;
+}
+
 // Builds the network's elements into `circuit` (sized by network_nodes) and sets their initial
 // currents from the phasor solution v0.
 EmtNetwork build_network(const Scenario& s, const Eigen::VectorXcd& v0, double w0,
@@ -57,7 +70,7 @@ EmtNetwork build_network(const Scenario& s, const Eigen::VectorXcd& v0, double w
   auto add_impedance = [&](int a_base, int b_base, Complex z, Complex i0, double ratio = 1.0) {
     // Series R-L (X > 0), R-C (X < 0) or R (X = 0), one per phase; b_base < 0: to ground. With
     // a tap ratio t, seen through an ideal t:1 transformer at a (i0: the secondary's current).
-    int el[3];
+    std::array<int, 3> el{};
     for (int k = 0; k < 3; ++k) {
       const int a = a_base + k, b = b_base < 0 ? -1 : b_base + k;
       if (z.imag() > 0.0)
@@ -67,7 +80,8 @@ EmtNetwork build_network(const Scenario& s, const Eigen::VectorXcd& v0, double w
       else
         el[k] = circuit.add_resistor(a, b, std::max(z.real(), kSmallR), ratio);
     }
-    init(el, i0);
+    init(el.data(), i0);
+    return el;
   };
   en.v_init.assign(circuit.nodes(), 0.0);
   for (std::size_t b = 0; b < net.buses.size(); ++b)
@@ -86,12 +100,13 @@ EmtNetwork build_network(const Scenario& s, const Eigen::VectorXcd& v0, double w
     if (std::fabs(f.z_pu.imag()) > 0.0) next_node += 3;
   for (std::size_t bi = 0; bi < net.branches.size(); ++bi) {
     const auto& br = net.branches[bi];
-    IBRSIM_CHECK(br.shift_deg == 0.0, "a phase shifter reached the EMT network (refused before)");
-    // MATPOWER's model (Branch): the ideal tap t:1 at the from end, the pi section on its
-    // secondary. The series element is stamped through the ratio, the secondary's b/2 as a
-    // capacitor b/(2t²) on the primary (the same admittance seen through the transformer).
+    // MATPOWER's model (Branch): the ideal tap τ:1 at the from end, the pi section on its
+    // secondary. The series element is stamped through the ratio (a phase shifter: through
+    // phase_shifter_ratio, coupling the phases), the secondary's b/2 as a capacitor b/(2t²) on
+    // the primary (the same admittance seen through the transformer).
     const double t = br.tap_ratio;
-    const Complex i0 = (vbus(br.from) / t - vbus(br.to)) / br.z_pu;  // on the secondary
+    const Complex tau = std::polar(t, deg_to_rad(br.shift_deg));
+    const Complex i0 = (vbus(br.from) / tau - vbus(br.to)) / br.z_pu;  // on the secondary
     const BranchAdmittance y = branch_admittance(br);
     // The currents into the branch at its two ends (through the breakers).
     const Complex i_from = y.ff * vbus(br.from) + y.ft * vbus(br.to);
@@ -113,7 +128,11 @@ EmtNetwork build_network(const Scenario& s, const Eigen::VectorXcd& v0, double w
       b = next_node + 3;
       next_node += 6;
     }
-    add_impedance(a, b, br.z_pu, i0, t);
+    const std::array<int, 3> series = add_impedance(a, b, br.z_pu, i0, t);
+    if (br.shift_deg != 0.0) {
+      const auto ratio = phase_shifter_ratio(t, deg_to_rad(br.shift_deg));
+      for (int k = 0; k < 3; ++k) circuit.set_primary(series[k], {a, a + 1, a + 2}, ratio[k]);
+    }
     if (br.b_pu > 0.0)
       for (auto [end_node, end, scale] :
            {std::tuple{a, br.from, 1.0 / (t * t)}, std::tuple{b, br.to, 1.0}}) {
@@ -249,15 +268,6 @@ SimulationResult simulate_emt(const Scenario& s, const EmtOptions& options) {
                      fmt::format("{:.3g} EMT steps of {} s: expected at most {:.0e} (shorten "
                                  "t_end_s or lengthen step_s)",
                                  sim.t_end_s / h, h, kMaxEmtSteps));
-  // A phase shifter couples the phases (a rotation about the zero-sequence axis): not modelled.
-  for (const Branch& br : s.network.branches)
-    if (br.shift_deg != 0.0) {
-      const std::string key = "branch." + br.name + ".shift_deg";
-      throw InputError(s.where(key), key,
-                       fmt::format("the EMT engine does not model a phase shifter ({} deg); use "
-                                   "the RMS engine, or shift_deg = 0",
-                                   br.shift_deg));
-    }
   std::vector<std::string> warnings;
   // The fundamental: at least about 60 steps per cycle (ω0·h ≤ 0.1).
   check_step(s, h, {{0.1 / w0, "the fundamental frequency (ω0·h ≤ 0.1)"}}, "the network", warnings);

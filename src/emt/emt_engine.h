@@ -29,9 +29,8 @@ struct EmtOptions {
 };
 
 // Throws InputError for an unusable scenario or a setting the EMT faces cannot represent (a step
-// too coarse for a device, a phase-shifting branch: key branch.NAME.shift_deg), NumericalError when
-// the steady state does not exist or the solution diverges. Induction motors are the fifth-order
-// model (docs/MODEL.md §7).
+// too coarse for a device), NumericalError when the steady state does not exist or the solution
+// diverges. Induction motors are the fifth-order model (docs/MODEL.md §7).
 SimulationResult simulate_emt(const Scenario& s, const EmtOptions& options = {});
 
 }  // namespace ibrsim

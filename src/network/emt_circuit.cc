@@ -37,6 +37,19 @@ int EmtCircuit::add_series_rc(int a, int b, double r, double c, double ratio) {
   IBRSIM_CHECK(c > 0.0 && r >= 0.0, "series RC needs C > 0, R >= 0");
   return add_with_ratio({Kind::kRC, a, b, r, 0.0, c, {}, true}, ratio);
 }
+void EmtCircuit::set_primary(int k, const std::array<int, 3>& nodes,
+                             const std::array<double, 3>& c) {
+  IBRSIM_CHECK(k >= 0 && k < num_elements(), "no such element");
+  Element& e = el_[k];
+  IBRSIM_CHECK(e.kind == Kind::kR || e.kind == Kind::kRL || e.kind == Kind::kRC,
+               "only an R, R-L or R-C element has a primary");
+  for (int n : nodes) IBRSIM_CHECK(n >= 0 && n < n_, "a primary node must be a node");
+  e.coupled = true;
+  e.pn = nodes;
+  e.pc = c;
+  last_ = nullptr;
+  lu_.clear();
+}
 int EmtCircuit::add_capacitor(int a, int b, double c) {
   IBRSIM_CHECK(c > 0.0, "capacitance must be positive");
   el_.push_back({Kind::kC, a, b, 0.0, 0.0, c, {}, true});
@@ -159,6 +172,17 @@ const EmtCircuit::Factor& EmtCircuit::factor(double h, Integration rule) {
   for (const auto& e : el_) {
     const double g = companion(e, h, rule, t_ + h).g;
     if (g == 0.0) continue;
+    if (e.coupled) {
+      for (int m = 0; m < 3; ++m) {
+        for (int j = 0; j < 3; ++j) trip.emplace_back(e.pn[m], e.pn[j], g * e.pc[m] * e.pc[j]);
+        if (e.b >= 0) {
+          trip.emplace_back(e.pn[m], e.b, -g * e.pc[m]);
+          trip.emplace_back(e.b, e.pn[m], -g * e.pc[m]);
+        }
+      }
+      if (e.b >= 0) trip.emplace_back(e.b, e.b, g);
+      continue;
+    }
     // A source stamps like a branch from ground; a tap ratio t scales node a's side by 1/t.
     if (e.a >= 0) trip.emplace_back(e.a, e.a, g / (e.ratio * e.ratio));
     if (e.b >= 0) trip.emplace_back(e.b, e.b, g);
@@ -195,7 +219,10 @@ void EmtCircuit::step(double h, Integration rule) {
       continue;
     }
     // i_ab = g·v_ab + hist flows out of a into b: −hist at a, +hist at b (node a sees i/t).
-    if (e.a >= 0) rhs(e.a) -= comp[k].hist / e.ratio;
+    if (e.coupled)
+      for (int m = 0; m < 3; ++m) rhs(e.pn[m]) -= e.pc[m] * comp[k].hist;
+    else if (e.a >= 0)
+      rhs(e.a) -= comp[k].hist / e.ratio;
     if (e.b >= 0) rhs(e.b) += comp[k].hist;
   }
   solution_ = f.lu.solve(rhs);  // same size every step: no reallocation

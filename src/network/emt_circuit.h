@@ -5,6 +5,7 @@
 // of amplitude 1 pu), conductances in pu.
 #pragma once
 
+#include <array>
 #include <functional>
 #include <map>
 #include <memory>
@@ -33,6 +34,13 @@ class EmtCircuit {
   int add_series_rl(int a, int b, double r, double l, double ratio = 1.0);  // l > 0
   int add_series_rc(int a, int b, double r, double c, double ratio = 1.0);  // c > 0
   int add_capacitor(int a, int b, double c);
+  // Makes an R, R-L or R-C element's a side a combination of node voltages, an ideal
+  // transformer with several primary windings: the element sees Σ_m c_m·v(n_m) − v_b and node
+  // n_m draws c_m·i, so that the element stamps g·c_m·c_j between n_m and n_j, −g·c_m between
+  // n_m and b, and −c_m·hist at n_m (the ratio's case is the one node a with c = 1/t). A
+  // three-phase phase shifter is three such elements, row k of T(θ)/t each (three_phase.h).
+  // Call before the first step.
+  void set_primary(int element, const std::array<int, 3>& nodes, const std::array<double, 3>& c);
   // An ideal voltage e(t) behind a series R-L from ground to node a (e on the ground side).
   int add_source(int a, double r, double l, std::function<double(double)> e);
   // A voltage source set by a controller, behind a series R-L from ground to node a: the
@@ -79,9 +87,17 @@ class EmtCircuit {
     double vc = 0.0;                    // RC: capacitor voltage
     double e_prev = 0.0, e_next = 0.0;  // controlled source: voltage at t and at t + h
     double ratio = 1.0;                 // ideal transformer ratio:1 at node a (R, RL, RC)
+    bool coupled = false;               // set_primary: the a side is Σ pc·v(pn)
+    std::array<int, 3> pn{};
+    std::array<double, 3> pc{};
   };
-  // The voltage across the element itself: v_a/ratio − v_b.
-  double element_voltage(const Element& e) const { return voltage(e.a) / e.ratio - voltage(e.b); }
+  // The voltage across the element itself: v_a/ratio − v_b, or Σ_m c_m·v(n_m) − v_b.
+  double element_voltage(const Element& e) const {
+    if (!e.coupled) return voltage(e.a) / e.ratio - voltage(e.b);
+    double v = -voltage(e.b);
+    for (int m = 0; m < 3; ++m) v += e.pc[m] * voltage(e.pn[m]);
+    return v;
+  }
   int add_with_ratio(Element el, double ratio);
   struct Companion {
     double g, hist;  // i = g·v_ab + hist

@@ -1,5 +1,5 @@
 // Off-nominal taps and phase shifters from the command line: the reader's refusals (with the
-// file, the line and the key), the EMT engine's and the ngspice exporter's refusals, exit 2.
+// file, the line and the key) and the ngspice exporter's, exit 2; both engines run them.
 #include <filesystem>
 #include <fstream>
 #include <string>
@@ -45,20 +45,15 @@ TEST(TapsCli, BadTapValuesAreRefusedWithFileLineAndKey) {
   }
 }
 
-TEST(TapsCli, ATapAndAShiftRunInRmsAndTheEmtEngineRefusesTheShift) {
+TEST(TapsCli, ATapAndAShiftRunInBothEngines) {
   const std::string out = " --out " + (temp_dir() / "tap_run").string();
   const std::string tapped = case1_with("tap_ratio = 1.05\nshift_deg = 10.0", "shifted.toml");
-  EXPECT_EQ(ibrsim("simulate " + tapped + out + " --set simulation.t_end_s=0.3").code, 0);
-  const CliRun emt = ibrsim("simulate " + tapped + out + " --engine emt");
-  EXPECT_EQ(emt.code, 2) << emt.err;
-  EXPECT_NE(emt.err.find("branch.zc.shift_deg: the EMT engine does not model a phase shifter"),
-            std::string::npos)
-      << emt.err;
-  // A real tap alone runs in EMT.
-  const std::string real_tap = case1_with("tap_ratio = 1.05", "real_tap.toml");
-  const CliRun ok =
-      ibrsim("simulate " + real_tap + out + " --engine emt --set simulation.t_end_s=0.15");
-  EXPECT_EQ(ok.code, 0) << ok.err;
+  for (const char* engine : {"rms", "emt"}) {
+    std::string args = "simulate " + tapped + out + " --set simulation.t_end_s=0.15 --engine ";
+    args += engine;
+    const CliRun r = ibrsim(args);
+    EXPECT_EQ(r.code, 0) << engine << ": " << r.err;
+  }
 }
 
 TEST(TapsCli, TheSpiceExportRefusesTapsAndShifts) {

@@ -3,9 +3,11 @@
 // source – tap transformer – load system against its closed form (with and without charging, with
 // a phase shift), the EMT engine's flat run against the phasor solution, a fault on the
 // secondary side through both engines, and a tapped branch tripped by its breakers.
+#include <array>
 #include <cmath>
 #include <cstdio>
 #include <string>
+#include <vector>
 
 #include <fmt/format.h>
 #include <gtest/gtest.h>
@@ -188,24 +190,67 @@ TEST(Taps, PhaseShiftedBranchInRms) {
   }
 }
 
-TEST(Taps, EmtRefusesAPhaseShifterNamingTheKey) {
-  TwoBus c;
-  c.shift_deg = 10.0;
-  try {
-    simulate_emt(two_bus(c));
-    FAIL() << "a phase shifter ran in EMT";
-  } catch (const InputError& e) {
-    EXPECT_EQ(e.key(), "branch.tx.shift_deg");
-    EXPECT_NE(std::string(e.what()).find("phase shifter"), std::string::npos) << e.what();
+// A three-phase phase shifter (three R-L elements, each seeing row k of T(θ)/t of the primary
+// phases) fed by a balanced set e_k behind R_s-L_s is the plain R-L fed by the rotated set
+// (T·e/t)_k = Re(E·e^{−jθ}/t·e^{j(ω0·t − k·2π/3)}) behind R_s/t²-L_s/t²: T commutes with the
+// phase-wise source impedance and Tᵀ·T = I. Stepped from rest, both agree to round-off, and T
+// (written here from its definition, not the engine's) is a rotation.
+TEST(TapElement, APhaseShifterIsTheRlFedByTheRotatedSet) {
+  const double t = 1.05, theta = deg_to_rad(25.0), w0 = 2 * kPi * 60;
+  std::array<std::array<double, 3>, 3> a{};
+  for (int k = 0; k < 3; ++k)
+    for (int j = 0; j < 3; ++j)
+      a[k][j] = (1.0 / 3.0 + 2.0 / 3.0 * std::cos((j - k) * kTwoPiThird - theta)) / t;
+  for (int k = 0; k < 3; ++k)
+    for (int j = 0; j < 3; ++j) {
+      double ata = 0.0;
+      for (int m = 0; m < 3; ++m) ata += a[m][k] * a[m][j];
+      EXPECT_NEAR(ata, k == j ? 1.0 / (t * t) : 0.0, 1e-15);
+    }
+  for (Integration rule : {Integration::kTrapezoidal, Integration::kBackwardEuler}) {
+    EmtCircuit shifted(6), plain(6);
+    std::array<int, 3> el_s{}, el_p{};
+    for (int k = 0; k < 3; ++k) {
+      shifted.add_source(k, 0.01, 0.05 / w0,
+                         [=](double time) { return phase_value(1.0, w0 * time, k); });
+      plain.add_source(k, 0.01 / (t * t), 0.05 / w0 / (t * t), [=](double time) {
+        return phase_value(std::polar(1.0 / t, -theta), w0 * time, k);
+      });
+      el_s[k] = shifted.add_series_rl(k, 3 + k, 0.02, 0.3 / w0);
+      el_p[k] = plain.add_series_rl(k, 3 + k, 0.02, 0.3 / w0);
+    }
+    for (int k = 0; k < 3; ++k) shifted.set_primary(el_s[k], {0, 1, 2}, a[k]);
+    for (EmtCircuit* c : {&shifted, &plain})
+      for (int k = 0; k < 3; ++k) {
+        c->add_series_rl(3 + k, -1, 1.5, 0.4 / w0);
+        c->add_capacitor(3 + k, -1, 0.05 / w0);
+      }
+    shifted.initialize(0.0, std::vector<double>(6, 0.0));
+    plain.initialize(0.0, std::vector<double>(6, 0.0));
+    double worst = 0.0, largest = 0.0;
+    for (int n = 0; n < 4000; ++n) {
+      shifted.step(20e-6, rule);
+      plain.step(20e-6, rule);
+      for (int k = 0; k < 3; ++k) {
+        worst = std::max({worst, std::fabs(shifted.voltage(3 + k) - plain.voltage(3 + k)),
+                          std::fabs(shifted.current(el_s[k]) - plain.current(el_p[k])),
+                          std::fabs(shifted.power(el_s[k]) - plain.power(el_p[k]))});
+        largest = std::max(largest, std::fabs(plain.voltage(3 + k)));
+      }
+    }
+    EXPECT_LT(worst, 1e-12) << static_cast<int>(rule);
+    EXPECT_GT(largest, 0.1);
   }
 }
 
 // A flat run: the EMT engine's bus voltages, sample by sample, are the phasor solution's.
 TEST(Taps, EmtFlatRunEqualsThePhasorSolution) {
   for (double b : {0.0, 0.4})
-    for (double tap : {1.0, 1.08}) {
+    for (auto [tap, shift] : {std::pair{1.0, 0.0}, std::pair{1.08, 0.0}, std::pair{1.08, 20.0},
+                              std::pair{0.95, -35.0}}) {
       TwoBus c;
       c.tap = tap;
+      c.shift_deg = shift;
       c.b = b;
       const Complex u = closed_form_voltage(c);
       EmtOptions o;
@@ -223,74 +268,85 @@ TEST(Taps, EmtFlatRunEqualsThePhasorSolution) {
               row[0] < t_from ? 0.0 : std::fabs(row[1 + k] - phase_value(u, w0 * row[0], k));
           worst = std::max(worst, d);
         }
-      EXPECT_LT(worst, 1e-4) << b;
-      EXPECT_LT(max_dev(r, "u_pu", std::abs(u)), 1e-4) << b;
-      EXPECT_LT(max_dev(r, "delta_deg", rad_to_deg(std::arg(u))), 0.01) << b;
-      std::printf("tap %g, b = %g: largest |v_emt - v_phasor| %.3g pu, |U| %.3g pu\n", tap, b,
-                  worst, max_dev(r, "u_pu", std::abs(u)));
+      const std::string what = fmt::format("tap {} shift {} b {}", tap, shift, b);
+      EXPECT_LT(worst, 1e-4) << what;
+      EXPECT_LT(max_dev(r, "u_pu", std::abs(u)), 1e-4) << what;
+      EXPECT_LT(max_dev(r, "delta_deg", rad_to_deg(std::arg(u))), 0.01) << what;
+      std::printf("%s: largest |v_emt - v_phasor| %.3g pu, |U| %.3g pu, delta %.3g deg\n",
+                  what.c_str(), worst, max_dev(r, "u_pu", std::abs(u)),
+                  max_dev(r, "delta_deg", rad_to_deg(std::arg(u))));
     }
 }
 
-// A fault on the secondary side (lv, 0.02 + j0.2 pu, 0.1 s): both engines agree.
+// A fault on the secondary side (lv, 0.02 + j0.2 pu, 0.08 s) behind a tap, and behind a tap
+// with a phase shift: both engines agree.
 TEST(Taps, SecondaryFaultAgreesBetweenRmsAndEmt) {
-  TwoBus c;
-  c.tap = 1.08;
-  c.b = 0.4;
-  c.fault = "[fault.f]\nbus = \"lv\"\nz_pu = [0.02, 0.2]\nstart_s = 0.05\nduration_s = 0.08\n";
-  std::string text = scenario_text(c);
-  text.replace(text.find("t_end_s = 0.2"), 13, "t_end_s = 0.6");
-  const Scenario s = parse_scenario(text, "secondary_fault.toml");
-  const SimulationResult rms = simulate_rms(s), emt = simulate_emt(s);
-  const double u_on_rms = at(rms, "u_pu", 0.12), u_on_emt = at(emt, "u_pu", 0.12);
-  std::printf("on-fault U: RMS %.5f, EMT %.5f; delta change RMS %.4f, EMT %.4f; end U %.6f %.6f\n",
-              u_on_rms, u_on_emt, test_support::metric(rms, "delta_change_on_fault_deg"),
-              test_support::metric(emt, "delta_change_on_fault_deg"), last(rms, "u_pu"),
-              last(emt, "u_pu"));
-  EXPECT_LT(u_on_rms, 0.9);  // a real dip
-  EXPECT_NEAR(u_on_emt, u_on_rms, 2e-3);
-  EXPECT_NEAR(test_support::metric(emt, "delta_change_on_fault_deg"),
-              test_support::metric(rms, "delta_change_on_fault_deg"), 0.2);
-  // The tap matters more than the tolerance: the same fault without it.
-  TwoBus one = c;
-  one.tap = 1.0;
-  std::string text_one = scenario_text(one);
-  const SimulationResult rms_one = simulate_rms(parse_scenario(text_one, "no_tap.toml"));
-  EXPECT_GT(std::fabs(at(rms_one, "u_pu", 0.12) - u_on_rms), 0.02);
-  const double u0 = std::abs(closed_form_voltage(c));
-  EXPECT_NEAR(last(rms, "u_pu"), u0, 1e-4);
-  EXPECT_NEAR(last(emt, "u_pu"), u0, 1e-3);
+  for (double shift : {0.0, 20.0}) {
+    TwoBus c;
+    c.tap = 1.08;
+    c.shift_deg = shift;
+    c.b = 0.4;
+    c.fault = "[fault.f]\nbus = \"lv\"\nz_pu = [0.02, 0.2]\nstart_s = 0.05\nduration_s = 0.08\n";
+    std::string text = scenario_text(c);
+    text.replace(text.find("t_end_s = 0.2"), 13, "t_end_s = 0.6");
+    const Scenario s = parse_scenario(text, "secondary_fault.toml");
+    const SimulationResult rms = simulate_rms(s), emt = simulate_emt(s);
+    const double u_on_rms = at(rms, "u_pu", 0.12), u_on_emt = at(emt, "u_pu", 0.12);
+    const double d_rms = test_support::metric(rms, "delta_change_on_fault_deg");
+    const double d_emt = test_support::metric(emt, "delta_change_on_fault_deg");
+    std::printf(
+        "shift %g: on-fault U RMS %.5f, EMT %.5f; delta change RMS %.4f, EMT %.4f; end "
+        "U %.6f %.6f\n",
+        shift, u_on_rms, u_on_emt, d_rms, d_emt, last(rms, "u_pu"), last(emt, "u_pu"));
+    EXPECT_LT(u_on_rms, 0.9) << shift;  // a real dip
+    EXPECT_NEAR(u_on_emt, u_on_rms, 2e-3) << shift;
+    EXPECT_NEAR(d_emt, d_rms, 0.2) << shift;
+    // The tap matters more than the tolerance: the same fault without it.
+    TwoBus one = c;
+    one.tap = 1.0;
+    const SimulationResult rms_one =
+        simulate_rms(parse_scenario(scenario_text(one), "no_tap.toml"));
+    EXPECT_GT(std::fabs(at(rms_one, "u_pu", 0.12) - u_on_rms), 0.02) << shift;
+    const Complex u0 = closed_form_voltage(c);
+    EXPECT_NEAR(last(rms, "u_pu"), std::abs(u0), 1e-4) << shift;
+    EXPECT_NEAR(last(emt, "u_pu"), std::abs(u0), 1e-3) << shift;
+    EXPECT_NEAR(last(emt, "delta_deg"), rad_to_deg(std::arg(u0)), 0.05) << shift;
+  }
 }
 
-// Two tapped transformers in parallel (taps 1.05 and 1.0), the second tripped by its breakers at
+// Two tapped transformers in parallel (taps 1.05 and 1.02, the second also with a phase shift
+// of 3°, or none), the second tripped by its breakers at
 // clearing: both engines settle at the steady state of the network without it, and before the
 // fault the EMT engine with breakers sits at the pre-fault phasor solution.
 TEST(Taps, ATrippedTapBranchOpensInBothEngines) {
-  TwoBus c;
-  c.tap = 1.05;
-  c.b = 0.2;
-  const std::string second =
-      "[branch.tx2]\nfrom = \"hv\"\nto = \"lv\"\nz_pu = [0.005, 0.12]\nb_pu = 0.2\n"
-      "tap_ratio = 1.0\n";
-  c.extra = second;
-  c.fault =
-      "[fault.f]\nbus = \"lv\"\nz_pu = [0.02, 0.2]\nstart_s = 0.05\nduration_s = 0.05\n"
-      "trip_branches = [\"tx2\"]\n";
-  std::string text = scenario_text(c);
-  text.replace(text.find("t_end_s = 0.2"), 13, "t_end_s = 0.6");
-  const Scenario s = parse_scenario(text, "two_tapped.toml");
-  TwoBus post = c;
-  post.extra.clear();
-  post.fault.clear();
-  const double u_post = std::abs(closed_form_voltage(post));
-  const double u_pre = std::abs(test_support::steady_converter(s).v);
-  ASSERT_GT(std::fabs(u_pre - u_post), 1e-3);
-  const SimulationResult rms = simulate_rms(s), emt = simulate_emt(s);
-  EXPECT_NEAR(at(emt, "u_pu", 0.045), u_pre, 1e-4);
-  EXPECT_NEAR(last(rms, "u_pu"), u_post, 1e-4);
-  // The breakers' open resistance (1e4 pu) leaks 1e-4 pu.
-  EXPECT_NEAR(last(emt, "u_pu"), u_post, 1e-3);
-  std::printf("pre U %.6f EMT %.6f; post U %.6f: RMS %.6f EMT %.6f\n", u_pre,
-              at(emt, "u_pu", 0.045), u_post, last(rms, "u_pu"), last(emt, "u_pu"));
+  for (double shift2 : {0.0, 3.0}) {
+    TwoBus c;
+    c.tap = 1.05;
+    c.b = 0.2;
+    c.extra = fmt::format(
+        "[branch.tx2]\nfrom = \"hv\"\nto = \"lv\"\nz_pu = [0.005, 0.12]\nb_pu = 0.2\n"
+        "tap_ratio = 1.02\nshift_deg = {}\n",
+        shift2);
+    c.fault =
+        "[fault.f]\nbus = \"lv\"\nz_pu = [0.02, 0.2]\nstart_s = 0.05\nduration_s = 0.05\n"
+        "trip_branches = [\"tx2\"]\n";
+    std::string text = scenario_text(c);
+    text.replace(text.find("t_end_s = 0.2"), 13, "t_end_s = 0.6");
+    const Scenario s = parse_scenario(text, "two_tapped.toml");
+    TwoBus post = c;
+    post.extra.clear();
+    post.fault.clear();
+    const double u_post = std::abs(closed_form_voltage(post));
+    const double u_pre = std::abs(test_support::steady_converter(s).v);
+    ASSERT_GT(std::fabs(u_pre - u_post), 1e-3);
+    const SimulationResult rms = simulate_rms(s), emt = simulate_emt(s);
+    EXPECT_NEAR(at(emt, "u_pu", 0.045), u_pre, 1e-4);
+    EXPECT_NEAR(last(rms, "u_pu"), u_post, 1e-4);
+    // The breakers' open resistance (1e4 pu) leaks 1e-4 pu.
+    EXPECT_NEAR(last(emt, "u_pu"), u_post, 1e-3);
+    std::printf("tx2 shift %g: pre U %.6f EMT %.6f; post U %.6f: RMS %.6f EMT %.6f\n", shift2,
+                u_pre, at(emt, "u_pu", 0.045), u_post, last(rms, "u_pu"), last(emt, "u_pu"));
+  }
 }
 
 }  // namespace
