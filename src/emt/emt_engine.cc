@@ -44,6 +44,19 @@ int bus_node(std::size_t bus, int phase) {
   return static_cast<int>(3 * bus) + phase;
 }
 
+// A three-phase phase shifter's voltage ratio: v_secondary = T·v_primary/t rotates the space
+// vector by −θ (the positive sequence by −θ, the negative by +θ) and keeps the zero sequence,
+// T_kj = 1/3 + (2/3)·cos((j − k)·2π/3 − θ): a rotation about the zero-sequence axis, so Tᵀ·T = I
+// and a set's b/2 on the secondary is b/(2t²) on each primary phase. A balanced set V_primary
+// becomes V_primary/τ, τ = t·e^{jθ}: the phasor model's (network.h Branch).
+std::array<std::array<double, 3>, 3> phase_shifter_ratio(double tap, double shift_rad) {
+  std::array<std::array<double, 3>, 3> a{};
+  for (int k = 0; k < 3; ++k)
+    for (int j = 0; j < 3; ++j)
+      a[k][j] = (1.0 / 3.0 + 2.0 / 3.0 * std::cos((j - k) * kTwoPiThird - shift_rad)) / tap;
+  return a;
+}
+
 // Builds the network's elements into `circuit` (sized by network_nodes) and sets their initial
 // currents from the phasor solution v0.
 EmtNetwork build_network(const Scenario& s, const Eigen::VectorXcd& v0, double w0,
@@ -55,19 +68,21 @@ EmtNetwork build_network(const Scenario& s, const Eigen::VectorXcd& v0, double w
   auto init = [&](const int el[3], Complex i0) {
     for (int k = 0; k < 3; ++k) circuit.set_initial_current(el[k], phase_value(i0, 0.0, k));
   };
-  auto add_impedance = [&](int a_base, int b_base, Complex z, Complex i0) {
-    // Series R-L (X > 0), R-C (X < 0) or R (X = 0), one per phase; b_base < 0: to ground.
-    int el[3];
+  auto add_impedance = [&](int a_base, int b_base, Complex z, Complex i0, double ratio = 1.0) {
+    // Series R-L (X > 0), R-C (X < 0) or R (X = 0), one per phase; b_base < 0: to ground. With
+    // a tap ratio t, seen through an ideal t:1 transformer at a (i0: the secondary's current).
+    std::array<int, 3> el{};
     for (int k = 0; k < 3; ++k) {
       const int a = a_base + k, b = b_base < 0 ? -1 : b_base + k;
       if (z.imag() > 0.0)
-        el[k] = circuit.add_series_rl(a, b, z.real(), z.imag() / w0);
+        el[k] = circuit.add_series_rl(a, b, z.real(), z.imag() / w0, ratio);
       else if (z.imag() < 0.0)
-        el[k] = circuit.add_series_rc(a, b, z.real(), -1.0 / (w0 * z.imag()));
+        el[k] = circuit.add_series_rc(a, b, z.real(), -1.0 / (w0 * z.imag()), ratio);
       else
-        el[k] = circuit.add_resistor(a, b, std::max(z.real(), kSmallR));
+        el[k] = circuit.add_resistor(a, b, std::max(z.real(), kSmallR), ratio);
     }
-    init(el, i0);
+    init(el.data(), i0);
+    return el;
   };
   en.v_init.assign(circuit.nodes(), 0.0);
   for (std::size_t b = 0; b < net.buses.size(); ++b)
@@ -86,7 +101,17 @@ EmtNetwork build_network(const Scenario& s, const Eigen::VectorXcd& v0, double w
     if (std::fabs(f.z_pu.imag()) > 0.0) next_node += 3;
   for (std::size_t bi = 0; bi < net.branches.size(); ++bi) {
     const auto& br = net.branches[bi];
-    const Complex i0 = (vbus(br.from) - vbus(br.to)) / br.z_pu;
+    // MATPOWER's model (Branch): the ideal tap τ:1 at the from end, the pi section on its
+    // secondary. The series element is stamped through the ratio (a phase shifter: through
+    // phase_shifter_ratio, coupling the phases), the secondary's b/2 as a capacitor b/(2t²) on
+    // the primary (the same admittance seen through the transformer).
+    const double t = br.tap_ratio;
+    const Complex tau = std::polar(t, deg_to_rad(br.shift_deg));
+    const Complex i0 = (vbus(br.from) / tau - vbus(br.to)) / br.z_pu;  // on the secondary
+    const BranchAdmittance y = branch_admittance(br);
+    // The currents into the branch at its two ends (through the breakers).
+    const Complex i_from = y.ff * vbus(br.from) + y.ft * vbus(br.to);
+    const Complex i_to = y.tf * vbus(br.from) + y.tt * vbus(br.to);
     int a = bus_node(br.from, 0), b = bus_node(br.to, 0);
     if (breakered[bi]) {
       for (auto [bus_n, line_n, bus] :
@@ -98,19 +123,24 @@ EmtNetwork build_network(const Scenario& s, const Eigen::VectorXcd& v0, double w
           circuit.add_resistor(bus_n + k, line_n + k, kBreakerOpenR);
           en.v_init[line_n + k] = phase_value(vbus(bus), 0.0, k);
         }
-        init(sw, bus == br.from ? i0 : -i0);
+        init(sw, bus == br.from ? i_from : i_to);
       }
       a = next_node;
       b = next_node + 3;
       next_node += 6;
     }
-    add_impedance(a, b, br.z_pu, i0);
+    const std::array<int, 3> series = add_impedance(a, b, br.z_pu, i0, t);
+    if (br.shift_deg != 0.0) {
+      const auto ratio = phase_shifter_ratio(t, deg_to_rad(br.shift_deg));
+      for (int k = 0; k < 3; ++k) circuit.set_primary(series[k], {a, a + 1, a + 2}, ratio[k]);
+    }
     if (br.b_pu > 0.0)
-      for (auto [end_node, end] : {std::pair{a, br.from}, std::pair{b, br.to}}) {
+      for (auto [end_node, end, scale] :
+           {std::tuple{a, br.from, 1.0 / (t * t)}, std::tuple{b, br.to, 1.0}}) {
+        const double b_end = br.b_pu / 2.0 * scale;
         int el[3];
-        for (int k = 0; k < 3; ++k)
-          el[k] = circuit.add_capacitor(end_node + k, -1, br.b_pu / 2.0 / w0);
-        init(el, Complex(0.0, br.b_pu / 2.0) * vbus(end));
+        for (int k = 0; k < 3; ++k) el[k] = circuit.add_capacitor(end_node + k, -1, b_end / w0);
+        init(el, Complex(0.0, b_end) * vbus(end));
       }
   }
   for (const auto& sh : net.shunts)
