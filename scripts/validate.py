@@ -233,9 +233,39 @@ def main(argv):
         e3t["min_voltage_pu_post"])
     row(3, "U_c at the start of recovery (min after clearing)", "decoupled, 0.224 s", 166 / U_BASE_KV, u3d, " pu", d,
         e3d["min_voltage_pu_post"])
-    for case, qty in ((4, "δ_c change during fault (+27°), lowest U_c after the overvoltage (0.674 / 0.848 pu)"),
-                      (5, "max U_c (1.530 / 1.222 pu)")):
-        w("| %d | %s | both | see SPEC.md §8 | — | — | needs the modified IEEE 9-bus case (not built yet) | | — | — |" % (case, qty))
+    # Cases 4 and 5: the modified IEEE 9-bus system (docs/MODEL.md §15 for the decisions).
+    c45 = {(c, st, eng): simulate(ibrsim, c, tmp, "converter.gfl.lvrt.strategy=" + st, engine=eng)
+           for c in ("case4", "case5") for st in ("traditional", "decoupled") for eng in ("rms", "emt")}
+    r4t, r4d = c45[("case4", "traditional", "rms")], c45[("case4", "decoupled", "rms")]
+    e4t, e4d = c45[("case4", "traditional", "emt")], c45[("case4", "decoupled", "emt")]
+    dd = "same" if r4t["delta_change_on_fault_deg"] > 0 else "**reversed**"
+    row(4, "δ_c change during fault", "traditional", 27.0, r4t["delta_change_on_fault_deg"], "°", dd,
+        e4t["delta_change_on_fault_deg"])
+    d = same_order(0.674, 0.848, r4t["min_voltage_pu_post"], r4d["min_voltage_pu_post"])
+    row(4, "lowest U_c after the overvoltage (min after clearing)", "traditional", 0.674,
+        r4t["min_voltage_pu_post"], " pu", d, e4t["min_voltage_pu_post"])
+    row(4, "lowest U_c after the overvoltage (min after clearing)", "decoupled", 0.848,
+        r4d["min_voltage_pu_post"], " pu", d, e4d["min_voltage_pu_post"])
+    r5t, r5d = c45[("case5", "traditional", "rms")], c45[("case5", "decoupled", "rms")]
+    e5t, e5d = c45[("case5", "traditional", "emt")], c45[("case5", "decoupled", "emt")]
+    d = same_order(1.530, 1.222, r5t["max_voltage_pu_post"], r5d["max_voltage_pu_post"])
+    row(5, "max U_c", "traditional", 1.530, r5t["max_voltage_pu_post"], " pu", d, e5t["max_voltage_pu_post"])
+    row(5, "max U_c", "decoupled", 1.222, r5d["max_voltage_pu_post"], " pu", d, e5d["max_voltage_pu_post"])
+    w("")
+    w("Cases 4 and 5 (`cases/paper/case4.toml`, `case5.toml`; decisions in `docs/MODEL.md` §15: Z_7")
+    w("replaces the transformer T2 and is read on the converter's 200 MVA base, without which the")
+    w("converter has no operating point above 0.78 pu; I_cq,ref = 0; 50 Hz; Case 3's motor). Case 4")
+    w("shows the paper's directions: δ_c rises on the fault (%.1f° RMS, %.1f° EMT against +27°: our" % (
+        r4t["delta_change_on_fault_deg"], e4t["delta_change_on_fault_deg"]))
+    w("remote fault is deeper in angle than the paper's), and the decoupled law keeps the voltage")
+    w("higher after the overvoltage. Case 5 is nearby in our model too (δ_c falls, %.1f°), but its" % (
+        r5t["delta_change_on_fault_deg"]))
+    w("overvoltage is not the paper's: the decoupled law's activation (0.1 s after LVRT entry, as in")
+    w("every case) comes after the 0.1 s fault has cleared, so both laws give about the same peak")
+    w("(%.3f / %.3f pu RMS). With the compensation active before clearing (`activation_delay_s` =" % (
+        r5t["max_voltage_pu_post"], r5d["max_voltage_pu_post"]))
+    w("0.05 s) the decoupled peak falls to about 1.12 pu (RMS), the paper's direction; the paper's")
+    w("PSCAD timing is not known. Not tuned per case: the same delay is kept.")
     w("")
     w("Case 1 in full (calibrated dynamics), RMS and EMT:")
     w("")

@@ -74,13 +74,6 @@ void Scenario::require_dynamic(std::string_view what) const {
                                  "service with [network.generator.{}] in_service = false",
                                  what, id, c.file.empty() ? "" : c.file + ", ", g.line, id, id));
   }
-  for (const PfBranch& br : c.branches)
-    if (br.in_service && ((br.ratio != 0.0 && br.ratio != 1.0) || br.shift_deg != 0.0))
-      throw InputError(where("network.matpower"), "network.matpower",
-                       fmt::format("`{}`: the branch {}-{} ({}line {}) has an off-nominal tap or "
-                                   "a phase shift, which the dynamic network does not model yet",
-                                   what, c.buses[br.from].id, c.buses[br.to].id,
-                                   c.file.empty() ? "" : c.file + ", ", br.line));
 }
 
 std::string tripped_branches_text(const Scenario& s, const FaultParams& f) {

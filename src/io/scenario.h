@@ -82,9 +82,7 @@ struct Scenario {
                                              const std::string& option = "--converter") const;
   const FaultParams* find_fault(std::string_view wanted) const;
   // Throws InputError when `what` (a dynamic study: "simulate", "analyze", ...) cannot run on
-  // this scenario built on a MATPOWER case: a generator in service without a [machine] table,
-  // a converter at a bus whose generator is still in service, a branch the dynamic network
-  // cannot represent.
+  // this scenario built on a MATPOWER case: a generator in service without a [machine] table.
   void require_dynamic(std::string_view what) const;
   // The network after `f` has cleared: without the branches it trips.
   Network network_after(const FaultParams& f) const {

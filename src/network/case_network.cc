@@ -34,6 +34,8 @@ Network network_of_case(const PowerSystemCase& c) {
     br.to = pb.to;
     br.z_pu = Complex(pb.r_pu, pb.x_pu);
     br.b_pu = pb.b_pu;
+    br.tap_ratio = pb.ratio == 0.0 ? 1.0 : pb.ratio;  // MATPOWER's 0: a line
+    br.shift_deg = pb.shift_deg;
     net.branches.push_back(br);
   }
   for (std::size_t i = 0; i < c.buses.size(); ++i) {

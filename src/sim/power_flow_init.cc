@@ -70,6 +70,14 @@ ConverterPowerFlow power_flow_with_converters(const Scenario& s) {
   Scenario only_converters = s;
   only_converters.motors.clear();
   only_converters.machines.clear();
+  for (const GflConverterParams& k : s.converters)
+    for (const PfGenerator& g : c.generators)
+      if (g.in_service && g.bus == k.bus)
+        throw InputError(s.where("converter." + k.name + ".bus"), "converter." + k.name + ".bus",
+                         fmt::format("bus {} has a generator in service ({}line {}): a converter "
+                                     "replaces it; set [network.generator.{}] in_service = false",
+                                     c.buses[k.bus].id, c.file.empty() ? "" : c.file + ", ", g.line,
+                                     c.buses[k.bus].id));
   const DeviceSet devices = make_devices(only_converters);
   std::vector<Complex> conv_s(s.converters.size());  // MVA injected: the flow's assumption
   for (std::size_t k = 0; k < s.converters.size(); ++k)
