@@ -9,6 +9,8 @@ CMAKE_FLAGS ?=
 PYTHON ?= /usr/bin/python3
 IBRSIM := $(BUILD_DIR)/bin/ibrsim
 PAPER_CASES := $(wildcard cases/paper/*.toml)
+# `analyze` does not take networks with synchronous machines yet (Cases 4 and 5).
+ANALYSIS_CASES := $(filter-out cases/paper/case4.toml cases/paper/case5.toml,$(PAPER_CASES))
 
 # Fuzzing (tests/fuzz/README.md): clang with libFuzzer, ASan and UBSan in a build of its own.
 FUZZ_BUILD_DIR ?= $(BUILD_DIR)-fuzz
@@ -40,7 +42,7 @@ run: build
 	@$(PYTHON) scripts/run_case1.py $(IBRSIM) out
 	@echo
 	@echo "Section III voltage-angle coupling analysis of the paper's cases:"
-	@$(PYTHON) scripts/analysis_table.py $(IBRSIM) $(PAPER_CASES) \
+	@$(PYTHON) scripts/analysis_table.py $(IBRSIM) $(ANALYSIS_CASES) \
 	  cases/paper/case1.toml@converter.gfl.lvrt.strategy=decoupled \
 	  cases/paper/case2.toml@converter.gfl.pll.kp=200
 	@echo

@@ -106,6 +106,14 @@ ClearingState clearing_by_rms(const Scenario& s, const GflConverterParams& conv,
 AnalysisResult analyze(const Scenario& scenario, const AnalyzeOptions& opt) {
   std::optional<Scenario> initialized;
   const Scenario& s = dynamic_scenario(scenario, initialized, "analyze");
+  // Section III sees the network from the converter as a Thevenin equivalent; with machines it
+  // needs them behind their transient reactances, which is not built yet: refused rather than
+  // analysed against a network without its generators.
+  if (!s.machines.empty())
+    throw InputError(s.where("machine"), "machine",
+                     "`analyze` on a network with synchronous machines is not available yet (the "
+                     "Thevenin equivalent with the machines behind x'_d is planned); use "
+                     "`simulate` or `cct`");
   // PLL angles a user asked for: finite and within a few turns (one period is 360°).
   auto check_angle = [&](double d, const char* dashed) {
     if (!(std::fabs(d) <= 3600.0))
