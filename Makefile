@@ -9,8 +9,6 @@ CMAKE_FLAGS ?=
 PYTHON ?= /usr/bin/python3
 IBRSIM := $(BUILD_DIR)/bin/ibrsim
 PAPER_CASES := $(wildcard cases/paper/*.toml)
-# `analyze` does not take networks with synchronous machines yet (Cases 4 and 5).
-ANALYSIS_CASES := $(filter-out cases/paper/case4.toml cases/paper/case5.toml,$(PAPER_CASES))
 
 # Fuzzing (tests/fuzz/README.md): clang with libFuzzer, ASan and UBSan in a build of its own.
 FUZZ_BUILD_DIR ?= $(BUILD_DIR)-fuzz
@@ -42,14 +40,14 @@ run: build
 	@$(PYTHON) scripts/run_case1.py $(IBRSIM) out
 	@echo
 	@echo "Section III voltage-angle coupling analysis of the paper's cases:"
-	@$(PYTHON) scripts/analysis_table.py $(IBRSIM) $(ANALYSIS_CASES) \
+	@$(PYTHON) scripts/analysis_table.py $(IBRSIM) $(PAPER_CASES) \
 	  cases/paper/case1.toml@converter.gfl.lvrt.strategy=decoupled \
 	  cases/paper/case2.toml@converter.gfl.pll.kp=200
 	@echo
 	@$(PYTHON) scripts/validate.py $(IBRSIM)
 	@PYTHONPATH=$(BUILD_DIR)/python $(PYTHON) -m ibrsim.figures out/figures --only fig13 | sed 's/^wrote /Case 1 figure (Fig. 13): /'
 
-# The paper's figures (Figs. 3, 6, 7, 8, 12, 13, 14, 15) as PNG and SVG in out/figures.
+# The paper's figures (Figs. 3, 6, 7, 8, 12, 13, 14, 15, 17) as PNG and SVG in out/figures.
 figures: build
 	@PYTHONPATH=$(BUILD_DIR)/python $(PYTHON) -m ibrsim.figures out/figures
 

@@ -55,6 +55,34 @@ void BM_SimulateEmt(benchmark::State& state, const char* strategy) {
       static_cast<double>(steps) * 1e-6,
       benchmark::Counter::kIsIterationInvariantRate | benchmark::Counter::kInvert);
 }
+// Case 4 (the modified IEEE 9-bus system: two machines with exciters, the converter, three
+// motors), 1 s, from the power flow (included: what a run costs). Goals (issue #11): RMS
+// ≤ 10 ms; EMT at 50 µs ≤ 100 ms. peak_rss_mb: the whole `ibrsim simulate` process's.
+void BM_Case4(benchmark::State& state, const char* engine, const char* strategy) {
+  const std::string file = std::string(IBRSIM_SOURCE_DIR) + "/cases/paper/case4.toml";
+  const std::vector<std::string> sets = {std::string("converter.gfl.lvrt.strategy=") + strategy,
+                                         "simulation.t_end_s=1.0", "simulation.step_s=50e-6"};
+  const Scenario s = load_scenario(file, sets);
+  const bool emt = std::string(engine) == "emt";
+  long steps = 0;
+  for (auto _ : state) {
+    const SimulationResult r = emt ? simulate_emt(s) : simulate_rms(s);
+    steps = r.steps;
+    benchmark::DoNotOptimize(r.summary);
+  }
+  state.counters["steps"] = static_cast<double>(steps);
+  std::vector<std::string> args = {"simulate", file,    "--engine",
+                                   engine,     "--out", "/tmp/ibrsim_bench_case4"};
+  for (const auto& k : sets) {
+    args.push_back("--set");
+    args.push_back(k);
+  }
+  state.counters["peak_rss_mb"] = bench::cli_peak_rss_mb(args);
+}
+BENCHMARK_CAPTURE(BM_Case4, rms_traditional, "rms", "traditional")->Apply(bench::in_ms_with_min);
+BENCHMARK_CAPTURE(BM_Case4, rms_decoupled, "rms", "decoupled")->Apply(bench::in_ms_with_min);
+BENCHMARK_CAPTURE(BM_Case4, emt_traditional, "emt", "traditional")->Apply(bench::in_ms_with_min);
+
 BENCHMARK_CAPTURE(BM_SimulateEmt, case1_traditional, "traditional")->Apply(bench::in_ms_with_min);
 BENCHMARK_CAPTURE(BM_SimulateEmt, case1_decoupled, "decoupled")->Apply(bench::in_ms_with_min);
 

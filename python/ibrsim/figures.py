@@ -2,8 +2,8 @@
 
     python3 -m ibrsim.figures OUT_DIR [--only fig13 fig15 ...] [--cases DIR]
 
-writes OUT_DIR/figNN.png and OUT_DIR/figNN.svg for Figs. 3, 6, 7, 8, 12, 13, 14 and 15
-(Fig. 17 needs the modified IEEE 9-bus case, not built yet), and the heat maps of the sweeps in
+writes OUT_DIR/figNN.png and OUT_DIR/figNN.svg for Figs. 3, 6, 7, 8, 12, 13, 14, 15 and 17
+(the modified IEEE 9-bus system, Cases 4 and 5), and the heat maps of the sweeps in
 cases/studies (sweep_case2_cct, sweep_case1_peak). Where the paper shows both LVRT
 strategies, both are drawn; the paper's stated values are marked where it states them.
 """
@@ -293,6 +293,36 @@ def fig15(cases, out_dir):
     return _save(fig, out_dir, "fig15")
 
 
+def fig17(cases, out_dir):
+    """Cases 4 and 5 (the modified IEEE 9-bus system): U_c under both laws, RMS and EMT."""
+    fig, axes = plt.subplots(2, 1, figsize=(9, 6.5))
+    for ax, (case, title, marks) in zip(axes, (
+            ("case4", "(a) Case 4: remote fault (Z_7 = 0.03 + j0.3 pu), 50 % motor load",
+             [(0.674, "paper: 155 kV (0.674 pu), traditional"), (0.848, "paper: 195 kV (0.848 pu), decoupled")]),
+            ("case5", "(b) Case 5: nearby fault (Z_7 = 0.05 + j0.07 pu), impedance load",
+             [(1.530, "paper: 352 kV (1.530 pu), traditional"), (1.222, "paper: 281 kV (1.222 pu), decoupled")]))):
+        for st, style in (("traditional", TRAD), ("decoupled", DEC)):
+            s = _scenario(cases, case, converter__gfl__lvrt__strategy=st, simulation__t_end_s=1.0)
+            r = s.simulate()
+            ax.plot(r["t_s"], np.asarray(r["u_pu"]) * U_BASE_KV, color=style["color"], label=style["label"], lw=1.4)
+            e = s.simulate(engine="emt")
+            ax.plot(e["t_s"], np.asarray(e["u_pu"]) * U_BASE_KV, color=style["color"], ls="--", lw=1.0,
+                    label=style["label"] + " (EMT)")
+        for value, label in marks:
+            ax.axhline(value * U_BASE_KV, color="black", lw=0.8, ls=":")
+            ax.annotate(label, xy=(0.55, value * U_BASE_KV), fontsize=7, ha="left", va="bottom")
+        ax.axvspan(0.1, 0.2, color="grey", alpha=0.1)
+        ax.set_title(title, fontsize=9)
+        ax.set_ylabel("U_c (kV)")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7, loc="lower right")
+    axes[-1].set_xlabel("t (s)")
+    fig.suptitle("Fig. 17: modified IEEE 9-bus system, converter voltage (RMS solid, EMT dashed); "
+                 "Z_7 on the converter's base (docs/MODEL.md §15)", fontsize=10)
+    fig.tight_layout()
+    return _save(fig, out_dir, "fig17")
+
+
 # ---------------------------------------------------------------- sweeps (issue #13)
 
 
@@ -358,6 +388,7 @@ FIGURES = {
     "fig13": fig13,
     "fig14": fig14,
     "fig15": fig15,
+    "fig17": fig17,
     "sweep_case2_cct": sweep_case2_cct,
     "sweep_case1_peak": sweep_case1_peak,
 }

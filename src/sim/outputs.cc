@@ -132,9 +132,54 @@ nlohmann::json summarize(const Scenario& s, const DeviceSet& d, const OutputLayo
                          {"stalled", max_slip >= 1.0 - 1e-9},
                          {"final_slip", series.rows.back()[sc]}};
   }
+  // Machines: each rotor angle against the network's reference, the infinite bus where there
+  // is a source, else the centre of inertia (Σ H·S·δ / Σ H·S); a pole slip is a swing of more
+  // than 180° from its initial value. A slipping machine makes the run's synchronism "lost".
+  json machines = json::object();
+  if (!d.machines.empty()) {
+    std::vector<std::size_t> col;
+    std::vector<double> weight;
+    double total = 0.0;
+    for (const SyncMachine* m : d.machines) {
+      col.push_back(series.col(m->name() + ".delta_deg"));
+      weight.push_back(m->params().machine.h_s * m->params().s_mva);
+      total += weight.back();
+    }
+    const bool coi = s.network.sources.empty();
+    auto reference = [&](const std::vector<double>& r) {
+      if (!coi) return 0.0;
+      double sum = 0.0;
+      for (std::size_t k = 0; k < col.size(); ++k) sum += weight[k] * r[col[k]];
+      return sum / total;
+    };
+    const double ref0 = reference(series.rows.front());
+    std::vector<double> swing(col.size(), 0.0), speed_dev(col.size(), 0.0);
+    bool lost = false;
+    for (const auto& r : series.rows) {
+      const double ref = reference(r);
+      for (std::size_t k = 0; k < col.size(); ++k) {
+        const double rel = (r[col[k]] - ref) - (series.rows.front()[col[k]] - ref0);
+        swing[k] = std::max(swing[k], std::fabs(rel));
+        speed_dev[k] = std::max(speed_dev[k], std::fabs(r[col[k] + 1] - 1.0));  // speed_pu
+      }
+    }
+    for (std::size_t k = 0; k < col.size(); ++k) {
+      const SyncMachine* m = d.machines[k];
+      const bool slipped = swing[k] > 180.0;
+      lost = lost || slipped;
+      machines[m->name()] = {{"bus", s.network.buses[m->bus()].name},
+                             {"max_angle_swing_deg", swing[k]},
+                             {"max_speed_deviation_pu", speed_dev[k]},
+                             {"pole_slip", slipped},
+                             {"reference", coi ? "centre of inertia" : "infinite bus"}};
+    }
+    top["machines_synchronism"] = lost ? "lost" : "kept";
+    if (lost || !top.contains("synchronism")) top["synchronism"] = lost ? "lost" : "kept";
+  }
   top["converters"] = converters;
   top["faults"] = faults;
   top["motors"] = motors;
+  top["machines"] = machines;
   return top;
 }
 

@@ -67,9 +67,6 @@ Network with_motors(const Scenario& s, Network net, const std::vector<double>& s
          1.0 / motor_admittance_system_pu(s.motors[m], slips[m], s.base.s_base_mva)});
   return net;
 }
-Network with_motors(const Scenario& s, const std::vector<double>& slips) {
-  return with_motors(s, s.network, slips);
-}
 
 // The state at the clearing instant of an ideal converter (dynamics zero, traditional law) with
 // the motors' slip dynamics: the RMS engine run up to clearing.
@@ -109,11 +106,6 @@ AnalysisResult analyze(const Scenario& scenario, const AnalyzeOptions& opt) {
   // Section III sees the network from the converter as a Thevenin equivalent; with machines it
   // needs them behind their transient reactances, which is not built yet: refused rather than
   // analysed against a network without its generators.
-  if (!s.machines.empty())
-    throw InputError(s.where("machine"), "machine",
-                     "`analyze` on a network with synchronous machines is not available yet (the "
-                     "Thevenin equivalent with the machines behind x'_d is planned); use "
-                     "`simulate` or `cct`");
   // PLL angles a user asked for: finite and within a few turns (one period is 360°).
   auto check_angle = [&](double d, const char* dashed) {
     if (!(std::fabs(d) <= 3600.0))
@@ -142,21 +134,33 @@ AnalysisResult analyze(const Scenario& scenario, const AnalyzeOptions& opt) {
   const double k = converter_to_system(conv.s_mva, s.base);
   // Motors enter the static analysis as impedances at their slip: the pre-fault slip from the
   // steady state, the post-fault slip from the on-fault dynamics (eq. 7).
+  // Synchronous machines enter as sources: E′ behind r_a + j·x′_d at their operating point
+  // (SyncMachine::transient_source), the usual first-swing view.
   std::vector<double> slip0;
-  if (!s.motors.empty()) {
+  Network base_net = s.network;
+  if (!s.motors.empty() || !s.machines.empty()) {
     DeviceSet devices = make_devices(s);
     PortNetwork ports(s, devices.buses());
     solve_steady_state(devices, ports);
     for (const InductionMotor* m : devices.motors) slip0.push_back(m->slip0());
+    for (const SyncMachine* m : devices.machines) {
+      const Thevenin e = m->transient_source();
+      base_net.sources.push_back({"machine " + m->name(), m->bus(), e.u_pu, e.z_pu});
+    }
+    if (!s.machines.empty())
+      notes.push_back(
+          "synchronous machines are sources E' behind r_a + jx'_d at their operating point "
+          "(saliency neglected)");
   }
-  const Network net_pre = with_motors(s, slip0);
+  const Network net_pre = with_motors(s, base_net, slip0);
   const Thevenin th_pre = thevenin_or_input_error(s, net_pre, conv.bus, {}, "pre-fault");
   IdealConverter pre{th_pre, k, conv.refs, conv.lvrt};
   // The post-fault network is the pre-fault one, motors aside, unless the fault trips branches.
   IdealConverter post = pre;
   if (fault && !fault->trip_branches.empty()) {
-    post.th = thevenin_or_input_error(s, with_motors(s, s.network_after(*fault), slip0), conv.bus,
-                                      {}, "post-fault");
+    post.th = thevenin_or_input_error(
+        s, with_motors(s, without_branches(base_net, fault->trip_branches), slip0), conv.bus, {},
+        "post-fault");
     notes.push_back("the fault trips " + tripped_branches_text(s, *fault) +
                     ": the post-fault network is without them");
   }
@@ -247,9 +251,10 @@ AnalysisResult analyze(const Scenario& scenario, const AnalyzeOptions& opt) {
       try {
         const ClearingState cs = clearing_by_rms(s, conv, *fault);
         delta_clear = cs.delta_rad;
-        post.th = thevenin_or_input_error(s, with_motors(s, s.network_after(*fault), cs.slips),
-                                          conv.bus, {}, "post-fault");
-        on_end.th = thevenin_or_input_error(s, with_motors(s, cs.slips), conv.bus,
+        post.th = thevenin_or_input_error(
+            s, with_motors(s, without_branches(base_net, fault->trip_branches), cs.slips), conv.bus,
+            {}, "post-fault");
+        on_end.th = thevenin_or_input_error(s, with_motors(s, base_net, cs.slips), conv.bus,
                                             {fault->as_shunt()}, "on-fault");
         json sl = json::object();
         for (std::size_t m = 0; m < s.motors.size(); ++m) sl[s.motors[m].name] = cs.slips[m];

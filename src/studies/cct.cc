@@ -87,6 +87,8 @@ bool cct_probe(const Scenario& base, const CctOptions& opt, double d) {
   so.stop_when = stop_when;
   const SimulationResult r = simulate(s, so);
   if (failed) return false;
+  // A machine's pole slip (outputs.h: against the infinite bus or the centre of inertia).
+  if (r.summary.value("machines_synchronism", "kept") != "kept") return false;
   for (const auto& c : s.converters)
     if ((opt.converter.empty() || c.name == opt.converter) &&
         r.summary["converters"][c.name]["faults"][f.name]["synchronism"] != "kept")
@@ -119,7 +121,14 @@ CctResult critical_clearing_time(const Scenario& scenario, const CctOptions& opt
   r.criterion = opt.criterion;
   r.engine = opt.engine;
   r.probes = opt.probes;
-  r.strategy = to_string(s.select_converter(opt.converter).lvrt.strategy);
+  // Without converters the CCT is the machines' (pole slips; no LVRT strategy: ""); without
+  // either there is nothing that can lose synchronism.
+  if (s.converters.empty() && opt.converter.empty()) {
+    if (s.machines.empty() || opt.criterion != "synchronism")
+      s.select_converter(opt.converter, option_name(opt.naming, "converter"));  // the refusal
+  } else {
+    r.strategy = to_string(s.select_converter(opt.converter).lvrt.strategy);
+  }
   const int rounds_estimate =
       1 + static_cast<int>(std::ceil(std::log(opt.max_s / opt.tol_s) / std::log(opt.probes + 1.0)));
   auto report = [&] {

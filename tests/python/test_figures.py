@@ -8,7 +8,7 @@ import numpy as np
 
 from conftest import SOURCE
 
-FIGURES = ["fig3", "fig6", "fig7", "fig8", "fig12", "fig13", "fig14", "fig15", "sweep_case2_cct",
+FIGURES = ["fig3", "fig6", "fig7", "fig8", "fig12", "fig13", "fig14", "fig15", "fig17", "sweep_case2_cct",
            "sweep_case1_peak"]
 
 

@@ -14,6 +14,8 @@
 #include "io/scenario.h"
 #include "rms/rms_engine.h"
 #include "sim/power_flow_init.h"
+#include "studies/analyze.h"
+#include "studies/cct.h"
 
 namespace ibrsim {
 namespace {
@@ -117,10 +119,31 @@ TEST(MultiMachine, Case4And5DirectionsAndCrossEngineAgreement) {
   }
 }
 
-// A classical machine behind x'_d on an infinite bus through X: small oscillations at
-// ω_n = √(ω0·K_s/(2H)), K_s = E'·V·cos δ0 / (x'_d + X) (machine base), undamped (D = 0).
-TEST(MultiMachine, ClassicalMachineSwingsAtTheClosedFormFrequency) {
-  const std::string text = R"(
+// Section III on the 9-bus system (machines as E' behind x'_d): Case 4 behaves like Case 2
+// (remote, δ_c rising, low-voltage tendency), as the paper says; Case 5's δ_c falls with a
+// high-voltage tendency, as Case 1's. Its class reads "remote" here (the paper's "nearby"): on
+// the fault U_c stays above U_low − I_max/K_q = 0.1 pu with Z_7 on the converter's base.
+TEST(MultiMachine, SectionThreeOnTheNineBusSystem) {
+  AnalyzeOptions o;
+  const AnalysisResult a4 = analyze(paper("case4"), o), a5 = analyze(paper("case5"), o);
+  const auto& f4 = a4.report["fault"];
+  EXPECT_EQ(f4["class"], "remote");
+  EXPECT_EQ(f4["delta_trend"], "increase");
+  EXPECT_EQ(a4.report["tendency"], "low_voltage");
+  // The analysis's clearing angle (RMS run of the ideal converter with the motors) against the
+  // full simulation's: the calibrated inner dynamics move it by under a degree.
+  EXPECT_NEAR(f4["delta_change_deg"].get<double>(),
+              metric(simulate_rms(paper("case4"), {}), "delta_change_on_fault_deg"), 1.0);
+  EXPECT_EQ(a5.report["fault"]["delta_trend"], "decrease");
+  EXPECT_EQ(a5.report["tendency"], "high_voltage");
+  // The pre-fault PLL angle equals the power flow's angle at the converter's bus.
+  const ConverterPowerFlow pf = power_flow_with_converters(paper("case5"));
+  EXPECT_NEAR(a5.report["pre_fault"]["delta_deg"].get<double>(), pf.result.va_deg[1], 1e-6);
+}
+
+// A classical machine (H = 4 s, x'_d = 0.2) delivering 0.8 pu at 1 pu through X = 0.4 to an
+// infinite bus; the tests add the fault and the settings.
+constexpr const char* kSmib = R"(
 [system]
 s_base_mva = 100
 u_base_kv = 230
@@ -141,6 +164,12 @@ h_s = 4.0
 xd1_pu = 0.2
 p_mw = 80
 v_pu = 1.0
+)";
+
+// A classical machine behind x'_d on an infinite bus through X: small oscillations at
+// ω_n = √(ω0·K_s/(2H)), K_s = E'·V·cos δ0 / (x'_d + X) (machine base), undamped (D = 0).
+TEST(MultiMachine, ClassicalMachineSwingsAtTheClosedFormFrequency) {
+  const std::string text = std::string(kSmib) + R"(
 [fault.f1]
 bus = "g"
 z_pu = [0.0, 2.0]
@@ -173,6 +202,49 @@ atol = 1e-10
   ASSERT_GE(ups.size(), 3u);
   const double period = (ups.back() - ups.front()) / static_cast<double>(ups.size() - 1);
   EXPECT_NEAR(2.0 * kPi / period, wn, 0.005 * wn);  // small-signal: within 0.5 %
+}
+
+// The equal-area criterion in the engine: a classical machine (H = 4 s, x'_d = 0.2) delivering
+// 0.8 pu through X = 0.4 to an infinite bus, a bolted fault at its terminal (P_e = 0), cleared
+// with the network unchanged: δ_cr = arccos((π − 2δ0)·sin δ0 − cos δ0),
+// t_cr = √(4H·(δ_cr − δ0)/(ω0·P_m)). The CCT by bisection on RMS runs (a pole slip: a swing of
+// more than 180°) within 0.5 %.
+TEST(MultiMachine, ClassicalMachineCctIsTheEqualAreaCriterion) {
+  const std::string text = std::string(kSmib) + R"(
+[fault.f1]
+bus = "g"
+start_s = 0.1
+duration_s = 0.1
+[simulation]
+t_end_s = 3.0
+rtol = 1e-8
+atol = 1e-10
+max_step_s = 0.002
+)";
+  const Scenario s = parse_scenario(text, "smib_cct.toml");
+  const double theta = std::asin(0.8 * 0.4);
+  const Complex vt = std::polar(1.0, theta);
+  const double q = std::imag(vt * std::conj((vt - 1.0) / Complex(0.0, 0.4)));
+  const Complex e = vt + Complex(0.0, 0.2) * std::conj(Complex(0.8, q) / vt);
+  const double pmax = std::abs(e) / 0.6, d0 = std::arg(e);
+  ASSERT_NEAR(pmax * std::sin(d0), 0.8, 1e-12);
+  const double dcr = std::acos((kPi - 2.0 * d0) * std::sin(d0) - std::cos(d0));
+  const double tcr = std::sqrt(4.0 * 4.0 * (dcr - d0) / (2.0 * kPi * 60.0 * 0.8));
+  CctOptions o;
+  o.tol_s = 1e-4;
+  o.max_s = 1.0;
+  const CctResult r = critical_clearing_time(s, o);
+  ASSERT_TRUE(r.cct_s);
+  EXPECT_NEAR(*r.cct_s, tcr, 0.005 * tcr) << "closed form " << tcr;  // 0.22672 against 0.22675 s
+  // The EMT engine with the fault interrupted at the clearing instant (at current zero a fully
+  // offset current with r_a = 0 has no zero for 170 ms): the stator transients the phasor model
+  // neglects move it by about 1 % (0.2242 s).
+  o.engine = "emt";
+  o.tol_s = 5e-4;
+  const CctResult emt = critical_clearing_time(
+      parse_scenario(text, "smib_cct.toml", {"fault.f1.emt_interruption=instant"}), o);
+  ASSERT_TRUE(emt.cct_s);
+  EXPECT_NEAR(*emt.cct_s, tcr, 0.02 * tcr) << "closed form " << tcr;
 }
 
 // Every model with an exciter and a governor starts with zero derivatives in both engines.

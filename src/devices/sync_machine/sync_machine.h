@@ -33,6 +33,13 @@ class SyncMachine final : public Device {
   const MachineUnitParams& params() const { return p_; }
   // The rotor angle at the operating point (rad, network frame).
   double delta0_rad() const { return init_.x.delta; }
+  // The machine as a source behind its transient impedance at the operating point (system pu):
+  // E′ = V + Z′·I with Z′ = (r_a + j·x′_d)·S_b/S_m, the Section III view of it (saliency
+  // x′_q ≠ x′_d neglected).
+  Thevenin transient_source() const {
+    const Complex z = Complex(p_.machine.ra_pu, p_.machine.xd1_pu) / k_;
+    return {v0_ + z * i0_, z};
+  }
 
   int steady_size() const override { return 2; }
   bool steady_guess(const Thevenin& alone, double* x, Complex* v_guess) const override;
