@@ -83,6 +83,25 @@ BENCHMARK_CAPTURE(BM_Case4, rms_traditional, "rms", "traditional")->Apply(bench:
 BENCHMARK_CAPTURE(BM_Case4, rms_decoupled, "rms", "decoupled")->Apply(bench::in_ms_with_min);
 BENCHMARK_CAPTURE(BM_Case4, emt_traditional, "emt", "traditional")->Apply(bench::in_ms_with_min);
 
+// Scale (issue #11): case39 with two converters and eight machines, 10 s in RMS; case118 and
+// case300 (54 and 69 classical machines), 3 s in RMS.
+void BM_Example(benchmark::State& state, const char* name) {
+  const Scenario s =
+      load_scenario(std::string(IBRSIM_SOURCE_DIR) + "/cases/examples/" + name + ".toml");
+  long steps = 0;
+  for (auto _ : state) {
+    const SimulationResult r = simulate_rms(s);
+    steps = r.steps;
+    benchmark::DoNotOptimize(r.summary);
+  }
+  state.counters["steps"] = static_cast<double>(steps);
+  state.counters["sim_s"] = s.simulation.t_end_s;
+}
+BENCHMARK_CAPTURE(BM_Example, case39_converters_10s, "case39_converters")
+    ->Apply(bench::in_ms_with_min);
+BENCHMARK_CAPTURE(BM_Example, case118_3s, "case118_dynamic")->Apply(bench::in_ms_with_min);
+BENCHMARK_CAPTURE(BM_Example, case300_3s, "case300_dynamic")->Apply(bench::in_ms_with_min);
+
 BENCHMARK_CAPTURE(BM_SimulateEmt, case1_traditional, "traditional")->Apply(bench::in_ms_with_min);
 BENCHMARK_CAPTURE(BM_SimulateEmt, case1_decoupled, "decoupled")->Apply(bench::in_ms_with_min);
 

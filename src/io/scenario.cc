@@ -129,6 +129,7 @@ class ScenarioReader {
       read_converters(s);
       read_motors(s);
       read_machines(s);
+      add_default_machines(s);
       read_faults(s);
       root_.finish();
       s.file = root_.location_of("").file;
@@ -241,6 +242,15 @@ class ScenarioReader {
     edit_generators(c, t);
     edit_branches(c, t);
     read_motor_load(s, t);
+    if (t.has("default_machine")) {
+      TableReader d = t.table("default_machine");
+      MachineUnitParams u;
+      read_machine_body(d, u);
+      d.finish();
+      default_machine_ = u;
+    } else {
+      t.accept("default_machine");
+    }
     t.finish();
     for (const char* key : {"bus", "source", "branch", "load"})
       if (root_.has(key))
@@ -755,6 +765,87 @@ class ScenarioReader {
     s.motor_load = ml;
   }
 
+  // The model, its data, the exciter and the governor: every key of [machine.NAME] but bus and
+  // the dispatch.
+  static void read_machine_body(TableReader& t, MachineUnitParams& u) {
+    SyncMachineParams& m = u.machine;
+    static const std::vector<std::string> models{"classical", "two_axis", "subtransient"};
+    const std::string model = t.choice("model", models, "two_axis");
+    m.model = model == "classical"  ? MachineModel::kClassical
+              : model == "two_axis" ? MachineModel::kTwoAxis
+                                    : MachineModel::kSubtransient;
+    m.h_s = t.positive("h_s");
+    m.d_pu = t.non_negative_or("d_pu", 0.0);
+    m.ra_pu = t.non_negative_or("ra_pu", 0.0);
+    m.xd1_pu = t.positive("xd1_pu");
+    if (m.model != MachineModel::kClassical) {
+      m.xd_pu = t.positive("xd_pu");
+      m.xq_pu = t.positive("xq_pu");
+      m.xq1_pu = t.positive("xq1_pu");
+      m.td01_s = t.positive("td01_s");
+      m.tq01_s = t.positive("tq01_s");
+    }
+    if (m.model == MachineModel::kSubtransient) {
+      m.xl_pu = t.non_negative_or("xl_pu", 0.0);
+      m.xd2_pu = t.positive("xd2_pu");
+      m.xq2_pu = t.positive("xq2_pu");
+      m.td02_s = t.positive("td02_s");
+      m.tq02_s = t.positive("tq02_s");
+    }
+    try {
+      check_machine_params(m, "");
+    } catch (const InputError& e) {
+      t.fail(e.key(), e.message());
+    }
+    if (m.h_s > 1000.0)
+      t.fail("h_s", fmt::format("expected an inertia constant up to 1000 s, got {} s", m.h_s));
+    if (t.has("exciter")) {
+      TableReader x = t.table("exciter");
+      x.choice("type", {"dc1a"}, "dc1a");
+      Dc1aParams& e = u.exciter;
+      e.k_a = x.positive_or("k_a", e.k_a);
+      e.t_a_s = x.positive_or("t_a_s", e.t_a_s);
+      e.k_e = x.non_negative_or("k_e", e.k_e);
+      e.t_e_s = x.positive_or("t_e_s", e.t_e_s);
+      e.k_f = x.non_negative_or("k_f", e.k_f);
+      e.t_f_s = x.positive_or("t_f_s", e.t_f_s);
+      e.v_rmax_pu = x.number_or("v_rmax_pu", e.v_rmax_pu);
+      e.v_rmin_pu = x.number_or("v_rmin_pu", e.v_rmin_pu);
+      e.se_a = x.non_negative_or("se_a", e.se_a);
+      e.se_b = x.non_negative_or("se_b", e.se_b);
+      try {
+        check_dc1a_params(e, "");
+      } catch (const InputError& err) {
+        x.fail(err.key(), err.message());
+      }
+      x.finish();
+      u.has_exciter = true;
+    } else {
+      t.accept("exciter");
+    }
+    if (t.has("governor")) {
+      TableReader x = t.table("governor");
+      x.choice("type", {"tgov1"}, "tgov1");
+      Tgov1Params& g = u.governor;
+      g.r_pu = x.positive_or("r_pu", g.r_pu);
+      g.t1_s = x.positive_or("t1_s", g.t1_s);
+      g.v_max_pu = x.number_or("v_max_pu", g.v_max_pu);
+      g.v_min_pu = x.number_or("v_min_pu", g.v_min_pu);
+      g.t2_s = x.non_negative_or("t2_s", g.t2_s);
+      g.t3_s = x.positive_or("t3_s", g.t3_s);
+      g.dt_pu = x.non_negative_or("dt_pu", g.dt_pu);
+      try {
+        check_tgov1_params(g, "");
+      } catch (const InputError& err) {
+        x.fail(err.key(), err.message());
+      }
+      x.finish();
+      u.has_governor = true;
+    } else {
+      t.accept("governor");
+    }
+  }
+
   void read_machines(Scenario& s) {
     for (auto& [name, t] : group("machine")) {
       MachineUnitParams u;
@@ -765,82 +856,7 @@ class ScenarioReader {
         if (other.bus == u.bus)
           t.fail("bus", fmt::format("machine '{}' is already at bus '{}': one machine per bus",
                                     other.name, s.network.buses[u.bus].name));
-      SyncMachineParams& m = u.machine;
-      static const std::vector<std::string> models{"classical", "two_axis", "subtransient"};
-      const std::string model = t.choice("model", models, "two_axis");
-      m.model = model == "classical"  ? MachineModel::kClassical
-                : model == "two_axis" ? MachineModel::kTwoAxis
-                                      : MachineModel::kSubtransient;
-      m.h_s = t.positive("h_s");
-      m.d_pu = t.non_negative_or("d_pu", 0.0);
-      m.ra_pu = t.non_negative_or("ra_pu", 0.0);
-      m.xd1_pu = t.positive("xd1_pu");
-      if (m.model != MachineModel::kClassical) {
-        m.xd_pu = t.positive("xd_pu");
-        m.xq_pu = t.positive("xq_pu");
-        m.xq1_pu = t.positive("xq1_pu");
-        m.td01_s = t.positive("td01_s");
-        m.tq01_s = t.positive("tq01_s");
-      }
-      if (m.model == MachineModel::kSubtransient) {
-        m.xl_pu = t.non_negative_or("xl_pu", 0.0);
-        m.xd2_pu = t.positive("xd2_pu");
-        m.xq2_pu = t.positive("xq2_pu");
-        m.td02_s = t.positive("td02_s");
-        m.tq02_s = t.positive("tq02_s");
-      }
-      try {
-        check_machine_params(m, "");
-      } catch (const InputError& e) {
-        t.fail(e.key(), e.message());
-      }
-      if (m.h_s > 1000.0)
-        t.fail("h_s", fmt::format("expected an inertia constant up to 1000 s, got {} s", m.h_s));
-      if (t.has("exciter")) {
-        TableReader x = t.table("exciter");
-        x.choice("type", {"dc1a"}, "dc1a");
-        Dc1aParams& e = u.exciter;
-        e.k_a = x.positive_or("k_a", e.k_a);
-        e.t_a_s = x.positive_or("t_a_s", e.t_a_s);
-        e.k_e = x.non_negative_or("k_e", e.k_e);
-        e.t_e_s = x.positive_or("t_e_s", e.t_e_s);
-        e.k_f = x.non_negative_or("k_f", e.k_f);
-        e.t_f_s = x.positive_or("t_f_s", e.t_f_s);
-        e.v_rmax_pu = x.number_or("v_rmax_pu", e.v_rmax_pu);
-        e.v_rmin_pu = x.number_or("v_rmin_pu", e.v_rmin_pu);
-        e.se_a = x.non_negative_or("se_a", e.se_a);
-        e.se_b = x.non_negative_or("se_b", e.se_b);
-        try {
-          check_dc1a_params(e, "");
-        } catch (const InputError& err) {
-          x.fail(err.key(), err.message());
-        }
-        x.finish();
-        u.has_exciter = true;
-      } else {
-        t.accept("exciter");
-      }
-      if (t.has("governor")) {
-        TableReader x = t.table("governor");
-        x.choice("type", {"tgov1"}, "tgov1");
-        Tgov1Params& g = u.governor;
-        g.r_pu = x.positive_or("r_pu", g.r_pu);
-        g.t1_s = x.positive_or("t1_s", g.t1_s);
-        g.v_max_pu = x.number_or("v_max_pu", g.v_max_pu);
-        g.v_min_pu = x.number_or("v_min_pu", g.v_min_pu);
-        g.t2_s = x.non_negative_or("t2_s", g.t2_s);
-        g.t3_s = x.positive_or("t3_s", g.t3_s);
-        g.dt_pu = x.non_negative_or("dt_pu", g.dt_pu);
-        try {
-          check_tgov1_params(g, "");
-        } catch (const InputError& err) {
-          x.fail(err.key(), err.message());
-        }
-        x.finish();
-        u.has_governor = true;
-      } else {
-        t.accept("governor");
-      }
+      read_machine_body(t, u);
       if (s.power_system) {
         read_case_machine(s, t, u);
       } else {
@@ -881,6 +897,41 @@ class ScenarioReader {
         root_.fail("machine",
                    "a network with a [source] has its angle held by the source: no "
                    "machine can be slack = true");
+    }
+  }
+
+  // `[network.default_machine]`: a machine "g<bus>" at every bus with a generator in service
+  // that has no [machine] table, its data on the generators' base (below).
+  void add_default_machines(Scenario& s) const {
+    if (!default_machine_) return;
+    const PowerSystemCase& c = *s.power_system;
+    for (std::size_t b = 0; b < c.buses.size(); ++b) {
+      // The base: each unit's M_base or, when larger and finite, its P_max (case118 gives
+      // M_base = 100 MVA to units dispatched up to 514 MW).
+      double mbase = 0.0;
+      for (const PfGenerator& g : c.generators)
+        if (g.in_service && g.bus == b)
+          mbase += std::isfinite(g.pmax_mw) ? std::max(g.mbase_mva, g.pmax_mw) : g.mbase_mva;
+      if (mbase <= 0.0 || c.buses[b].type == PfBusType::kIsolated ||
+          std::any_of(s.machines.begin(), s.machines.end(),
+                      [&](const MachineUnitParams& m) { return m.bus == b; }))
+        continue;
+      MachineUnitParams u = *default_machine_;
+      u.name = fmt::format("g{}", c.buses[b].id);
+      const bool taken =
+          s.find_converter(u.name) ||
+          std::any_of(s.motors.begin(), s.motors.end(),
+                      [&](const InductionMotorParams& m) { return m.name == u.name; }) ||
+          std::any_of(s.machines.begin(), s.machines.end(),
+                      [&](const MachineUnitParams& m) { return m.name == u.name; });
+      if (taken)
+        throw InputError(s.where("network.default_machine"), "network.default_machine",
+                         fmt::format("the default machine at bus {} would be named '{}', which "
+                                     "another device has: rename that device",
+                                     c.buses[b].id, u.name));
+      u.bus = b;
+      u.s_mva = mbase;
+      s.machines.push_back(u);
     }
   }
 
@@ -1008,6 +1059,7 @@ class ScenarioReader {
 
   TableReader root_;
   bool explicit_buses_ = false;
+  std::optional<MachineUnitParams> default_machine_;
   std::map<std::string, InputLocation> where_named_;
 };
 

@@ -76,6 +76,43 @@ nlohmann::json summarize(const Scenario& s, const DeviceSet& d, const OutputLayo
       j["interrupted_s"] = interrupted_s[fi];
     faults[f.name] = j;
   }
+  // The angle reference of a network without a source is its machines' centre of inertia
+  // (Σ H·S·δ / Σ H·S): its drift (the system's frequency) is not a converter's loss of
+  // synchronism, so the converters' δ_c metrics are taken against it.
+  const bool coi = s.network.sources.empty() && !d.machines.empty();
+  std::vector<std::size_t> mcol;
+  std::vector<double> mweight;
+  double mtotal = 0.0;
+  for (const SyncMachine* m : d.machines) {
+    mcol.push_back(series.col(m->name() + ".delta_deg"));
+    mweight.push_back(m->params().machine.h_s * m->params().s_mva);
+    mtotal += mweight.back();
+  }
+  auto reference = [&](const std::vector<double>& r) {
+    if (!coi) return 0.0;
+    double sum = 0.0;
+    for (std::size_t k = 0; k < mcol.size(); ++k) sum += mweight[k] * r[mcol[k]];
+    return sum / mtotal;
+  };
+  TimeSeries against_coi;
+  if (coi) {
+    against_coi = series;
+    const double ref0 = reference(series.rows.front());
+    std::vector<std::size_t> dcols;
+    for (std::size_t i = 0; i < series.columns.size(); ++i) {
+      const std::string& c = series.columns[i];
+      if (c == "delta_deg" ||
+          (c.size() > 10 && c.compare(c.size() - 10, 10, ".delta_deg") == 0 &&
+           std::none_of(d.machines.begin(), d.machines.end(),
+                        [&](const SyncMachine* m) { return c == m->name() + ".delta_deg"; })))
+        dcols.push_back(i);
+    }
+    for (auto& r : against_coi.rows) {
+      const double shift = reference(r) - ref0;
+      for (std::size_t i : dcols) r[i] -= shift;
+    }
+  }
+  const TimeSeries& conv_series = coi ? against_coi : series;
   json converters = json::object();
   json top;
   for (std::size_t c = 0; c < d.converters.size(); ++c) {
@@ -99,7 +136,7 @@ nlohmann::json summarize(const Scenario& s, const DeviceSet& d, const OutputLayo
       mc.recovery_low_pu += conv.lvrt_shift_pu();
       mc.recovery_high_pu += conv.lvrt_shift_pu();
       if (fi < interrupted_s.size()) mc.interrupted_s = interrupted_s[fi];
-      json m = compute_metrics(series, mc, prefix);
+      json m = compute_metrics(conv_series, mc, prefix);
       if (fi == 0) first = m;
       per_fault[f.name] = m;
     }
@@ -111,7 +148,7 @@ nlohmann::json summarize(const Scenario& s, const DeviceSet& d, const OutputLayo
       mc.extremes_window_s = 1.0 / s.base.f_hz;
       mc.recovery_low_pu += conv.lvrt_shift_pu();
       mc.recovery_high_pu += conv.lvrt_shift_pu();
-      first = compute_metrics(series, mc, prefix);
+      first = compute_metrics(conv_series, mc, prefix);
     }
     json entry = first;
     entry["bus"] = s.network.buses[conv.bus()].name;
@@ -132,26 +169,12 @@ nlohmann::json summarize(const Scenario& s, const DeviceSet& d, const OutputLayo
                          {"stalled", max_slip >= 1.0 - 1e-9},
                          {"final_slip", series.rows.back()[sc]}};
   }
-  // Machines: each rotor angle against the network's reference, the infinite bus where there
-  // is a source, else the centre of inertia (Σ H·S·δ / Σ H·S); a pole slip is a swing of more
-  // than 180° from its initial value. A slipping machine makes the run's synchronism "lost".
+  // Machines: each rotor angle against the network's reference (the infinite bus, or the centre
+  // of inertia above); a pole slip is a swing of more than 180° from its initial value. A
+  // slipping machine makes the run's synchronism "lost".
   json machines = json::object();
   if (!d.machines.empty()) {
-    std::vector<std::size_t> col;
-    std::vector<double> weight;
-    double total = 0.0;
-    for (const SyncMachine* m : d.machines) {
-      col.push_back(series.col(m->name() + ".delta_deg"));
-      weight.push_back(m->params().machine.h_s * m->params().s_mva);
-      total += weight.back();
-    }
-    const bool coi = s.network.sources.empty();
-    auto reference = [&](const std::vector<double>& r) {
-      if (!coi) return 0.0;
-      double sum = 0.0;
-      for (std::size_t k = 0; k < col.size(); ++k) sum += weight[k] * r[col[k]];
-      return sum / total;
-    };
+    const std::vector<std::size_t>& col = mcol;
     const double ref0 = reference(series.rows.front());
     std::vector<double> swing(col.size(), 0.0), speed_dev(col.size(), 0.0);
     bool lost = false;

@@ -65,13 +65,37 @@ bool cct_probe(const Scenario& base, const CctOptions& opt, double d) {
   for (const auto& c : s.converters)
     if (opt.converter.empty() || c.name == opt.converter)
       judged.emplace_back(column(c.name + ".delta_deg"), column(c.name + ".u_pu"));
+  // Angles against the network's reference: the infinite bus, or without a source the
+  // machines' centre of inertia (as the summary judges them, sim/outputs.h); a machine slips
+  // when its own angle against it swings by 180°.
+  std::vector<std::size_t> mcol;
+  std::vector<double> mw;
+  double mtotal = 0.0;
+  for (const auto& m : s.machines) {
+    mcol.push_back(column(m.name + ".delta_deg"));
+    mw.push_back(m.machine.h_s * m.s_mva);
+    mtotal += mw.back();
+  }
+  const bool coi = s.network.sources.empty() && !mcol.empty();
+  auto reference = [&](const std::vector<double>& row) {
+    double sum = 0.0;
+    for (std::size_t k = 0; coi && k < mcol.size(); ++k) sum += mw[k] * row[mcol[k]];
+    return coi ? sum / mtotal : 0.0;
+  };
   std::vector<double> d0(judged.size(), std::numeric_limits<double>::quiet_NaN());
+  std::vector<double> m0(mcol.size(), std::numeric_limits<double>::quiet_NaN());
   bool failed = false;
   const double clearing = f.clearing_s(), start = f.start_s;
   auto stop_when = [&](const std::vector<double>& row) {
     const double t = row[0];
+    const double ref = reference(row);
+    for (std::size_t k = 0; k < mcol.size(); ++k) {
+      const double rel = row[mcol[k]] - ref;
+      if (std::isnan(m0[k])) m0[k] = rel;
+      if (std::fabs(rel - m0[k]) > 180.0) failed = true;
+    }
     for (std::size_t j = 0; j < judged.size(); ++j) {
-      const double delta = row[judged[j].first], u = row[judged[j].second];
+      const double delta = row[judged[j].first] - ref, u = row[judged[j].second];
       if (std::isnan(d0[j])) d0[j] = delta;
       if (t > clearing && std::fabs(delta - d0[j]) >= 180.0) failed = true;
       // The recovery must meet the curve (Section V-C): from clearing on, U_c(t) stays above

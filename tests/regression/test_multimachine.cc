@@ -80,6 +80,49 @@ TEST(MultiMachine, Case5FlatStartWithoutMotorsIsFlatToMicroUnits) {
   EXPECT_LE(drift(simulate_emt(s, {}), ".u_pu", 1.0), 1e-4);
 }
 
+// Scale: MATPOWER case118 (54 machines) and case300 (69 machines, taps and phase shifters) with
+// [network.default_machine], and case39 with two converters: flat starts in RMS; case118 in EMT
+// against RMS through a fault (rotor angles within 1.5°, voltages within 0.01 pu after the
+// first cycles: measured 0.75° and 0.0018 pu).
+Scenario example(const std::string& name, const std::vector<std::string>& sets = {}) {
+  return load_scenario(std::string(IBRSIM_SOURCE_DIR) + "/cases/examples/" + name + ".toml", sets);
+}
+
+TEST(MultiMachine, LargeCasesStartFlatAndKeepSynchronism) {
+  for (const char* c : {"case118_dynamic", "case300_dynamic", "case39_converters"}) {
+    const SimulationResult flat = simulate_rms(
+        example(c, {"fault.f1.start_s=2.9", "fault.f1.duration_s=0.01", "simulation.t_end_s=3"}),
+        {});
+    EXPECT_LE(drift(flat, ".u_pu", 2.0), 1e-6) << c;
+    EXPECT_LE(drift(flat, ".delta_deg", 2.0), 1e-5) << c;
+    const SimulationResult r = simulate_rms(example(c, {"simulation.t_end_s=3"}), {});
+    EXPECT_EQ(r.summary["machines_synchronism"], "kept") << c;
+    EXPECT_EQ(r.summary["synchronism"], "kept") << c;
+  }
+}
+
+TEST(MultiMachine, Case118EnginesAgree) {
+  const Scenario s = example("case118_dynamic", {"simulation.t_end_s=0.6"});
+  const SimulationResult rms = simulate_rms(s, {}), emt = simulate_emt(s, {});
+  ASSERT_EQ(rms.series.rows.size(), emt.series.rows.size());
+  const auto t = rms.series.column("t_s");
+  double dd = 0.0, du = 0.0;
+  for (const auto& c : rms.series.columns) {
+    const bool angle = c.size() > 10 && c.compare(c.size() - 10, 10, ".delta_deg") == 0;
+    const bool volt = c.size() > 5 && c.compare(c.size() - 5, 5, ".u_pu") == 0;
+    if (!angle && !volt) continue;
+    const auto a = rms.series.column(c), b = emt.series.column(c);
+    for (std::size_t i = 0; i < a.size(); ++i) {
+      if (angle) dd = std::max(dd, std::fabs(a[i] - b[i]));
+      // After the first cycles of the fault's application and clearing (the EMT meters).
+      if (volt && std::fabs(t[i] - 0.1) > 0.05 && std::fabs(t[i] - 0.2) > 0.05)
+        du = std::max(du, std::fabs(a[i] - b[i]));
+    }
+  }
+  EXPECT_LE(dd, 1.5);
+  EXPECT_LE(du, 0.01);
+}
+
 // The paper's Case 4 (remote: δ_c rises on fault, the traditional law's lowest U_c after the
 // overvoltage below the decoupled law's) and Case 5 (nearby: δ_c falls on fault, as in
 // Case 1), in both engines, and their agreement: δ_c change within 5°, voltage extremes within
