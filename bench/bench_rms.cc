@@ -20,8 +20,8 @@ Scenario paper(const char* name, const char* strategy) {
                        {std::string("converter.gfl.lvrt.strategy=") + strategy});
 }
 
-void BM_Simulate(benchmark::State& state, const char* name, const char* strategy) {
-  const Scenario s = paper(name, strategy);
+// The RMS run of `s` per iteration, with its steps and simulated time as counters.
+void run_rms(benchmark::State& state, const Scenario& s) {
   long steps = 0;
   for (auto _ : state) {
     const SimulationResult r = simulate_rms(s);
@@ -30,6 +30,11 @@ void BM_Simulate(benchmark::State& state, const char* name, const char* strategy
   }
   state.counters["steps"] = static_cast<double>(steps);
   state.counters["sim_s"] = s.simulation.t_end_s;
+}
+
+void BM_Simulate(benchmark::State& state, const char* name, const char* strategy) {
+  const Scenario s = paper(name, strategy);
+  run_rms(state, s);
   // Wall time per simulated second, in ms.
   state.counters["ms_per_sim_s"] = benchmark::Counter(
       s.simulation.t_end_s * 1e-3,
@@ -86,16 +91,8 @@ BENCHMARK_CAPTURE(BM_Case4, emt_traditional, "emt", "traditional")->Apply(bench:
 // Scale (issue #11): case39 with two converters and eight machines, 10 s in RMS; case118 and
 // case300 (54 and 69 classical machines), 3 s in RMS.
 void BM_Example(benchmark::State& state, const char* name) {
-  const Scenario s =
-      load_scenario(std::string(IBRSIM_SOURCE_DIR) + "/cases/examples/" + name + ".toml");
-  long steps = 0;
-  for (auto _ : state) {
-    const SimulationResult r = simulate_rms(s);
-    steps = r.steps;
-    benchmark::DoNotOptimize(r.summary);
-  }
-  state.counters["steps"] = static_cast<double>(steps);
-  state.counters["sim_s"] = s.simulation.t_end_s;
+  run_rms(state,
+          load_scenario(std::string(IBRSIM_SOURCE_DIR) + "/cases/examples/" + name + ".toml"));
 }
 BENCHMARK_CAPTURE(BM_Example, case39_converters_10s, "case39_converters")
     ->Apply(bench::in_ms_with_min);
