@@ -153,6 +153,14 @@ int run_simulate(const CommonArgs& common, const SimulateArgs& a) {
   out.write("summary.json", summary.dump(2) + "\n");
   out.commit();
   const auto& m = r.summary;
+  std::string machines;
+  if (m.contains("machines"))
+    for (const auto& [name, g] : m["machines"].items())
+      machines +=
+          fmt::format("  machine {:<14} max swing {:.2f} deg ({}), max |dω| {:.4f} pu{}\n", name,
+                      g["max_angle_swing_deg"].get<double>(), g["reference"].get<std::string>(),
+                      g["max_speed_deviation_pu"].get<double>(),
+                      g["pole_slip"].get<bool>() ? ", pole slip" : "");
   if (r.converter.empty()) {  // no converter: the devices' own summaries
     std::string text = fmt::format("{} ({} engine): {} steps, {:.3f} s wall\n", s.name, r.engine,
                                    r.steps, r.wall_time_s);
@@ -160,6 +168,9 @@ int run_simulate(const CommonArgs& common, const SimulateArgs& a) {
       text +=
           fmt::format("  motor {:<16} max slip {:.4f}{}\n", name, motor["max_slip"].get<double>(),
                       motor["stalled"].get<bool>() ? ", stalled" : "");
+    text += machines;
+    if (m.contains("synchronism"))
+      text += fmt::format("  synchronism             {}\n", m["synchronism"].get<std::string>());
     text += fmt::format("  written to {}/timeseries.csv, summary.json\n", dir);
     print(text);
     return kExitOk;
@@ -174,6 +185,7 @@ int run_simulate(const CommonArgs& common, const SimulateArgs& a) {
       "  recovery to [0.9, 1.1]  {} s\n"
       "  max U_dc                {} pu\n"
       "  synchronism             {}\n"
+      "{}"
       "  written to {}/timeseries.csv, summary.json\n",
       s.name, r.engine, summary["strategy"].get<std::string>(), r.steps, r.wall_time_s,
       fmt_metric(m["delta_change_on_fault_deg"], "{:.2f}"),
@@ -181,7 +193,7 @@ int run_simulate(const CommonArgs& common, const SimulateArgs& a) {
       fmt_metric(m["min_voltage_pu_post"], "{:.4f}"), fmt_metric(m["max_q_mvar_post"], "{:.2f}"),
       fmt_metric(m["min_q_mvar_post"], "{:.2f}"), fmt_metric(m["min_p_mw_post"], "{:.2f}"),
       fmt_metric(m["q_zero_time_s"], "{:.4f}"), fmt_metric(m["recovery_time_s"], "{:.4f}"),
-      fmt_metric(m["max_udc_pu"], "{:.4f}"), m["synchronism"].get<std::string>(), dir));
+      fmt_metric(m["max_udc_pu"], "{:.4f}"), m["synchronism"].get<std::string>(), machines, dir));
   return kExitOk;
 }
 
