@@ -1026,7 +1026,9 @@ class ScenarioReader {
   void check_trip_keeps_connected(const Scenario& s, const FaultParams& f, TableReader& t) {
     const auto groups = islands(s.network_after(f));
     if (groups.size() <= 1) return;
-    const auto [main_bus, main_name] = reference(s);
+    const auto ref = reference(s);  // not a structured binding: a lambda below uses it
+    const std::size_t main_bus = ref.first;
+    const std::string& main_name = ref.second;
     std::vector<std::string> cut;
     for (const auto& g : groups)
       if (std::find(g.begin(), g.end(), main_bus) == g.end())
@@ -1042,7 +1044,9 @@ class ScenarioReader {
   void check_connected(const Scenario& s) {
     const auto groups = islands(s.network);
     if (groups.size() <= 1) return;
-    const auto [main_bus, main_name] = reference(s);
+    const auto ref = reference(s);  // not a structured binding: a lambda below uses it
+    const std::size_t main_bus = ref.first;
+    const std::string& main_name = ref.second;
     const auto main_it = std::find_if(groups.begin(), groups.end(), [&](const auto& g) {
       return std::find(g.begin(), g.end(), main_bus) != g.end();
     });
