@@ -62,6 +62,21 @@ std::array<std::array<double, 3>, 3> phase_shifter_ratio(double tap, double shif
 EmtNetwork build_network(const Scenario& s, const Eigen::VectorXcd& v0, double w0,
                          EmtCircuit& circuit) {
   const Network& net = s.network;
+  // A negative resistance (a MATPOWER load with negative P, e.g. eight buses of case300, becomes
+  // one at its solved voltage) has no passive three-phase element; the phasor engine takes it.
+  for (const auto& sh : net.shunts)
+    if (sh.z_pu.real() < 0.0)
+      throw InputError(s.where(s.power_system ? "network.matpower" : "load"), sh.name,
+                       fmt::format("'{}' at bus '{}' has a negative resistance ({:.4g} pu: it "
+                                   "delivers active power), which the EMT engine does not "
+                                   "represent; use the RMS engine",
+                                   sh.name, net.buses[sh.bus].name, sh.z_pu.real()));
+  for (const auto& br : net.branches)
+    if (br.z_pu.real() < 0.0)
+      throw InputError(s.where(s.power_system ? "network.matpower" : "branch"), br.name,
+                       fmt::format("branch '{}' has a negative resistance ({:.4g} pu), which the "
+                                   "EMT engine does not represent; use the RMS engine",
+                                   br.name, br.z_pu.real()));
   EmtNetwork en;
   auto vbus = [&](std::size_t b) { return v0(static_cast<Eigen::Index>(b)); };
   // An element set's initial phasor current (a -> b).
@@ -134,12 +149,16 @@ EmtNetwork build_network(const Scenario& s, const Eigen::VectorXcd& v0, double w
       const auto ratio = phase_shifter_ratio(t, deg_to_rad(br.shift_deg));
       for (int k = 0; k < 3; ++k) circuit.set_primary(series[k], {a, a + 1, a + 2}, ratio[k]);
     }
-    if (br.b_pu > 0.0)
+    // Line charging: capacitors; a negative charging (some MATPOWER cases carry it, e.g. six
+    // branches of case300) is inductive, an inductor X = 1/|B| to ground at each end.
+    if (br.b_pu != 0.0)
       for (auto [end_node, end, scale] :
            {std::tuple{a, br.from, 1.0 / (t * t)}, std::tuple{b, br.to, 1.0}}) {
         const double b_end = br.b_pu / 2.0 * scale;
         int el[3];
-        for (int k = 0; k < 3; ++k) el[k] = circuit.add_capacitor(end_node + k, -1, b_end / w0);
+        for (int k = 0; k < 3; ++k)
+          el[k] = b_end > 0.0 ? circuit.add_capacitor(end_node + k, -1, b_end / w0)
+                              : circuit.add_series_rl(end_node + k, -1, 0.0, 1.0 / (w0 * -b_end));
         init(el, Complex(0.0, b_end) * vbus(end));
       }
   }

@@ -78,6 +78,21 @@ TEST(MultiMachine, Case5FlatStartWithoutMotorsIsFlatToMicroUnits) {
   const Scenario s = paper("case5", kFlat);
   EXPECT_LE(drift(simulate_rms(s, {}), ".u_pu", 1.0), 1e-6);
   EXPECT_LE(drift(simulate_emt(s, {}), ".u_pu", 1.0), 1e-4);
+  // A negative line charging (an inductor to ground in EMT) starts flat too.
+  std::vector<std::string> sets = kFlat;
+  sets.push_back("network.branch.9-4.b_pu=-0.3");
+  EXPECT_LE(drift(simulate_emt(paper("case5", sets), {}), ".u_pu", 1.0), 1e-4);
+}
+
+TEST(MultiMachine, EmtRefusesANegativeResistanceLoad) {
+  // case300's loads with negative P become negative resistances at their solved voltage.
+  try {
+    simulate_emt(
+        load_scenario(std::string(IBRSIM_SOURCE_DIR) + "/cases/examples/case300_dynamic.toml"), {});
+    FAIL();
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("negative resistance"), std::string::npos) << e.what();
+  }
 }
 
 // Scale: MATPOWER case118 (54 machines) and case300 (69 machines, taps and phase shifters) with
