@@ -708,17 +708,21 @@ class ScenarioReader {
     }
   }
 
+  // The kind of the device named `name` ("converter", "motor", "machine"), or nullptr.
+  static const char* device_named(const Scenario& s, const std::string& name) {
+    if (s.find_converter(name)) return "converter";
+    if (std::any_of(s.motors.begin(), s.motors.end(),
+                    [&](const InductionMotorParams& m) { return m.name == name; }))
+      return "motor";
+    if (std::any_of(s.machines.begin(), s.machines.end(),
+                    [&](const MachineUnitParams& m) { return m.name == name; }))
+      return "machine";
+    return nullptr;
+  }
+
   // Device names head their output channels (gfl.u_pu, im.slip, g1.delta_deg): unique.
   static void check_unique_device(const Scenario& s, TableReader& t, const std::string& name) {
-    const bool motor = std::any_of(s.motors.begin(), s.motors.end(),
-                                   [&](const InductionMotorParams& m) { return m.name == name; });
-    const bool machine = std::any_of(s.machines.begin(), s.machines.end(),
-                                     [&](const MachineUnitParams& m) { return m.name == name; });
-    const char* other = s.find_converter(name) ? "converter"
-                        : motor                ? "motor"
-                        : machine              ? "machine"
-                                               : nullptr;
-    if (other)
+    if (const char* other = device_named(s, name))
       t.fail_table(
           fmt::format("a {} is also named '{}': device names must be unique", other, name));
   }
@@ -918,13 +922,7 @@ class ScenarioReader {
         continue;
       MachineUnitParams u = *default_machine_;
       u.name = fmt::format("g{}", c.buses[b].id);
-      const bool taken =
-          s.find_converter(u.name) ||
-          std::any_of(s.motors.begin(), s.motors.end(),
-                      [&](const InductionMotorParams& m) { return m.name == u.name; }) ||
-          std::any_of(s.machines.begin(), s.machines.end(),
-                      [&](const MachineUnitParams& m) { return m.name == u.name; });
-      if (taken)
+      if (device_named(s, u.name))
         throw InputError(s.where("network.default_machine"), "network.default_machine",
                          fmt::format("the default machine at bus {} would be named '{}', which "
                                      "another device has: rename that device",

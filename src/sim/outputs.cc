@@ -54,6 +54,24 @@ void OutputLayout::fill_unprefixed(std::vector<double>& row) const {
   for (const auto& [col, src] : unprefixed_) row[col] = row[src];
 }
 
+AngleReference::AngleReference(const Scenario& s, const std::vector<std::string>& columns) {
+  for (const auto& m : s.machines) {
+    const auto it = std::find(columns.begin(), columns.end(), m.name + ".delta_deg");
+    IBRSIM_CHECK(it != columns.end(), "a machine without its delta_deg column");
+    col_.push_back(static_cast<std::size_t>(it - columns.begin()));
+    weight_.push_back(m.machine.h_s * m.s_mva);
+    total_ += weight_.back();
+  }
+  coi_ = s.network.sources.empty() && !col_.empty();
+}
+
+double AngleReference::operator()(const std::vector<double>& row) const {
+  if (!coi_) return 0.0;
+  double sum = 0.0;
+  for (std::size_t k = 0; k < col_.size(); ++k) sum += weight_[k] * row[col_[k]];
+  return sum / total_;
+}
+
 nlohmann::json summarize(const Scenario& s, const DeviceSet& d, const OutputLayout& layout,
                          const TimeSeries& series, double meter_window_s,
                          const std::vector<double>& interrupted_s) {
@@ -76,43 +94,22 @@ nlohmann::json summarize(const Scenario& s, const DeviceSet& d, const OutputLayo
       j["interrupted_s"] = interrupted_s[fi];
     faults[f.name] = j;
   }
-  // The angle reference of a network without a source is its machines' centre of inertia
-  // (Σ H·S·δ / Σ H·S): its drift (the system's frequency) is not a converter's loss of
-  // synchronism, so the converters' δ_c metrics are taken against it.
-  const bool coi = s.network.sources.empty() && !d.machines.empty();
-  std::vector<std::size_t> mcol;
-  std::vector<double> mweight;
-  double mtotal = 0.0;
-  for (const SyncMachine* m : d.machines) {
-    mcol.push_back(series.col(m->name() + ".delta_deg"));
-    mweight.push_back(m->params().machine.h_s * m->params().s_mva);
-    mtotal += mweight.back();
-  }
-  auto reference = [&](const std::vector<double>& r) {
-    if (!coi) return 0.0;
-    double sum = 0.0;
-    for (std::size_t k = 0; k < mcol.size(); ++k) sum += mweight[k] * r[mcol[k]];
-    return sum / mtotal;
-  };
+  // The converters' δ_c metrics against the run's angle reference (AngleReference).
+  const AngleReference reference(s, series.columns);
   TimeSeries against_coi;
-  if (coi) {
+  if (reference.centre_of_inertia()) {
     against_coi = series;
-    const double ref0 = reference(series.rows.front());
     std::vector<std::size_t> dcols;
-    for (std::size_t i = 0; i < series.columns.size(); ++i) {
-      const std::string& c = series.columns[i];
-      if (c == "delta_deg" ||
-          (c.size() > 10 && c.compare(c.size() - 10, 10, ".delta_deg") == 0 &&
-           std::none_of(d.machines.begin(), d.machines.end(),
-                        [&](const SyncMachine* m) { return c == m->name() + ".delta_deg"; })))
-        dcols.push_back(i);
-    }
+    for (const GflConverter* c : d.converters)
+      dcols.push_back(series.col(c->name() + ".delta_deg"));
+    if (series.has("delta_deg")) dcols.push_back(series.col("delta_deg"));
+    const double ref0 = reference(series.rows.front());
     for (auto& r : against_coi.rows) {
       const double shift = reference(r) - ref0;
       for (std::size_t i : dcols) r[i] -= shift;
     }
   }
-  const TimeSeries& conv_series = coi ? against_coi : series;
+  const TimeSeries& conv_series = reference.centre_of_inertia() ? against_coi : series;
   json converters = json::object();
   json top;
   for (std::size_t c = 0; c < d.converters.size(); ++c) {
@@ -174,27 +171,30 @@ nlohmann::json summarize(const Scenario& s, const DeviceSet& d, const OutputLayo
   // slipping machine makes the run's synchronism "lost".
   json machines = json::object();
   if (!d.machines.empty()) {
-    const std::vector<std::size_t>& col = mcol;
+    const std::vector<std::size_t>& col = reference.machine_columns();
     const double ref0 = reference(series.rows.front());
     std::vector<double> swing(col.size(), 0.0), speed_dev(col.size(), 0.0);
+    std::vector<std::size_t> speed;
+    for (const SyncMachine* m : d.machines) speed.push_back(series.col(m->name() + ".speed_pu"));
     bool lost = false;
     for (const auto& r : series.rows) {
       const double ref = reference(r);
       for (std::size_t k = 0; k < col.size(); ++k) {
         const double rel = (r[col[k]] - ref) - (series.rows.front()[col[k]] - ref0);
         swing[k] = std::max(swing[k], std::fabs(rel));
-        speed_dev[k] = std::max(speed_dev[k], std::fabs(r[col[k] + 1] - 1.0));  // speed_pu
+        speed_dev[k] = std::max(speed_dev[k], std::fabs(r[speed[k]] - 1.0));
       }
     }
     for (std::size_t k = 0; k < col.size(); ++k) {
       const SyncMachine* m = d.machines[k];
       const bool slipped = swing[k] > 180.0;
       lost = lost || slipped;
-      machines[m->name()] = {{"bus", s.network.buses[m->bus()].name},
-                             {"max_angle_swing_deg", swing[k]},
-                             {"max_speed_deviation_pu", speed_dev[k]},
-                             {"pole_slip", slipped},
-                             {"reference", coi ? "centre of inertia" : "infinite bus"}};
+      machines[m->name()] = {
+          {"bus", s.network.buses[m->bus()].name},
+          {"max_angle_swing_deg", swing[k]},
+          {"max_speed_deviation_pu", speed_dev[k]},
+          {"pole_slip", slipped},
+          {"reference", reference.centre_of_inertia() ? "centre of inertia" : "infinite bus"}};
     }
     top["machines_synchronism"] = lost ? "lost" : "kept";
     if (lost || !top.contains("synchronism")) top["synchronism"] = lost ? "lost" : "kept";

@@ -49,6 +49,25 @@ class OutputLayout {
   std::string selected_name_;
 };
 
+// The angle reference of a run, in degrees, in a row of its series (columns as OutputLayout
+// names them): 0 against an infinite bus (a network with a source), else the machines' centre
+// of inertia Σ H·S·δ / Σ H·S — the system's frequency drift is not a device's loss of
+// synchronism. The summary and `cct` judge angles against it.
+class AngleReference {
+ public:
+  AngleReference(const Scenario& s, const std::vector<std::string>& columns);
+  bool centre_of_inertia() const { return coi_; }
+  // The machines' delta_deg columns, in Scenario::machines order.
+  const std::vector<std::size_t>& machine_columns() const { return col_; }
+  double operator()(const std::vector<double>& row) const;
+
+ private:
+  bool coi_ = false;
+  std::vector<std::size_t> col_;
+  std::vector<double> weight_;
+  double total_ = 0.0;
+};
+
 // The summary of a run from its merged series (rows in time order; the states right after each
 // event included). `meter_window_s`: the EMT engine's one-cycle meters (0 for phasors).
 // `interrupted_s`: per fault, when it was fully interrupted (EMT: the last phase's current zero;

@@ -1,13 +1,14 @@
 #include "sim/power_flow_init.h"
 
 #include <cmath>
+#include <memory>
 
 #include <Eigen/Dense>
 
 #include <fmt/format.h>
 
 #include "core/error.h"
-#include "sim/device_set.h"
+#include "devices/gfl_converter/gfl_converter.h"
 
 namespace ibrsim {
 
@@ -67,9 +68,6 @@ Complex injection_at(const Device& d, Complex v) {
 ConverterPowerFlow power_flow_with_converters(const Scenario& s) {
   const PowerSystemCase& c = *s.power_system;
   const double base = c.base_mva;
-  Scenario only_converters = s;
-  only_converters.motors.clear();
-  only_converters.machines.clear();
   for (const GflConverterParams& k : s.converters)
     for (const PfGenerator& g : c.generators)
       if (g.in_service && g.bus == k.bus)
@@ -78,7 +76,10 @@ ConverterPowerFlow power_flow_with_converters(const Scenario& s) {
                                      "replaces it; set [network.generator.{}] in_service = false",
                                      c.buses[k.bus].id, c.file.empty() ? "" : c.file + ", ", g.line,
                                      c.buses[k.bus].id));
-  const DeviceSet devices = make_devices(only_converters);
+  // The converters alone (their steady state at a given voltage, injection_at).
+  std::vector<std::unique_ptr<GflConverter>> converters;
+  for (const GflConverterParams& k : s.converters)
+    converters.push_back(std::make_unique<GflConverter>(k, s.base));
   std::vector<Complex> conv_s(s.converters.size());  // MVA injected: the flow's assumption
   for (std::size_t k = 0; k < s.converters.size(); ++k)
     conv_s[k] = s.converters[k].refs.i_d_ref_pu * s.converters[k].s_mva;
@@ -96,7 +97,7 @@ ConverterPowerFlow power_flow_with_converters(const Scenario& s) {
     for (std::size_t k = 0; k < s.converters.size(); ++k) {
       const std::size_t b = s.converters[k].bus;
       const Complex v = std::polar(out.result.vm_pu[b], deg_to_rad(out.result.va_deg[b]));
-      const Complex sk = v * std::conj(injection_at(*devices.converters[k], v)) * base;
+      const Complex sk = v * std::conj(injection_at(*converters[k], v)) * base;
       change = std::max(change, std::abs(sk - conv_s[k]));
       conv_s[k] = sk;
     }

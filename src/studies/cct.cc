@@ -65,23 +65,10 @@ bool cct_probe(const Scenario& base, const CctOptions& opt, double d) {
   for (const auto& c : s.converters)
     if (opt.converter.empty() || c.name == opt.converter)
       judged.emplace_back(column(c.name + ".delta_deg"), column(c.name + ".u_pu"));
-  // Angles against the network's reference: the infinite bus, or without a source the
-  // machines' centre of inertia (as the summary judges them, sim/outputs.h); a machine slips
-  // when its own angle against it swings by 180°.
-  std::vector<std::size_t> mcol;
-  std::vector<double> mw;
-  double mtotal = 0.0;
-  for (const auto& m : s.machines) {
-    mcol.push_back(column(m.name + ".delta_deg"));
-    mw.push_back(m.machine.h_s * m.s_mva);
-    mtotal += mw.back();
-  }
-  const bool coi = s.network.sources.empty() && !mcol.empty();
-  auto reference = [&](const std::vector<double>& row) {
-    double sum = 0.0;
-    for (std::size_t k = 0; coi && k < mcol.size(); ++k) sum += mw[k] * row[mcol[k]];
-    return coi ? sum / mtotal : 0.0;
-  };
+  // Angles against the run's reference, as the summary judges them (sim/outputs.h); a machine
+  // slips when its own angle against it swings by 180°.
+  const AngleReference reference(s, layout.columns());
+  const std::vector<std::size_t>& mcol = reference.machine_columns();
   std::vector<double> d0(judged.size(), std::numeric_limits<double>::quiet_NaN());
   std::vector<double> m0(mcol.size(), std::numeric_limits<double>::quiet_NaN());
   bool failed = false;
@@ -111,7 +98,7 @@ bool cct_probe(const Scenario& base, const CctOptions& opt, double d) {
   so.stop_when = stop_when;
   const SimulationResult r = simulate(s, so);
   if (failed) return false;
-  // A machine's pole slip (outputs.h: against the infinite bus or the centre of inertia).
+  // A machine's pole slip at a row the check above did not see (the summary's event rows).
   if (r.summary.value("machines_synchronism", "kept") != "kept") return false;
   for (const auto& c : s.converters)
     if ((opt.converter.empty() || c.name == opt.converter) &&

@@ -17,10 +17,6 @@ namespace {
 constexpr std::size_t kMaxVariables = 13;  // δ, ω, four fluxes, three exciter, two governor
 
 // a + c·b, field by field.
-template <class S>
-S axpy(const S& a, double c, const S& b);
-
-template <>
 MachineState axpy(const MachineState& a, double c, const MachineState& b) {
   MachineState r;
   r.delta = a.delta + c * b.delta;
