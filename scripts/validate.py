@@ -7,6 +7,7 @@ Runs `ibrsim analyze` and `ibrsim simulate` on cases/paper/ and `ibrsim powerflo
 cases/matpower/; the power flow's independent reference (scripts/powerflow_reference.py) needs
 numpy and scipy, the rest the standard library only.
 """
+import csv
 import json
 import os
 import subprocess
@@ -33,6 +34,23 @@ def simulate(ibrsim, case, tmp, *sets, engine="rms"):
     run_json(cmd)
     with open(os.path.join(out, "summary.json")) as f:
         return json.load(f)
+
+
+def time_above(ibrsim, case, tmp, level, *sets, engine="rms"):
+    """Seconds U_c spends above `level` after the last clearing (from the run's own series)."""
+    summary = simulate(ibrsim, case, tmp, *sets, engine=engine)
+    out = os.path.join(tmp, case + "_" + engine + "_" + str(abs(hash(sets))))
+    t_clear = max(f["clearing_s"] for f in summary["faults"].values())
+    with open(os.path.join(out, "timeseries.csv")) as f:
+        rows = list(csv.reader(f))
+    t, u = rows[0].index("t_s"), rows[0].index("u_pu")
+    above, prev = 0.0, None
+    for r in rows[1:]:
+        tr, ur = float(r[t]), float(r[u])
+        if prev is not None and tr > t_clear and prev[1] > level:
+            above += tr - max(prev[0], t_clear)
+        prev = (tr, ur)
+    return above
 
 
 def cct(ibrsim, case, criterion, *sets, engine="rms"):
@@ -260,12 +278,24 @@ def main(argv):
     w("remote fault is deeper in angle than the paper's), and the decoupled law keeps the voltage")
     w("higher after the overvoltage. Case 5 is nearby in our model too (δ_c falls, %.1f°), but its" % (
         r5t["delta_change_on_fault_deg"]))
-    w("overvoltage is not the paper's: the decoupled law's activation (0.1 s after LVRT entry, as in")
-    w("every case) comes after the 0.1 s fault has cleared, so both laws give about the same peak")
-    w("(%.3f / %.3f pu RMS). With the compensation active before clearing (`activation_delay_s` =" % (
+    early = simulate(ibrsim, "case5", tmp, "converter.gfl.lvrt.strategy=decoupled",
+                     "converter.gfl.lvrt.activation_delay_s=0.05")
+    above = {st: time_above(ibrsim, "case5", tmp, 1.1, "converter.gfl.lvrt.strategy=" + st)
+             for st in ("traditional", "decoupled")}
+    w("overvoltage is not the paper's. Its peak is the first cycle after clearing, set by the")
+    w("converter's delays before either law acts (the paper's own words for that spike), so both")
+    w("laws give about the same peak (%.4f / %.4f pu RMS). The decoupled law's activation (0.1 s" % (
         r5t["max_voltage_pu_post"], r5d["max_voltage_pu_post"]))
-    w("0.05 s) the decoupled peak falls to about 1.12 pu (RMS), the paper's direction; the paper's")
-    w("PSCAD timing is not known. Not tuned per case: the same delay is kept.")
+    w("after LVRT entry, as in every case) comes just after the 0.1 s fault has cleared; from then")
+    w("on it holds Q_c near zero, and U_c stays above 1.1 pu for %.1f ms against %.1f ms under the" % (
+        1e3 * above["decoupled"], 1e3 * above["traditional"]))
+    w("traditional law (RMS). The paper's traditional law rises further, to 1.530 pu, through the")
+    w("voltage-angle coupling; ours does not: δ_c falls by only %.1f° on fault, so the PLL error" % (
+        -r5t["delta_change_on_fault_deg"]))
+    w("after it is small. With the compensation active before clearing (`activation_delay_s` = 0.05 s) the")
+    w("decoupled peak is %.3f pu (RMS), the paper's direction; the paper's PSCAD timing is not" % (
+        early["max_voltage_pu_post"]))
+    w("known. Not tuned per case: the same delay is kept.")
     w("")
     w("Case 1 in full (calibrated dynamics), RMS and EMT:")
     w("")

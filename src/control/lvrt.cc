@@ -70,6 +70,7 @@ void enter_lvrt(LvrtLogic& logic, double t_s) {
   logic.mode.lvrt_active = true;
   logic.entered_at_s = t_s;
   logic.above_since_s = std::numeric_limits<double>::quiet_NaN();
+  logic.in_band_since_s = std::numeric_limits<double>::quiet_NaN();
 }
 
 void voltage_recovered(LvrtLogic& logic, const LvrtParams& p, double t_s) {
@@ -88,10 +89,25 @@ void exit_lvrt(LvrtLogic& logic) {
 
 void activate_decoupled(LvrtLogic& logic, const LvrtParams& p) {
   if (p.strategy == LvrtStrategy::kDecoupled) logic.mode.decoupled_active = true;
+  logic.in_band_since_s = std::numeric_limits<double>::quiet_NaN();
 }
 
 void release_decoupled(LvrtLogic& logic) {
   logic.mode.decoupled_active = false;
+  logic.in_band_since_s = std::numeric_limits<double>::quiet_NaN();
+}
+
+void release_band_entered(LvrtLogic& logic, const LvrtParams& p, double t_s) {
+  if (p.release_hold_s <= 0.0) {
+    release_decoupled(logic);
+    return;
+  }
+  if (std::isnan(logic.in_band_since_s)) logic.in_band_since_s = t_s;
+  if (t_s - logic.in_band_since_s >= p.release_hold_s - kLvrtLevelMargin) release_decoupled(logic);
+}
+
+void release_band_left(LvrtLogic& logic) {
+  logic.in_band_since_s = std::numeric_limits<double>::quiet_NaN();
 }
 
 double decoupled_due_s(const LvrtLogic& logic, const LvrtParams& p) {
@@ -124,8 +140,16 @@ void settle_lvrt_logic(LvrtLogic& logic, const LvrtParams& p, double t_s, double
     if (p.activation == DecoupledActivation::kTimer && m.lvrt_active &&
         t_s >= decoupled_due_s(logic, p) - eps)
       activate_decoupled(logic, p);
-  } else if (!m.lvrt_active && std::fabs(theta_v_rad) < deg_to_rad(p.release_theta_deg) - eps) {
-    release_decoupled(logic);
+  } else if (!m.lvrt_active) {
+    // The band's edges are the guards' business; the level check acts only clearly inside or
+    // outside it (1 % of the band), because at an instant a guard was just located an
+    // algebraic θ_v (no measurement filter) moves by the re-solve's tolerance, which would
+    // otherwise restart or stop the hold timer it had just set.
+    const double thr = deg_to_rad(p.release_theta_deg), margin = std::max(eps, 0.01 * thr);
+    if (std::fabs(theta_v_rad) < thr - margin)
+      release_band_entered(logic, p, t_s);
+    else if (std::fabs(theta_v_rad) > thr + margin)
+      release_band_left(logic);
   }
 }
 

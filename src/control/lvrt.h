@@ -31,6 +31,7 @@ struct LvrtParams {
   double exit_hysteresis_pu = 0.0;  // LVRT exits when U >= U_low + hysteresis
   double exit_hold_s = 0.0;         // ... and has stayed there this long
   double release_theta_deg = 1.0;   // decoupled compensation released once |θ_v| < this
+  double release_hold_s = 0.02;     // ... and has stayed there this long (0: at the crossing)
   LvrtReference reference = LvrtReference::kNominal;
 };
 
@@ -85,7 +86,8 @@ LvrtMode static_mode(double u_pu, const LvrtParams& p);
 struct LvrtLogic {
   LvrtMode mode;
   double entered_at_s = -std::numeric_limits<double>::infinity();
-  double above_since_s = std::numeric_limits<double>::quiet_NaN();  // exit-hold timer start
+  double above_since_s = std::numeric_limits<double>::quiet_NaN();    // exit-hold timer start
+  double in_band_since_s = std::numeric_limits<double>::quiet_NaN();  // release-hold timer start
   bool clearing_seen = false;  // activation = "at_clearing" fires once, at the first clearing
 };
 
@@ -98,6 +100,11 @@ void voltage_sagged_again(LvrtLogic& logic);
 void exit_lvrt(LvrtLogic& logic);
 void activate_decoupled(LvrtLogic& logic, const LvrtParams& p);
 void release_decoupled(LvrtLogic& logic);
+// |θ_v| has come inside the release band (LVRT off, compensation in force): releases at once
+// when release_hold_s = 0, else starts the release-hold timer.
+void release_band_entered(LvrtLogic& logic, const LvrtParams& p, double t_s);
+// |θ_v| has left the band before the release hold expired: the timer stops.
+void release_band_left(LvrtLogic& logic);
 // The voltage at which an active LVRT starts to exit.
 inline double lvrt_exit_level_pu(const LvrtParams& p) {
   return p.u_low_pu + p.exit_hysteresis_pu;
@@ -107,6 +114,15 @@ double decoupled_due_s(const LvrtLogic& logic, const LvrtParams& p);
 // A hold is running: U is above the exit level, LVRT still active.
 inline bool exit_hold_running(const LvrtLogic& logic) {
   return logic.mode.lvrt_active && !std::isnan(logic.above_since_s);
+}
+
+// The compensation is in force with LVRT off: the release is armed.
+inline bool release_armed(const LvrtLogic& logic) {
+  return logic.mode.decoupled_active && !logic.mode.lvrt_active;
+}
+// A release hold is running: |θ_v| is inside the band, the compensation still in force.
+inline bool release_hold_running(const LvrtLogic& logic) {
+  return release_armed(logic) && !std::isnan(logic.in_band_since_s);
 }
 
 // Levels are compared with this margin (pu, rad) and timers count from this long (s) before

@@ -600,6 +600,7 @@ class ScenarioReader {
       l.exit_hysteresis_pu = lv.non_negative_or("exit_hysteresis_pu", l.exit_hysteresis_pu);
       l.exit_hold_s = lv.non_negative_or("exit_hold_s", l.exit_hold_s);
       l.release_theta_deg = lv.positive_or("release_theta_deg", l.release_theta_deg);
+      l.release_hold_s = lv.non_negative_or("release_hold_s", l.release_hold_s);
       l.reference = lv.choice("reference", {"nominal", "pre_fault"}, "nominal") == "pre_fault"
                         ? LvrtReference::kPreFault
                         : LvrtReference::kNominal;

@@ -293,9 +293,18 @@ std::string spice_netlist(const Scenario& s, const SpiceExportOptions& o) {
                            number_text(t_clear + sim_step + 1e-9)));
         set = fmt::format("{} && v(decwin)>0.5", on);
       }
-      const std::string release =
+      const std::string in_band =
           fmt::format("v(lvrt)<0.5 && v(udm)>0 && abs(v(uqm))<{}*v(udm)",
                       number_text(std::tan(deg_to_rad(l.release_theta_deg))));
+      std::string release = in_band;
+      if (l.release_hold_s > 0.0) {
+        // The release hold: a timer of the time |θ_v| has stayed inside the band with the
+        // compensation on and LVRT off, reset otherwise.
+        n.comment(fmt::format("Release after |theta_v| < {} deg has held for {} s",
+                              number_text(l.release_theta_deg), number_text(l.release_hold_s)));
+        n.state("tband", fmt::format("(v(dec)>0.5 && {}) ? 1 : -v(tband)*1e6", in_band), 0.0);
+        release = fmt::format("{} && v(tband)>={}", in_band, number_text(l.release_hold_s - 1e-9));
+      }
       n.state("dec", fmt::format("({}) ? (1-v(dec))*1e6 : (({}) ? -v(dec)*1e6 : 0)", set, release),
               0.0);
       // I = I'·e^{jθ_v}, cos θ_v = U_cd,m/U, sin θ_v = U_cq,m/U.

@@ -80,11 +80,11 @@ TEST(MultiDevice, TwoConvertersOnAFeederAgreeAndTheCurrentStaysLimited) {
   // smaller (converged: the same at 5 µs, and at four fault inception angles). The phasor
   // network drops L·dI/dt: the LVRT current's step into the fault puts L_th·k·ΔI_q on U_cq,
   // which the PLL's integrator keeps, Δδ ≈ K_i·L_th·k·ΔI_q·T_f — 2.6° for Case 1 (measured
-  // 2.7°), and up to 5° here, where both converters' currents share the first line. Stated: 4°. The decoupled law
-  // switches at clearing (the paper's premise for Fig. 12, an on-fault trajectory shared with
-  // the traditional law): with the timer it acts during the fault, where it has no equilibrium
-  // (eq. 11), the faulted voltage phasor turns and the 60 Hz phasor network's reactances are
-  // off (docs/MODEL.md §7; the EMT engine turns 4.1° more there).
+  // 2.7°), and up to 5° here, where both converters' currents share the first line. Stated: 4°. The
+  // decoupled law switches at clearing (the paper's premise for Fig. 12, an on-fault trajectory
+  // shared with the traditional law): with the timer it acts during the fault, where it has no
+  // equilibrium (eq. 11), the faulted voltage phasor turns and the 60 Hz phasor network's
+  // reactances are off (docs/MODEL.md §7; the EMT engine turns 4.1° more there).
   for (const char* st : {"traditional", "decoupled"}) {
     std::vector<std::string> sets = {std::string("converter.near.lvrt.strategy=") + st,
                                      std::string("converter.far.lvrt.strategy=") + st,
@@ -133,18 +133,41 @@ TEST(MultiDevice, ChannelsAreNamedPerDeviceAndTheSummaryPerConverterAndFault) {
   EXPECT_EQ(rb.converter, "cb");
 }
 
-TEST(Guards, TheReleaseIsLocatedWhenThetaCrossesZeroInsideAStep) {
+TEST(Guards, TheReleaseBandIsLocatedWhenThetaCrossesZeroInsideAStep) {
   // Fig. 12's ideal converter, decoupled at clearing, 0.32 s fault: θ_v sweeps through zero
-  // faster than the integrator's step; the release (|θ_v| below 1°) is two guards, θ_v ∓ 1°.
+  // faster than the integrator's step; the release band (|θ_v| below 1°) is entered through
+  // two guards, θ_v ∓ 1°, and left through two more during the release hold.
   const Scenario s = test_support::paper(
       "fig12", {"fault.f1.duration_s=0.32", "converter.gfl.lvrt.strategy=decoupled"});
   const SimulationResult r = simulate_rms(s);
-  double release = -1.0;
-  for (const auto& e : r.events)
+  std::vector<double> entered, left, released;
+  for (const auto& e : r.events) {
+    const double t = std::stod(e.substr(4));
+    if (e.find("release hold started") != std::string::npos) entered.push_back(t);
+    if (e.find("left the release band") != std::string::npos) left.push_back(t);
+    if (e.find("decoupled compensation released") != std::string::npos) released.push_back(t);
+  }
+  // The swing through zero at 0.557 s (the instant the release fired before the hold existed)
+  // is left 3.4 ms later; the compensation stays until θ_v has settled inside the band.
+  ASSERT_EQ(entered.size(), 2u);
+  ASSERT_EQ(left.size(), 1u);
+  ASSERT_EQ(released.size(), 1u);
+  EXPECT_NEAR(entered[0], 0.557, 0.002);
+  EXPECT_GT(left[0], entered[0]);
+  EXPECT_LT(left[0], entered[0] + 0.02);
+  EXPECT_NEAR(released[0], entered[1] + 0.02, 1e-6);
+  // Without the hold, the release at the first crossing, as before.
+  const SimulationResult r0 = simulate_rms(test_support::paper(
+      "fig12", {"fault.f1.duration_s=0.32", "converter.gfl.lvrt.strategy=decoupled",
+                "converter.gfl.lvrt.release_hold_s=0"}));
+  double release0 = -1.0;
+  for (const auto& e : r0.events)
     if (e.find("decoupled compensation released") != std::string::npos)
-      release = std::stod(e.substr(4));
-  EXPECT_NEAR(release, 0.557, 0.002);
-  EXPECT_NEAR(test_support::metric(r, "max_voltage_pu_post"), 1.10, 0.01);
+      release0 = std::stod(e.substr(4));
+  EXPECT_NEAR(release0, 0.557, 0.002);
+  EXPECT_NEAR(test_support::metric(r0, "max_voltage_pu_post"), 1.10, 0.01);
+  // Kept until settled, the compensation holds Q_c at its reference: no overvoltage at all.
+  EXPECT_LT(test_support::metric(r, "max_voltage_pu_post"), 1.0);
 }
 
 TEST(Guards, AFaultAtTimeZeroIsTheSameRunShifted) {

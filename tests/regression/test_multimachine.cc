@@ -177,6 +177,35 @@ TEST(MultiMachine, Case4And5DirectionsAndCrossEngineAgreement) {
   }
 }
 
+// Case 5's overvoltage: the peak (the first cycle after clearing, set by the converter's
+// delays) is the same under both laws here (docs/VALIDATION.md), but once the decoupled
+// compensation is on it holds Q_c near zero, and U_c spends less time above 1.1 pu: about 20
+// against 35 ms (RMS), 18 against 32 ms (EMT).
+TEST(MultiMachine, Case5DecoupledLawShortensTheOvervoltage) {
+  auto time_above = [](const SimulationResult& r, double level) {
+    const std::size_t t = r.series.col("t_s"), u = r.series.col("u_pu");
+    const double clearing = 0.2;
+    double above = 0.0;
+    for (std::size_t i = 1; i < r.series.rows.size(); ++i) {
+      const auto &a = r.series.rows[i - 1], &b = r.series.rows[i];
+      if (b[t] > clearing && a[u] > level) above += b[t] - std::max(a[t], clearing);
+    }
+    return above;
+  };
+  for (const char* engine : {"rms", "emt"}) {
+    auto run = [&](const char* st) {
+      const Scenario s = paper("case5", {std::string("converter.gfl.lvrt.strategy=") + st});
+      return std::string(engine) == "rms" ? simulate_rms(s, {}) : simulate_emt(s, {});
+    };
+    const SimulationResult trad = run("traditional"), dec = run("decoupled");
+    const double t_trad = time_above(trad, 1.1), t_dec = time_above(dec, 1.1);
+    EXPECT_GT(t_trad, 0.025) << engine;
+    EXPECT_LT(t_dec, 0.7 * t_trad) << engine << ": " << t_dec << " s against " << t_trad << " s";
+    EXPECT_NEAR(metric(dec, "max_voltage_pu_post"), metric(trad, "max_voltage_pu_post"), 0.03)
+        << engine;
+  }
+}
+
 // Section III on the 9-bus system (machines as E' behind x'_d): Case 4 behaves like Case 2
 // (remote, δ_c rising, low-voltage tendency), as the paper says; Case 5's δ_c falls with a
 // high-voltage tendency, as Case 1's. Its class reads "remote" here (the paper's "nearby"): on

@@ -89,7 +89,33 @@ TEST(LvrtLogic, DecoupledActivatesAfterTheDelayAndReleasesWhenAligned) {
   settle_lvrt_logic(logic, p, 0.30, 1.0, 0.5);  // voltage back: LVRT exits
   EXPECT_FALSE(logic.mode.lvrt_active);
   EXPECT_TRUE(logic.mode.decoupled_active);  // compensation stays while θ_v is large
+  // |θ_v| inside the 1° band: the release hold (0.02 s) starts; leaving the band stops it.
   settle_lvrt_logic(logic, p, 0.40, 1.0, deg_to_rad(0.5));
+  EXPECT_TRUE(logic.mode.decoupled_active);
+  EXPECT_DOUBLE_EQ(logic.in_band_since_s, 0.40);
+  settle_lvrt_logic(logic, p, 0.41, 1.0, deg_to_rad(-3.0));  // a swing through zero
+  EXPECT_TRUE(std::isnan(logic.in_band_since_s));
+  settle_lvrt_logic(logic, p, 0.42, 1.0, deg_to_rad(-0.5));
+  settle_lvrt_logic(logic, p, 0.43, 1.0, deg_to_rad(0.2));
+  EXPECT_TRUE(logic.mode.decoupled_active);  // 0.01 s of the 0.02 s hold
+  settle_lvrt_logic(logic, p, 0.44, 1.0, deg_to_rad(0.1));
+  EXPECT_FALSE(logic.mode.decoupled_active);
+  EXPECT_TRUE(std::isnan(logic.in_band_since_s));
+}
+
+TEST(LvrtLogic, WithoutAReleaseHoldTheBandEntryReleases) {
+  LvrtParams p = case1_lvrt();
+  p.strategy = LvrtStrategy::kDecoupled;
+  p.release_hold_s = 0.0;
+  LvrtLogic logic;
+  settle_lvrt_logic(logic, p, 0.10, 0.2, 0.5);
+  settle_lvrt_logic(logic, p, 0.20, 0.2, 0.5);
+  settle_lvrt_logic(logic, p, 0.30, 1.0, 0.5);
+  EXPECT_TRUE(logic.mode.decoupled_active);
+  // The level check acts 1 % inside the band's edge (a guard's instant is the edge itself).
+  settle_lvrt_logic(logic, p, 0.31, 1.0, deg_to_rad(0.995));
+  EXPECT_TRUE(logic.mode.decoupled_active);
+  settle_lvrt_logic(logic, p, 0.32, 1.0, deg_to_rad(-0.98));
   EXPECT_FALSE(logic.mode.decoupled_active);
 }
 
@@ -139,11 +165,14 @@ TEST(LvrtLogic, ZeroDelayActivatesWithTheEntryAndLevelsHaveAMargin) {
   settle_lvrt_logic(l, p, 0.1, 0.5, 0.0);
   EXPECT_TRUE(l.mode.lvrt_active);
   EXPECT_TRUE(l.mode.decoupled_active);
-  // Back exactly at the exit level: still active; above it: exit, and aligned: released.
+  // Back exactly at the exit level: still active; above it: exit, and aligned: the release
+  // hold starts, and a level check at its end (timers count from the margin before) releases.
   settle_lvrt_logic(l, p, 0.2, lvrt_exit_level_pu(p), 0.0);
   EXPECT_TRUE(l.mode.lvrt_active);
   settle_lvrt_logic(l, p, 0.2, 1.0, 0.0);
   EXPECT_FALSE(l.mode.lvrt_active);
+  EXPECT_TRUE(l.mode.decoupled_active);
+  settle_lvrt_logic(l, p, 0.2 + p.release_hold_s - 0.5 * kLvrtLevelMargin, 1.0, 0.0);
   EXPECT_FALSE(l.mode.decoupled_active);
 }
 

@@ -187,14 +187,40 @@ TEST(GflConverterGuards, ValuesByHandAndActions) {
   c.rms_guards(0.4, {1.0, 0.0}, y.data(), g.data());
   EXPECT_NEAR(g[above], th - deg_to_rad(1.0), 1e-12);
   EXPECT_NEAR(g[below], th + deg_to_rad(1.0), 1e-12);
-  // θ_v swept to −5° within a step: only `release_above` crossed in its direction (falling).
-  EXPECT_EQ(c.fire(above, -1, 0.41), "decoupled compensation released");
+  // θ_v swept to −5° within a step: only `release_above` crossed in its direction (falling);
+  // it starts the release hold (0.02 s), which disarms the entry guards and arms its own:
+  // leaving the band (θ_v − 1° rising, θ_v + 1° falling) and the timer t − (t_in + hold).
+  const int left_above = guard_index(c, "release_band_left_above"),
+            left_below = guard_index(c, "release_band_left_below"),
+            expired = guard_index(c, "release_hold_expired");
+  EXPECT_EQ(c.fire(above, -1, 0.41), "PLL error inside the release band, release hold started");
+  EXPECT_TRUE(c.logic().mode.decoupled_active);
+  const double th2 = deg_to_rad(-5.0);
+  y[GflConverter::kUdMeas] = std::cos(th2);
+  y[GflConverter::kUqMeas] = std::sin(th2);
+  c.rms_guards(0.415, {1.0, 0.0}, y.data(), g.data());
+  EXPECT_EQ(g[above], 1.0);
+  EXPECT_EQ(g[below], 1.0);
+  EXPECT_NEAR(g[left_above], th2 - deg_to_rad(1.0), 1e-12);
+  EXPECT_NEAR(g[left_below], th2 + deg_to_rad(1.0), 1e-12);
+  EXPECT_NEAR(g[expired], 0.415 - (0.41 + 0.02), 1e-12);
+  // Out through the lower edge: the hold stops and the entry guards are armed again.
+  EXPECT_EQ(c.fire(left_below, -1, 0.412),
+            "PLL error left the release band during the release hold");
+  c.rms_guards(0.415, {1.0, 0.0}, y.data(), g.data());
+  EXPECT_NEAR(g[below], th2 + deg_to_rad(1.0), 1e-12);
+  EXPECT_EQ(g[expired], 1.0);
+  // In again, and the hold runs out: released.
+  EXPECT_EQ(c.fire(below, +1, 0.45), "PLL error inside the release band, release hold started");
+  EXPECT_EQ(c.fire(expired, +1, 0.47), "decoupled compensation released");
   EXPECT_FALSE(c.logic().mode.decoupled_active);
-  // Armed already past its threshold: the level check releases at once.
+  // Armed already inside the band: the level check starts the hold at once, and releases when
+  // it has run.
   c.logic().mode = {true, true};
   y[GflConverter::kUdMeas] = 1.0;
   y[GflConverter::kUqMeas] = 0.0;
-  EXPECT_EQ(c.rms_settle(0.5, {1.0, 0.0}, y.data()), "LVRT exit, decoupled compensation released");
+  EXPECT_EQ(c.rms_settle(0.5, {1.0, 0.0}, y.data()), "LVRT exit");
+  EXPECT_EQ(c.rms_settle(0.52, {1.0, 0.0}, y.data()), "decoupled compensation released");
 }
 
 TEST(GflConverterEmt, ANonFiniteOrDivergedStateIsReported) {

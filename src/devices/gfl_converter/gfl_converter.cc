@@ -66,6 +66,11 @@ GflConverter::GflConverter(const GflConverterParams& p, const SystemBase& base)
         add(kGuardActivationDue, "decoupled_due", GuardDirection::kRising, false);
       add(kGuardReleaseAbove, "release_above", GuardDirection::kFalling, false);
       add(kGuardReleaseBelow, "release_below", GuardDirection::kRising, false);
+      if (l.release_hold_s > 0.0) {
+        add(kGuardLeftBandAbove, "release_band_left_above", GuardDirection::kRising, false);
+        add(kGuardLeftBandBelow, "release_band_left_below", GuardDirection::kFalling, false);
+        add(kGuardReleaseHoldExpired, "release_hold_expired", GuardDirection::kRising, false);
+      }
     }
     add(kGuardQSaturation, "q_saturation", GuardDirection::kEither, true);
     add(kGuardDLimit, "d_limit", GuardDirection::kEither, true);
@@ -283,12 +288,21 @@ void GflConverter::guard_values(double t, const Signals& s, double* g, bool kink
         if (m.lvrt_active && !m.decoupled_active) v = t - decoupled_due_s(logic_, l);
         break;
       case kGuardReleaseAbove:
-        if (m.decoupled_active && !m.lvrt_active)
+        if (release_armed(logic_) && !release_hold_running(logic_))
           v = s.theta_meas - deg_to_rad(l.release_theta_deg);
         break;
       case kGuardReleaseBelow:
-        if (m.decoupled_active && !m.lvrt_active)
+        if (release_armed(logic_) && !release_hold_running(logic_))
           v = s.theta_meas + deg_to_rad(l.release_theta_deg);
+        break;
+      case kGuardLeftBandAbove:
+        if (release_hold_running(logic_)) v = s.theta_meas - deg_to_rad(l.release_theta_deg);
+        break;
+      case kGuardLeftBandBelow:
+        if (release_hold_running(logic_)) v = s.theta_meas + deg_to_rad(l.release_theta_deg);
+        break;
+      case kGuardReleaseHoldExpired:
+        if (release_hold_running(logic_)) v = t - (logic_.in_band_since_s + l.release_hold_s);
         break;
       case kGuardQSaturation:
         if (m.lvrt_active) v = l.k_q * (l.u_low_pu - s.u_meas) - i_max;
@@ -339,7 +353,17 @@ std::string GflConverter::fire(int k, int direction, double t) {
       return "decoupled compensation on";
     case kGuardReleaseAbove:
     case kGuardReleaseBelow:
-      if (!m.decoupled_active || m.lvrt_active) return "";
+      if (!release_armed(logic_) || release_hold_running(logic_)) return "";
+      release_band_entered(logic_, l, t);
+      return m.decoupled_active ? "PLL error inside the release band, release hold started"
+                                : "decoupled compensation released";
+    case kGuardLeftBandAbove:
+    case kGuardLeftBandBelow:
+      if (!release_hold_running(logic_)) return "";
+      release_band_left(logic_);
+      return "PLL error left the release band during the release hold";
+    case kGuardReleaseHoldExpired:
+      if (!release_hold_running(logic_)) return "";
       release_decoupled(logic_);
       return "decoupled compensation released";
     case kGuardQSaturation:
