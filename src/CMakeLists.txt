@@ -69,10 +69,18 @@ foreach(t ibrsim_core ibrsim_model ibrsim_engines ibrsim_studies)
   set_target_properties(${t} PROPERTIES POSITION_INDEPENDENT_CODE ON)
   ibrsim_set_warnings(${t})
 endforeach()
-target_link_libraries(ibrsim_core PUBLIC Eigen3::Eigen fmt::fmt nlohmann_json::nlohmann_json
+target_link_libraries(ibrsim_core PUBLIC Eigen3::Eigen ${IBRSIM_FMT} nlohmann_json::nlohmann_json
                                   Threads::Threads)
-target_link_libraries(ibrsim_model PUBLIC ibrsim_core tomlplusplus::tomlplusplus
-                                   PRIVATE ${KLU_LIBRARY})
+if(IBRSIM_STATIC_DEPS)
+  # toml++ compiled into the translation units that include it, not its shared library.
+  get_target_property(_ibrsim_toml_inc tomlplusplus::tomlplusplus INTERFACE_INCLUDE_DIRECTORIES)
+  target_include_directories(ibrsim_model SYSTEM PUBLIC ${_ibrsim_toml_inc})
+  target_compile_definitions(ibrsim_model PUBLIC TOML_HEADER_ONLY=1)
+  target_link_libraries(ibrsim_model PUBLIC ibrsim_core PRIVATE ${KLU_LIBRARY})
+else()
+  target_link_libraries(ibrsim_model PUBLIC ibrsim_core tomlplusplus::tomlplusplus
+                                     PRIVATE ${KLU_LIBRARY})
+endif()
 target_include_directories(ibrsim_model SYSTEM PRIVATE ${KLU_INCLUDE_DIR})
 if(HDF5_FOUND)
   # The HDF5 writer as a plugin beside the program, opened when a table is written
@@ -90,9 +98,10 @@ else()
   message(STATUS "ibrsim: HDF5 not found, sweep tables are CSV only")
 endif()
 target_link_libraries(ibrsim_engines PUBLIC ibrsim_model
-                                     PRIVATE SUNDIALS::ida_shared SUNDIALS::nvecserial_shared
-                                             SUNDIALS::sunmatrixdense_shared
-                                             SUNDIALS::sunlinsoldense_shared)
+                                     PRIVATE SUNDIALS::ida_${IBRSIM_SUNDIALS_KIND}
+                                             SUNDIALS::nvecserial_${IBRSIM_SUNDIALS_KIND}
+                                             SUNDIALS::sunmatrixdense_${IBRSIM_SUNDIALS_KIND}
+                                             SUNDIALS::sunlinsoldense_${IBRSIM_SUNDIALS_KIND})
 target_link_libraries(ibrsim_studies PUBLIC ibrsim_engines Threads::Threads)
 
 add_library(ibrsim_lib INTERFACE)

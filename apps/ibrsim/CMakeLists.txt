@@ -1,6 +1,13 @@
 add_executable(ibrsim main.cc mpi_launch.cc)
 target_link_libraries(ibrsim PRIVATE ibrsim_lib CLI11::CLI11)
 ibrsim_set_warnings(ibrsim)
+if(IBRSIM_STATIC_DEPS AND NOT IBRSIM_SANITIZE)
+  # The C++ runtime inside the program: only libc and libm are left to load and relocate at
+  # start (docs/PERFORMANCE.md). The HDF5 plugin keeps its own (a C entry point, no C++ types
+  # cross it).
+  # Not position-independent: no relocation of the program's own vtables and tables at start.
+  target_link_options(ibrsim PRIVATE -static-libstdc++ -static-libgcc -no-pie)
+endif()
 if(TARGET ibrsim_hdf5)
   add_dependencies(ibrsim ibrsim_hdf5)  # opened at run time (io/hdf5_table.h)
 endif()

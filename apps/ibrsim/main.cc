@@ -111,8 +111,11 @@ int run_simulate(const CommonArgs& common, const SimulateArgs& a) {
   const nlohmann::json summary = simulation_summary(s, r);
   // Locked while written; the previous run's files removed first (io/output.h).
   OutputFolder out(dir, {"timeseries.csv", "summary.json", "waveforms.csv"});
-  out.write("timeseries.csv", csv_text(r.series.columns, r.series.rows));
-  if (a.waveforms) out.write("waveforms.csv", csv_text(r.waveforms.columns, r.waveforms.rows));
+  out.write("timeseries.csv",
+            [&](std::FILE* f) { return write_csv_to(f, r.series.columns, r.series.rows); });
+  if (a.waveforms)
+    out.write("waveforms.csv",
+              [&](std::FILE* f) { return write_csv_to(f, r.waveforms.columns, r.waveforms.rows); });
   if (a.comtrade) {
     // PCC voltages (kV) and converter currents (kA), primary values: the pu are of the peak
     // phase quantities, U_peak = U_b·√2/√3 and I_peak = S_b/(√3·U_b)·√2.

@@ -1,22 +1,25 @@
 #include "io/csv.h"
 
+#include <algorithm>
 #include <charconv>
 
 #include "io/output.h"
 
 namespace ibrsim {
 
-std::string csv_text(const std::vector<std::string>& header,
-                     const std::vector<std::vector<double>>& rows) {
+namespace {
+
+// The CSV text of the table, handed to `sink(const char*, size)` in pieces of about `chunk`
+// bytes. Each number as printf's %.10g (std::to_chars, which says so): a fifth of fmt's cost for
+// the same text, which was a third of a Case 1 `simulate` process (docs/PERFORMANCE.md).
+template <class Sink>
+bool csv_pieces(const std::vector<std::string>& header,
+                const std::vector<std::vector<double>>& rows, std::size_t chunk, Sink&& sink) {
   std::string out;
   for (std::size_t i = 0; i < header.size(); ++i) (out += i ? "," : "") += header[i];
   out.push_back('\n');
-  // Each number as printf's %.10g (std::to_chars, which says so): a fifth of fmt's cost for
-  // the same text, which was a third of a Case 1 `simulate` process (docs/PERFORMANCE.md).
   char buf[32];
-  std::size_t width = 1;
-  for (const auto& row : rows) width += 17 * row.size();
-  out.reserve(out.size() + width);
+  out.reserve(std::max(out.size(), chunk) + 4096);
   for (const auto& row : rows) {
     for (std::size_t i = 0; i < row.size(); ++i) {
       if (i) out.push_back(',');
@@ -24,13 +27,38 @@ std::string csv_text(const std::vector<std::string>& header,
       out.append(buf, r.ptr);
     }
     out.push_back('\n');
+    if (out.size() >= chunk) {
+      if (!sink(out.data(), out.size())) return false;
+      out.clear();
+    }
   }
-  return out;
+  return out.empty() || sink(out.data(), out.size());
+}
+
+}  // namespace
+
+std::string csv_text(const std::vector<std::string>& header,
+                     const std::vector<std::vector<double>>& rows) {
+  std::string text;
+  std::size_t width = 1;
+  for (const auto& row : rows) width += 17 * row.size();
+  text.reserve(width);
+  csv_pieces(header, rows, 1 << 16, [&](const char* p, std::size_t n) {
+    text.append(p, n);
+    return true;
+  });
+  return text;
+}
+
+bool write_csv_to(std::FILE* f, const std::vector<std::string>& header,
+                  const std::vector<std::vector<double>>& rows) {
+  return csv_pieces(header, rows, 1 << 16,
+                    [f](const char* p, std::size_t n) { return std::fwrite(p, 1, n, f) == n; });
 }
 
 void write_csv(const std::string& path, const std::vector<std::string>& header,
                const std::vector<std::vector<double>>& rows) {
-  write_file_atomically(path, csv_text(header, rows));
+  write_file_atomically(path, [&](std::FILE* f) { return write_csv_to(f, header, rows); });
 }
 
 void write_text_file(const std::string& path, const std::string& text) {

@@ -2,6 +2,7 @@
 // (io/output.h).
 #pragma once
 
+#include <cstdio>
 #include <string>
 #include <vector>
 
@@ -10,6 +11,10 @@ namespace ibrsim {
 // The table as CSV text.
 std::string csv_text(const std::vector<std::string>& header,
                      const std::vector<std::vector<double>>& rows);
+// The same text written to an open stream in chunks of 64 KiB (the whole text is never in
+// memory); false when a write failed.
+bool write_csv_to(std::FILE* f, const std::vector<std::string>& header,
+                  const std::vector<std::vector<double>>& rows);
 
 // Writes the table to `path`, creating parent folders. Throws OutputError when it cannot.
 void write_csv(const std::string& path, const std::vector<std::string>& header,

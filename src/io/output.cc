@@ -42,10 +42,11 @@ bool plain_name(const std::string& name) {
          name.find('\0') == std::string::npos;
 }
 
-// Writes to an open stream, checking the write, the flush and the close.
-void write_checked(std::FILE* f, const std::string& path, const std::string& content,
+// Fills an open stream, checking the writes, the flush and the close.
+void write_checked(std::FILE* f, const std::string& path, const FileFiller& fill,
                    const std::string& tmp) {
-  const bool written = std::fwrite(content.data(), 1, content.size(), f) == content.size();
+  errno = 0;
+  const bool written = fill(f) && std::ferror(f) == 0;
   const int write_errno = errno;
   const bool flushed = written && std::fflush(f) == 0;
   const int flush_errno = errno;
@@ -53,13 +54,13 @@ void write_checked(std::FILE* f, const std::string& path, const std::string& con
   if (!written || !flushed || !closed) {
     const int e = !written ? write_errno : !flushed ? flush_errno : errno;
     if (!tmp.empty()) std::remove(tmp.c_str());
-    throw OutputError(path, fmt::format("writing failed: {}", std::strerror(e)));
+    throw OutputError(path, fmt::format("writing failed: {}", std::strerror(e != 0 ? e : EIO)));
   }
 }
 
 }  // namespace
 
-void write_file_atomically(const std::string& path, const std::string& content) {
+void write_file_atomically(const std::string& path, const FileFiller& fill) {
   if (path.empty()) throw OutputError("(empty)", "an output file name is empty");
   // A device or a pipe (/dev/stdout, /dev/full, a FIFO) is written in place: it cannot be
   // replaced, and a temporary file beside it would land in /dev.
@@ -68,7 +69,7 @@ void write_file_atomically(const std::string& path, const std::string& content) 
     if (S_ISDIR(st.st_mode)) throw OutputError(path, "is a folder, expected a file name");
     std::FILE* f = std::fopen(path.c_str(), "wb");
     if (!f) throw OutputError(path, "cannot open for writing: " + reason());
-    write_checked(f, path, content, "");
+    write_checked(f, path, fill, "");
     return;
   }
   create_parent(path);
@@ -76,12 +77,18 @@ void write_file_atomically(const std::string& path, const std::string& content) 
       fmt::format("{}.tmp.{}.{}", path, static_cast<long>(::getpid()), temp_counter++);
   std::FILE* f = std::fopen(tmp.c_str(), "wb");
   if (!f) throw OutputError(path, "cannot open for writing: " + reason());
-  write_checked(f, path, content, tmp);
+  write_checked(f, path, fill, tmp);
   if (std::rename(tmp.c_str(), path.c_str()) != 0) {
     const std::string why = reason();
     std::remove(tmp.c_str());
     throw OutputError(path, "cannot replace the file: " + why);
   }
+}
+
+void write_file_atomically(const std::string& path, const std::string& content) {
+  write_file_atomically(path, [&content](std::FILE* f) {
+    return std::fwrite(content.data(), 1, content.size(), f) == content.size();
+  });
 }
 
 OutputFolder::OutputFolder(std::string dir, const std::vector<std::string>& owned,
@@ -141,6 +148,12 @@ void OutputFolder::unlock() {
 void OutputFolder::write(const std::string& name, const std::string& content) {
   IBRSIM_CHECK(plain_name(name), "an output file name without a folder");
   write_file_atomically(path(name), content);
+  written_.push_back(name);
+}
+
+void OutputFolder::write(const std::string& name, const FileFiller& fill) {
+  IBRSIM_CHECK(plain_name(name), "an output file name without a folder");
+  write_file_atomically(path(name), fill);
   written_.push_back(name);
 }
 

@@ -8,6 +8,8 @@
 //    complete set, never a mixture of both.
 #pragma once
 
+#include <cstdio>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -15,6 +17,10 @@ namespace ibrsim {
 
 // Writes `content` to `path` atomically, creating parent folders.
 void write_file_atomically(const std::string& path, const std::string& content);
+// The same, the content produced by `fill` into the open stream (a table streamed in chunks
+// rather than built whole in memory); `fill` returns false when one of its writes failed.
+using FileFiller = std::function<bool(std::FILE*)>;
+void write_file_atomically(const std::string& path, const FileFiller& fill);
 
 class OutputFolder {
  public:
@@ -31,6 +37,7 @@ class OutputFolder {
   std::string path(const std::string& name) const { return dir_ + "/" + name; }
   // Writes DIR/name atomically; `name` is a plain file name. Throws OutputError.
   void write(const std::string& name, const std::string& content);
+  void write(const std::string& name, const FileFiller& fill);
   // Lists a file the run wrote by other means (a table streamed row by row).
   void adopt(const std::string& name) { written_.push_back(name); }
   // Lists the files written in DIR/.ibrsim.files, for the next run to remove. Throws OutputError.

@@ -419,13 +419,23 @@ SimulationResult simulate_rms(const Scenario& scenario, const RmsOptions& option
   }
   res.steps = total_steps();
 
+  // The metrics see the rows at the event instants too; the series keeps the output grid. The
+  // rows are moved, not copied, into the merged table and back.
   TimeSeries merged;
   merged.columns = ts.columns;
   merged.rows.reserve(ts.rows.size() + event_rows.size());
-  std::merge(ts.rows.begin(), ts.rows.end(), event_rows.begin(), event_rows.end(),
-             std::back_inserter(merged.rows),
-             [](const auto& a, const auto& b) { return a[0] < b[0]; });
+  std::vector<bool> on_grid;
+  on_grid.reserve(ts.rows.size() + event_rows.size());
+  for (std::size_t i = 0, j = 0; i < ts.rows.size() || j < event_rows.size();) {
+    const bool grid =
+        j == event_rows.size() || (i < ts.rows.size() && !(event_rows[j][0] < ts.rows[i][0]));
+    merged.rows.push_back(std::move(grid ? ts.rows[i++] : event_rows[j++]));
+    on_grid.push_back(grid);
+  }
   res.summary = summarize(s, devices, layout, merged, 0.0);
+  ts.rows.clear();
+  for (std::size_t k = 0; k < merged.rows.size(); ++k)
+    if (on_grid[k]) ts.rows.push_back(std::move(merged.rows[k]));
   res.wall_time_s =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
   res.summary["engine"] = "rms";
