@@ -33,7 +33,21 @@ struct IdaUser {
   std::vector<std::vector<int>> rows_of;  // structural pattern, per column
   std::vector<std::vector<int>> groups;   // columns that share no row
   std::vector<double> y, yp, r, inc;      // scratch of jacobian_fn
+  // The partials ∂F/∂y and ∂F/∂y' (column-major, the pattern's entries) of the last fresh
+  // evaluation: IDA asks for a new matrix J = ∂F/∂y + c_j·∂F/∂y' whenever c_j (its step and
+  // order) has moved by a quarter, and most such calls can reuse the partials with the new c_j
+  // (a modified Newton iteration, whose convergence test keeps the accuracy).
+  std::vector<double> dfdy, dfdyp;
+  bool fresh_needed = true;  // after a (re)start, a Newton convergence failure, or enough reuses
+  int reuses = 0;
+  long conv_fails = 0;
+  int max_reuses = 0;
 };
+
+// How many of IDA's matrix requests in a row reuse the partials (docs/ARCHITECTURE.md): 5 cuts
+// case118's instructions by 14 % and Case 4's by 5 %; 10 or more start to cost Case 1 Newton
+// failures and steps. δ_c stays within 0.01° of the tight solution.
+constexpr int kJacobianReuses = 5;
 
 // A residual that is not finite is a recoverable failure: IDA cuts its step and retries.
 int residual_fn(sunrealtype t, N_Vector y, N_Vector yp, N_Vector r, void* data) {
@@ -78,35 +92,58 @@ std::vector<std::vector<int>> column_groups(const std::vector<std::vector<int>>&
 int jacobian_fn(sunrealtype t, sunrealtype cj, N_Vector yy, N_Vector ypv, N_Vector rr,
                 SUNMatrix jac, void* data, N_Vector, N_Vector, N_Vector) {
   IdaUser& u = *static_cast<IdaUser*>(data);
-  const double* y = N_VGetArrayPointer(yy);
-  const double* yp = N_VGetArrayPointer(ypv);
-  const double* r0 = N_VGetArrayPointer(rr);
-  double h = 0.0;
-  IDAGetCurrentStep(u.mem, &h);
-  const double srur = std::sqrt(std::numeric_limits<double>::epsilon());
-  SUNMatZero(jac);
   const auto n = static_cast<std::size_t>(u.rows_of.size());
-  u.y.assign(y, y + n);
-  u.yp.assign(yp, yp + n);
-  u.r.resize(n);
-  u.inc.resize(n);
-  for (const auto& g : u.groups) {
-    for (int j : g) {
-      double d = std::max(srur * std::max(std::fabs(y[j]), std::fabs(h * yp[j])),
-                          u.rtol * std::fabs(y[j]) + u.atol);
-      if (h * yp[j] < 0.0) d = -d;
-      d = (y[j] + d) - y[j];
-      u.inc[j] = d;
-      u.y[j] = y[j] + d;
-      u.yp[j] = yp[j] + cj * d;
+  long conv_fails = 0;
+  IDAGetNumNonlinSolvConvFails(u.mem, &conv_fails);
+  if (conv_fails != u.conv_fails || u.reuses >= u.max_reuses) u.fresh_needed = true;
+  u.conv_fails = conv_fails;
+  if (u.fresh_needed) {
+    // Finite differences over groups of columns that share no row: ∂F/∂y with y' held, then
+    // ∂F/∂y' with y held, each column's increment the one IDA's own difference quotient uses.
+    const double* y = N_VGetArrayPointer(yy);
+    const double* yp = N_VGetArrayPointer(ypv);
+    const double* r0 = N_VGetArrayPointer(rr);
+    double h = 0.0;
+    IDAGetCurrentStep(u.mem, &h);
+    const double srur = std::sqrt(std::numeric_limits<double>::epsilon());
+    u.y.assign(y, y + n);
+    u.yp.assign(yp, yp + n);
+    u.r.resize(n);
+    u.inc.resize(n);
+    u.dfdy.assign(n * n, 0.0);
+    u.dfdyp.assign(n * n, 0.0);
+    for (const auto& g : u.groups) {
+      for (int j : g) {
+        double d = std::max(srur * std::max(std::fabs(y[j]), std::fabs(h * yp[j])),
+                            u.rtol * std::fabs(y[j]) + u.atol);
+        if (h * yp[j] < 0.0) d = -d;
+        d = (y[j] + d) - y[j];
+        u.inc[j] = d;
+        u.y[j] = y[j] + d;
+      }
+      if (!u.model->residual(t, u.y.data(), yp, u.r.data())) return 1;  // recoverable
+      for (int j : g) {
+        for (int i : u.rows_of[j]) u.dfdy[j * n + i] = (u.r[i] - r0[i]) / u.inc[j];
+        u.y[j] = y[j];
+        u.inc[j] = (yp[j] + cj * u.inc[j]) - yp[j];
+        u.yp[j] = yp[j] + u.inc[j];
+      }
+      if (!u.model->residual(t, y, u.yp.data(), u.r.data())) return 1;
+      for (int j : g) {
+        if (u.inc[j] != 0.0)
+          for (int i : u.rows_of[j]) u.dfdyp[j * n + i] = (u.r[i] - r0[i]) / u.inc[j];
+        u.yp[j] = yp[j];
+      }
     }
-    if (!u.model->residual(t, u.y.data(), u.yp.data(), u.r.data())) return 1;  // recoverable
-    for (int j : g) {
-      for (int i : u.rows_of[j]) SM_ELEMENT_D(jac, i, j) = (u.r[i] - r0[i]) / u.inc[j];
-      u.y[j] = y[j];
-      u.yp[j] = yp[j];
-    }
+    u.fresh_needed = false;
+    u.reuses = 0;
+  } else {
+    ++u.reuses;
   }
+  SUNMatZero(jac);
+  for (std::size_t j = 0; j < n; ++j)
+    for (int i : u.rows_of[j])
+      SM_ELEMENT_D(jac, i, j) = u.dfdy[j * n + i] + cj * u.dfdyp[j * n + i];
   return 0;
 }
 
@@ -258,6 +295,7 @@ SimulationResult simulate_rms(const Scenario& scenario, const RmsOptions& option
   user.atol = sim.atol;
   user.rows_of = model.jacobian_pattern();
   user.groups = column_groups(user.rows_of, n);
+  user.max_reuses = kJacobianReuses;
   check_flag(IDASetUserData(ida.mem, &user), "IDASetUserData");
   ida.a = check_ptr(SUNDenseMatrix(n, n, ida.ctx), "SUNDenseMatrix");
   ida.ls = check_ptr(make_dense_lu_solver(n, ida.ctx), "make_dense_lu_solver");
@@ -293,6 +331,7 @@ SimulationResult simulate_rms(const Scenario& scenario, const RmsOptions& option
   // a kink only the algebraic equations are re-solved. h0 = 0: IDA's own first-step estimate.
   enum class Restart { kKink, kDiscrete, kTopology };
   auto restart = [&](double t, double h0, Restart why, bool cleared) {
+    user.fresh_needed = true;  // the modes or the topology may have changed the partials
     long nst = 0;
     IDAGetNumSteps(ida.mem, &nst);
     steps += nst;
