@@ -96,7 +96,8 @@ TEST(MultiMachine, EmtRefusesANegativeResistanceLoad) {
 }
 
 // Scale: MATPOWER case118 (54 machines) and case300 (69 machines, taps and phase shifters) with
-// [network.default_machine], and case39 with two converters: flat starts in RMS; case118 in EMT
+// [network.default_machine], and case39 with two converters and the New England machine data:
+// flat starts in RMS; case118 in EMT
 // against RMS through a fault (rotor angles within 1.5°, voltages within 0.01 pu after the
 // first cycles: measured 0.75° and 0.0018 pu).
 Scenario example(const std::string& name, const std::vector<std::string>& sets = {}) {
@@ -136,6 +137,29 @@ TEST(MultiMachine, Case118EnginesAgree) {
   }
   EXPECT_LE(dd, 1.5);
   EXPECT_LE(du, 0.01);
+}
+
+// case39 with the New England machine data (Athay et al., two-axis, DC1A exciters of our
+// choice; the scenario's comments): both engines keep synchronism through the bus-16 fault,
+// and each machine's largest swing about the centre of inertia agrees within 3° (measured:
+// 2.3° at most, 12.7–36.5° RMS against 13.5–38.5° EMT; the EMT machines carry stator
+// transients).
+TEST(MultiMachine, Case39EnginesAgreeOnTheSwings) {
+  const Scenario s = example("case39_converters", {"simulation.t_end_s=3"});
+  const SimulationResult rms = simulate_rms(s, {}), emt = simulate_emt(s, {});
+  for (const auto* r : {&rms, &emt}) {
+    EXPECT_EQ(r->summary["machines_synchronism"], "kept");
+    EXPECT_EQ(r->summary["synchronism"], "kept");
+  }
+  int n = 0;
+  for (const auto& [name, m] : rms.summary["machines"].items()) {
+    const double a = m["max_angle_swing_deg"].get<double>();
+    const double b = emt.summary["machines"][name]["max_angle_swing_deg"].get<double>();
+    EXPECT_GT(a, 10.0) << name;
+    EXPECT_NEAR(a, b, 3.0) << name;
+    ++n;
+  }
+  EXPECT_EQ(n, 8);
 }
 
 // The paper's Case 4 (remote: δ_c rises on fault, the traditional law's lowest U_c after the
