@@ -1,7 +1,11 @@
 #include "io/csv.h"
 
 #include <algorithm>
+#include <array>
 #include <charconv>
+#include <cmath>
+#include <cstdint>
+#include <cstring>
 
 #include "io/output.h"
 
@@ -9,9 +13,125 @@ namespace ibrsim {
 
 namespace {
 
+__extension__ typedef unsigned __int128 u128;  // GCC and Clang
+
+constexpr std::array<u128, 31> kPow10 = [] {
+  std::array<u128, 31> p{};
+  p[0] = 1;
+  for (std::size_t i = 1; i < p.size(); ++i) p[i] = p[i - 1] * 10;
+  return p;
+}();
+
+// n / d rounded to nearest, ties to even.
+u128 divide_rounded(u128 n, u128 d) {
+  u128 q = n / d;
+  const u128 r = n - q * d, twice = 2 * r;
+  if (twice > d || (twice == d && (q & 1) != 0)) ++q;
+  return q;
+}
+
+// n / 2^sh rounded to nearest, ties to even (0 < sh < 128).
+u128 shift_rounded(u128 n, int sh) {
+  u128 q = n >> sh;
+  const u128 r = n & ((static_cast<u128>(1) << sh) - 1), half = static_cast<u128>(1) << (sh - 1);
+  if (r > half || (r == half && (q & 1) != 0)) ++q;
+  return q;
+}
+
+// m·2^k·10^s rounded to an integer (ties to even), or 0 when it does not fit the 128-bit range
+// used here (the caller then falls back).
+u128 scaled_rounded(std::uint64_t m, int k, int s) {
+  if (s >= 0) {
+    if (s > 22) return 0;
+    const u128 n = static_cast<u128>(m) * kPow10[static_cast<std::size_t>(s)];  // < 2^126.1
+    if (k >= 0) return k > 1 ? 0 : n << k;
+    if (-k >= 127) return 0;
+    return shift_rounded(n, -k);
+  }
+  if (-s > 19) return 0;
+  const u128 p = kPow10[static_cast<std::size_t>(-s)];
+  if (k < 0) {  // m / (2^−k · 10^−s), the divisor below 2^123
+    if (-k > 60) return 0;
+    return divide_rounded(m, (static_cast<u128>(1) << -k) * p);
+  }
+  if (k > 70) return 0;
+  return divide_rounded(static_cast<u128>(m) << k, p);
+}
+
+char* g10_fallback(char* p, double x) {
+  return std::to_chars(p, p + 32, x, std::chars_format::general, 10).ptr;
+}
+
+}  // namespace
+
+char* write_g10(char* p, double x) {
+  const double a = std::fabs(x);
+  if (!(a >= 1e-13 && a < 1e22)) return g10_fallback(p, x);  // zero, tiny, huge, inf, NaN
+  std::uint64_t bits = 0;
+  std::memcpy(&bits, &a, sizeof bits);
+  // A normal double: a = m·2^k with the implicit bit, m < 2^53.
+  const std::uint64_t m = (bits & ((std::uint64_t{1} << 52) - 1)) | (std::uint64_t{1} << 52);
+  const int k = static_cast<int>(bits >> 52) - 1075;
+  // Ten significant digits D = round(a·10^(9−E)) in [1e9, 1e10), E the decimal exponent of a
+  // after rounding; E first estimated from the binary exponent (within one), then corrected.
+  int e10 = static_cast<int>(std::floor((k + 52) * 0.30102999566398120));
+  const u128 lo = kPow10[9], hi = kPow10[10];
+  u128 d = 0;
+  for (int tries = 0; tries < 3; ++tries) {
+    d = scaled_rounded(m, k, 9 - e10);
+    if (d == 0) return g10_fallback(p, x);
+    if (d >= hi) {
+      ++e10;
+    } else if (d < lo) {
+      --e10;
+    } else {
+      break;
+    }
+  }
+  if (d < lo || d >= hi) return g10_fallback(p, x);
+  char digits[10];
+  auto v = static_cast<std::uint64_t>(d);
+  for (int i = 9; i >= 0; --i) {
+    digits[i] = static_cast<char>('0' + v % 10);
+    v /= 10;
+  }
+  int last = 9;  // the last significant digit kept (%g drops trailing zeros)
+  while (last > 0 && digits[last] == '0') --last;
+  if (x < 0) *p++ = '-';
+  if (e10 < -4 || e10 >= 10) {
+    *p++ = digits[0];
+    if (last > 0) {
+      *p++ = '.';
+      for (int i = 1; i <= last; ++i) *p++ = digits[i];
+    }
+    *p++ = 'e';
+    *p++ = e10 < 0 ? '-' : '+';
+    const int ex = e10 < 0 ? -e10 : e10;
+    if (ex >= 100) *p++ = static_cast<char>('0' + ex / 100);
+    *p++ = static_cast<char>('0' + ex / 10 % 10);
+    *p++ = static_cast<char>('0' + ex % 10);
+    return p;
+  }
+  if (e10 >= 0) {
+    for (int i = 0; i <= e10; ++i) *p++ = digits[i];
+    if (last > e10) {
+      *p++ = '.';
+      for (int i = e10 + 1; i <= last; ++i) *p++ = digits[i];
+    }
+    return p;
+  }
+  *p++ = '0';
+  *p++ = '.';
+  for (int i = 0; i < -e10 - 1; ++i) *p++ = '0';
+  for (int i = 0; i <= last; ++i) *p++ = digits[i];
+  return p;
+}
+
+namespace {
+
 // The CSV text of the table, handed to `sink(const char*, size)` in pieces of about `chunk`
-// bytes. Each number as printf's %.10g (std::to_chars, which says so): a fifth of fmt's cost for
-// the same text, which was a third of a Case 1 `simulate` process (docs/PERFORMANCE.md).
+// bytes. Each number as printf's %.10g (write_g10: the text of std::to_chars, which was itself a
+// fifth of fmt's cost and still a third of a Case 4 `simulate` process; docs/PERFORMANCE.md).
 template <class Sink>
 bool csv_pieces(const std::vector<std::string>& header,
                 const std::vector<std::vector<double>>& rows, std::size_t chunk, Sink&& sink) {
@@ -23,8 +143,7 @@ bool csv_pieces(const std::vector<std::string>& header,
   for (const auto& row : rows) {
     for (std::size_t i = 0; i < row.size(); ++i) {
       if (i) out.push_back(',');
-      const auto r = std::to_chars(buf, buf + sizeof buf, row[i], std::chars_format::general, 10);
-      out.append(buf, r.ptr);
+      out.append(buf, write_g10(buf, row[i]));
     }
     out.push_back('\n');
     if (out.size() >= chunk) {

@@ -8,6 +8,12 @@
 
 namespace ibrsim {
 
+// Writes `x` as printf's "%.10g" (the same text as std::to_chars(..., general, 10)) at `p` and
+// returns the end; `p` needs 32 bytes. Exact: the ten digits are the correctly rounded (half to
+// even) decimal digits of the binary value, from 128-bit integer arithmetic for magnitudes in
+// [1e-13, 1e22), and std::to_chars itself outside that range, for zero, infinities and NaN.
+char* write_g10(char* p, double x);
+
 // The table as CSV text.
 std::string csv_text(const std::vector<std::string>& header,
                      const std::vector<std::vector<double>>& rows);

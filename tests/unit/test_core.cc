@@ -1,5 +1,9 @@
 #include <atomic>
+#include <charconv>
 #include <cmath>
+#include <limits>
+#include <random>
+#include <string>
 #include <vector>
 
 #include <gtest/gtest.h>
@@ -10,6 +14,7 @@
 #include "core/roots.h"
 #include "core/text.h"
 #include "core/work_pool.h"
+#include "io/csv.h"
 
 namespace ibrsim {
 namespace {
@@ -105,6 +110,62 @@ TEST(WorkPool, TheFirstFailureStopsTheBatchAndIsRethrown) {
   std::atomic<long> sum{0};
   pool.run(10, [&](long k) { sum.fetch_add(k); });
   EXPECT_EQ(sum.load(), 45);
+}
+
+}  // namespace
+}  // namespace ibrsim
+
+namespace ibrsim {
+namespace {
+
+std::string g10(double x) {
+  char buf[32];
+  return std::string(buf, write_g10(buf, x));
+}
+
+std::string g10_reference(double x) {
+  char buf[64];
+  return std::string(buf,
+                     std::to_chars(buf, buf + sizeof buf, x, std::chars_format::general, 10).ptr);
+}
+
+// write_g10 (the CSV numbers) gives std::to_chars's "%.10g" text, character for character.
+TEST(Csv, TenDigitNumbersAreToCharsText) {
+  // By hand: fixed and scientific layouts, trailing zeros dropped, rounding and its carry, the
+  // exponent's switch points (X < −4 or X ≥ 10), ties to even.
+  EXPECT_EQ(g10(1.0), "1");
+  EXPECT_EQ(g10(-0.0610302117), "-0.0610302117");
+  EXPECT_EQ(g10(123.25), "123.25");
+  EXPECT_EQ(g10(0.0001), "0.0001");
+  EXPECT_EQ(g10(0.00001), "1e-05");
+  EXPECT_EQ(g10(9999999999.0), "9999999999");
+  EXPECT_EQ(g10(99999999995.0), "1e+11");           // rounds up, carries into the exponent
+  EXPECT_EQ(g10(12345678905.0), "1.23456789e+10");  // an exact tie: to the even digit
+  EXPECT_EQ(g10(12345678915.0), "1.234567892e+10");
+  EXPECT_EQ(g10(1.0 / 3.0), "0.3333333333");
+  EXPECT_EQ(g10(2.0 / 3.0), "0.6666666667");
+  EXPECT_EQ(g10(1e21), "1e+21");
+  // The fall-backs: zero, the ends of the range, the non-finite.
+  for (double x : {0.0, -0.0, 1e-13, 9.99e-14, 1e22, -3e200, 5e-324,
+                   std::numeric_limits<double>::infinity(), std::nan("")})
+    EXPECT_EQ(g10(x), g10_reference(x)) << x;
+  // Random doubles over every decimal exponent the fast path takes and a few beyond, random
+  // bits of mantissa, and integers and halves near ties.
+  std::mt19937_64 rng(20261216);
+  std::uniform_real_distribution<double> exponent(-16.0, 24.0);
+  int checked = 0;
+  for (int i = 0; i < 200000; ++i) {
+    double x = std::pow(10.0, exponent(rng));
+    x = std::nextafter(x, (rng() & 1) ? 0.0 : 1e300);
+    if (rng() & 1) x = -x;
+    ASSERT_EQ(g10(x), g10_reference(x)) << std::hexfloat << x;
+    ++checked;
+  }
+  for (long long base = 1000000000LL; base < 1000000000LL + 20000; ++base)
+    for (double x : {static_cast<double>(base) * 10.0 + 5.0, static_cast<double>(base) + 0.5,
+                     (static_cast<double>(base) + 0.5) * 1e-6, static_cast<double>(base) * 1e5})
+      ASSERT_EQ(g10(x), g10_reference(x)) << std::hexfloat << x;
+  EXPECT_EQ(checked, 200000);
 }
 
 }  // namespace
