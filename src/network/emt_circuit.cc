@@ -4,6 +4,7 @@
 #include <tuple>
 
 #include <Eigen/KLUSupport>
+#include <Eigen/LU>
 
 #include <fmt/format.h>
 
@@ -14,7 +15,18 @@ namespace ibrsim {
 struct EmtCircuit::Factor {
   Eigen::SparseMatrix<double> g;
   Eigen::KLU<Eigen::SparseMatrix<double>> lu;
+  // Small circuits (one converter's network): the inverse, whose product with the right-hand
+  // side costs less than KLU's two triangular solves at this size (docs/ARCHITECTURE.md).
+  bool dense = false;
+  Eigen::MatrixXd inverse;
+  // Each element's companion coefficients for this step and rule (coefficients()).
+  std::vector<Coefficients> coef;
 };
+
+namespace {
+// Up to this many nodes the solve is by the dense inverse.
+constexpr int kDenseNodes = 32;
+}  // namespace
 
 EmtCircuit::EmtCircuit(int nodes) : n_(nodes), v_(nodes, 0.0), injection_(nodes, 0.0) {}
 EmtCircuit::~EmtCircuit() = default;
@@ -58,6 +70,7 @@ int EmtCircuit::add_capacitor(int a, int b, double c) {
 int EmtCircuit::add_source(int a, double r, double l, std::function<double(double)> e) {
   IBRSIM_CHECK(l > 0.0 || r > 0.0, "a source needs an impedance");
   el_.push_back({Kind::kSource, -1, a, r, l, 0.0, std::move(e), true});
+  el_.back().e_prev = el_.back().e(t_);  // e(t) of a fixed source, kept as time advances
   return static_cast<int>(el_.size()) - 1;
 }
 int EmtCircuit::add_controlled_source(int a, double r, double l, double e0) {
@@ -93,8 +106,10 @@ void EmtCircuit::initialize(double t0, const std::vector<double>& v) {
   t_ = t0;
   v_ = v;
   // An R-C's capacitor voltage: v_ab = R·i + v_c.
-  for (auto& e : el_)
+  for (auto& e : el_) {
     if (e.kind == Kind::kRC) e.vc = element_voltage(e) - e.r * e.i;
+    if (e.kind == Kind::kSource) e.e_prev = e.e(t_);
+  }
 }
 
 double EmtCircuit::power(int k) const {
@@ -102,60 +117,64 @@ double EmtCircuit::power(int k) const {
   return element_voltage(e) * e.i;
 }
 
-// i_n = g·v_ab,n + hist, from the state at the previous step.
-EmtCircuit::Companion EmtCircuit::companion(const Element& e, double h, Integration rule,
-                                            double t_next) const {
+// The companion i_n = g·v_ab,n + hist: g and the history coefficient c, which depend only on
+// the element, the step, the rule and the switch.
+EmtCircuit::Coefficients EmtCircuit::coefficients(const Element& e, double h,
+                                                  Integration rule) const {
   const bool trap = rule == Integration::kTrapezoidal;
-  const double vab = element_voltage(e);
   switch (e.kind) {
     case Kind::kR:
       return {1.0 / e.r, 0.0};
     case Kind::kSwitch:
       return {e.closed ? 1.0 / e.r : 0.0, 0.0};
-    case Kind::kRL: {
-      // L di/dt + R i = v.  Trapezoidal: g = 1/(R + 2L/h), hist = g·(v_{n−1} + (2L/h − R)·i_{n−1}).
-      // Backward Euler: g = 1/(R + L/h), hist = g·(L/h)·i_{n−1}.
-      if (trap) {
-        const double g = 1.0 / (e.r + 2.0 * e.l / h);
-        return {g, g * (vab + (2.0 * e.l / h - e.r) * e.i)};
-      }
-      const double g = 1.0 / (e.r + e.l / h);
-      return {g, g * (e.l / h) * e.i};
-    }
+    case Kind::kRL:
     case Kind::kSource:
-    case Kind::kControlled: {
-      // The branch ground→a holds e(t) in series with R-L: v_ab = v_ground − v_a = −v_a, and
-      // the branch voltage seen by the R-L is e − v_a. Current a-ward is i.
-      const bool fixed = e.kind == Kind::kSource;
-      const double e_prev = fixed ? e.e(t_) : e.e_prev, e_next = fixed ? e.e(t_next) : e.e_next;
-      const double vrl_prev = e_prev - voltage(e.b);
-      if (e.l == 0.0) return {1.0 / e.r, e_next / e.r};
-      if (trap) {
-        const double g = 1.0 / (e.r + 2.0 * e.l / h);
-        // i_n = g·(e_n − v_n) + g·(vrl_{n−1} + (2L/h − R)·i_{n−1}); the stamp uses v_ab = −v_n.
-        return {g, g * e_next + g * (vrl_prev + (2.0 * e.l / h - e.r) * e.i)};
-      }
-      const double g = 1.0 / (e.r + e.l / h);
-      return {g, g * e_next + g * (e.l / h) * e.i};
-    }
-    case Kind::kC: {
-      // i = C dv/dt. Trapezoidal: g = 2C/h, hist = −(g·v_{n−1} + i_{n−1}); BE: g = C/h, hist =
-      // −g·v_{n−1}.
-      const double g = (trap ? 2.0 : 1.0) * e.c / h;
-      return {g, trap ? -(g * vab + e.i) : -g * vab};
-    }
-    case Kind::kRC: {
-      // v = R i + v_c, C dv_c/dt = i. Trapezoidal: v_c,n = v_c,n−1 + h/(2C)(i_n + i_{n−1}) ->
-      // i_n = (v_n − v_c,n−1 − h/(2C)·i_{n−1}) / (R + h/(2C)).
-      if (trap) {
-        const double rr = e.r + h / (2.0 * e.c);
-        return {1.0 / rr, -(e.vc + h / (2.0 * e.c) * e.i) / rr};
-      }
-      const double rr = e.r + h / e.c;
-      return {1.0 / rr, -e.vc / rr};
-    }
+    case Kind::kControlled:
+      // L di/dt + R i = v. Trapezoidal: g = 1/(R + 2L/h), c = 2L/h − R; backward Euler:
+      // g = 1/(R + L/h), c = L/h. A source without L: g = 1/R.
+      if (e.kind != Kind::kRL && e.l == 0.0) return {1.0 / e.r, 0.0};
+      if (trap) return {1.0 / (e.r + 2.0 * e.l / h), 2.0 * e.l / h - e.r};
+      return {1.0 / (e.r + e.l / h), e.l / h};
+    case Kind::kC:
+      // i = C dv/dt. Trapezoidal: g = 2C/h; backward Euler: g = C/h.
+      return {(trap ? 2.0 : 1.0) * e.c / h, 0.0};
+    case Kind::kRC:
+      // v = R i + v_c, C dv_c/dt = i. Trapezoidal: g = 1/(R + h/(2C)), c = h/(2C);
+      // backward Euler: g = 1/(R + h/C).
+      if (trap) return {1.0 / (e.r + h / (2.0 * e.c)), h / (2.0 * e.c)};
+      return {1.0 / (e.r + h / e.c), 0.0};
   }
   return {0.0, 0.0};
+}
+
+// hist of i_n = g·v_ab,n + hist, from the state at the previous step.
+double EmtCircuit::history(const Element& e, const Coefficients& k, Integration rule,
+                           double e_next) const {
+  const bool trap = rule == Integration::kTrapezoidal;
+  switch (e.kind) {
+    case Kind::kR:
+    case Kind::kSwitch:
+      return 0.0;
+    case Kind::kRL:
+      // Trapezoidal: hist = g·(v_{n−1} + (2L/h − R)·i_{n−1}); backward Euler: g·(L/h)·i_{n−1}.
+      return trap ? k.g * (element_voltage(e) + k.c * e.i) : k.g * k.c * e.i;
+    case Kind::kSource:
+    case Kind::kControlled:
+      // The branch ground→a holds e(t) in series with R-L: the R-L sees e − v_a; current
+      // a-ward is i: i_n = g·(e_n − v_n) + g·(vrl_{n−1} + c·i_{n−1}) (trapezoidal), the stamp
+      // using v_ab = −v_n.
+      if (e.l == 0.0) return k.g * e_next;
+      if (trap) return k.g * e_next + k.g * (e.e_prev - voltage(e.b) + k.c * e.i);
+      return k.g * e_next + k.g * k.c * e.i;
+    case Kind::kC:
+      // Trapezoidal: hist = −(g·v_{n−1} + i_{n−1}); backward Euler: −g·v_{n−1}.
+      return trap ? -(k.g * element_voltage(e) + e.i) : -k.g * element_voltage(e);
+    case Kind::kRC:
+      // Trapezoidal: v_c,n = v_c,n−1 + h/(2C)(i_n + i_{n−1}) ->
+      // i_n = (v_n − v_c,n−1 − h/(2C)·i_{n−1}) / (R + h/(2C)); backward Euler: −v_c,n−1·g.
+      return trap ? -k.g * (e.vc + k.c * e.i) : -k.g * e.vc;
+  }
+  return 0.0;
 }
 
 const EmtCircuit::Factor& EmtCircuit::factor(double h, Integration rule) {
@@ -169,8 +188,11 @@ const EmtCircuit::Factor& EmtCircuit::factor(double h, Integration rule) {
   auto it = lu_.find(key);
   if (it != lu_.end()) return *(last_ = it->second.get());
   std::vector<Eigen::Triplet<double>> trip;
+  auto f = std::make_unique<Factor>();
+  f->coef.reserve(el_.size());
   for (const auto& e : el_) {
-    const double g = companion(e, h, rule, t_ + h).g;
+    f->coef.push_back(coefficients(e, h, rule));
+    const double g = f->coef.back().g;
     if (g == 0.0) continue;
     if (e.coupled) {
       for (int m = 0; m < 3; ++m) {
@@ -191,7 +213,6 @@ const EmtCircuit::Factor& EmtCircuit::factor(double h, Integration rule) {
       trip.emplace_back(e.b, e.a, -g / e.ratio);
     }
   }
-  auto f = std::make_unique<Factor>();
   f->g.resize(n_, n_);
   f->g.setFromTriplets(trip.begin(), trip.end());
   f->lu.compute(f->g);
@@ -199,6 +220,10 @@ const EmtCircuit::Factor& EmtCircuit::factor(double h, Integration rule) {
     throw NumericalError(t_, fmt::format("{} nodes, step {} s", n_, h),
                          "the EMT conductance matrix is singular (a node without a path to "
                          "ground in the present switch state)");
+  if (n_ <= kDenseNodes) {
+    f->dense = true;
+    f->inverse = Eigen::MatrixXd(f->g).partialPivLu().inverse();
+  }
   last_ = f.get();
   lu_.emplace(key, std::move(f));
   return *last_;
@@ -209,34 +234,39 @@ void EmtCircuit::step(double h, Integration rule) {
   const Factor& f = factor(h, rule);
   Eigen::VectorXd& rhs = rhs_;
   rhs = Eigen::Map<Eigen::VectorXd>(injection_.data(), n_);
-  std::vector<Companion>& comp = comp_;
-  comp.resize(el_.size());
+  std::vector<double>& hist = hist_;
+  hist.resize(el_.size());
   for (std::size_t k = 0; k < el_.size(); ++k) {
-    const Element& e = el_[k];
-    comp[k] = companion(e, h, rule, t_next);
+    Element& e = el_[k];
+    if (e.kind == Kind::kSource) e.e_next = e.e(t_next);
+    hist[k] = history(e, f.coef[k], rule, e.e_next);
     if (e.kind == Kind::kSource || e.kind == Kind::kControlled) {
-      rhs(e.b) += comp[k].hist;  // injection into node a (= e.b) from the source branch
+      rhs(e.b) += hist[k];  // injection into node a (= e.b) from the source branch
       continue;
     }
     // i_ab = g·v_ab + hist flows out of a into b: −hist at a, +hist at b (node a sees i/t).
     if (e.coupled)
-      for (int m = 0; m < 3; ++m) rhs(e.pn[m]) -= e.pc[m] * comp[k].hist;
+      for (int m = 0; m < 3; ++m) rhs(e.pn[m]) -= e.pc[m] * hist[k];
     else if (e.a >= 0)
-      rhs(e.a) -= comp[k].hist / e.ratio;
-    if (e.b >= 0) rhs(e.b) += comp[k].hist;
+      rhs(e.a) -= hist[k] / e.ratio;
+    if (e.b >= 0) rhs(e.b) += hist[k];
   }
-  solution_ = f.lu.solve(rhs);  // same size every step: no reallocation
+  if (f.dense)
+    solution_.noalias() = f.inverse * rhs;
+  else
+    solution_ = f.lu.solve(rhs);  // same size every step: no reallocation
   for (int i = 0; i < n_; ++i) v_[i] = solution_(i);
   for (std::size_t k = 0; k < el_.size(); ++k) {
     Element& e = el_[k];
+    const double g = f.coef[k].g;
     if (e.kind == Kind::kSource || e.kind == Kind::kControlled) {
-      e.i = comp[k].hist - comp[k].g * voltage(e.b);  // into node b
+      e.i = hist[k] - g * voltage(e.b);  // into node b
       e.e_prev = e.e_next;
       continue;
     }
     const double vab = element_voltage(e);
     const double i_prev = e.i;
-    e.i = comp[k].g * vab + comp[k].hist;
+    e.i = g * vab + hist[k];
     if (e.kind == Kind::kRC)
       e.vc += (rule == Integration::kTrapezoidal ? 0.5 * h * (e.i + i_prev) : h * e.i) / e.c;
   }

@@ -85,7 +85,7 @@ class EmtCircuit {
     bool closed = true;
     double i = 0.0;                     // current a -> b at the last step
     double vc = 0.0;                    // RC: capacitor voltage
-    double e_prev = 0.0, e_next = 0.0;  // controlled source: voltage at t and at t + h
+    double e_prev = 0.0, e_next = 0.0;  // a source's voltage at t and at t + h
     double ratio = 1.0;                 // ideal transformer ratio:1 at node a (R, RL, RC)
     bool coupled = false;               // set_primary: the a side is Σ pc·v(pn)
     std::array<int, 3> pn{};
@@ -99,10 +99,12 @@ class EmtCircuit {
     return v;
   }
   int add_with_ratio(Element el, double ratio);
-  struct Companion {
-    double g, hist;  // i = g·v_ab + hist
+  // The companion i_n = g·v_ab,n + hist: g and hist's coefficient c for a step and rule.
+  struct Coefficients {
+    double g, c;
   };
-  Companion companion(const Element& el, double h, Integration rule, double t_next) const;
+  Coefficients coefficients(const Element& el, double h, Integration rule) const;
+  double history(const Element& el, const Coefficients& k, Integration rule, double e_next) const;
   struct Factor;
   const Factor& factor(double h, Integration rule);
 
@@ -117,7 +119,7 @@ class EmtCircuit {
   Integration last_rule_ = Integration::kTrapezoidal;
   // Per-step scratch, sized once.
   Eigen::VectorXd rhs_, solution_;
-  std::vector<Companion> comp_;
+  std::vector<double> hist_;
 };
 
 }  // namespace ibrsim
