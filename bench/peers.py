@@ -92,8 +92,10 @@ def main():
     print("ratios (peer / ibrsim; goals in docs/PERFORMANCE.md)")
     rows = [("EMT, whole processes", "ngspice process", "ibrsim emt process", 50),
             ("EMT, own timers", "ngspice own timer", "ibrsim emt own timer", None),
-            ("RMS, LSODA / process", "scipy lsoda", "ibrsim rms process", 10),
-            ("RMS, LSODA / own timer", "scipy lsoda", "ibrsim rms own timer", None),
+            # SciPy is timed inside a running interpreter: solver against solver is LSODA
+            # against the engine's own timer (docs/PERFORMANCE.md); the process is item 4's.
+            ("RMS, LSODA / own timer", "scipy lsoda", "ibrsim rms own timer", 10),
+            ("RMS, LSODA / process", "scipy lsoda", "ibrsim rms process", None),
             ("CCT, bisection / process", "scipy cct bisection", "ibrsim cct process", 10)]
     for label, a, b, goal in rows:
         if a in best and b in best:
