@@ -71,8 +71,10 @@ foreach(t ibrsim_core ibrsim_model ibrsim_engines ibrsim_studies)
 endforeach()
 target_link_libraries(ibrsim_core PUBLIC Eigen3::Eigen ${IBRSIM_FMT} nlohmann_json::nlohmann_json
                                   Threads::Threads)
-if(IBRSIM_STATIC_DEPS)
-  # toml++ compiled into the translation units that include it, not its shared library.
+get_target_property(_ibrsim_toml_type tomlplusplus::tomlplusplus TYPE)
+if(IBRSIM_STATIC_DEPS AND NOT _ibrsim_toml_type STREQUAL "INTERFACE_LIBRARY")
+  # toml++ compiled into the translation units that include it, not its shared library. (The
+  # fuzz build's own header-only target, cmake/Fuzz.cmake, is linked as it is.)
   get_target_property(_ibrsim_toml_inc tomlplusplus::tomlplusplus INTERFACE_INCLUDE_DIRECTORIES)
   target_include_directories(ibrsim_model SYSTEM PUBLIC ${_ibrsim_toml_inc})
   target_compile_definitions(ibrsim_model PUBLIC TOML_HEADER_ONLY=1)
