@@ -26,8 +26,13 @@ def run_json(cmd):
     return p.stdout
 
 
+def run_dir(tmp, case, engine, sets):
+    """Where simulate() writes the run of `case` with the overrides `sets` (a tuple)."""
+    return os.path.join(tmp, case + "_" + engine + "_" + str(abs(hash(sets))))
+
+
 def simulate(ibrsim, case, tmp, *sets, engine="rms"):
-    out = os.path.join(tmp, case + "_" + engine + "_" + str(abs(hash(sets))))
+    out = run_dir(tmp, case, engine, sets)
     cmd = [ibrsim, "simulate", os.path.join(CASES, case + ".toml"), "--out", out, "--engine", engine]
     for s in sets:
         cmd += ["--set", s]
@@ -36,10 +41,9 @@ def simulate(ibrsim, case, tmp, *sets, engine="rms"):
         return json.load(f)
 
 
-def time_above(ibrsim, case, tmp, level, *sets, engine="rms"):
-    """Seconds U_c spends above `level` after the last clearing (from the run's own series)."""
-    summary = simulate(ibrsim, case, tmp, *sets, engine=engine)
-    out = os.path.join(tmp, case + "_" + engine + "_" + str(abs(hash(sets))))
+def time_above(summary, out, level):
+    """Seconds U_c spends above `level` after the last clearing, from the series of a run
+    simulate() wrote to `out` and its summary."""
     t_clear = max(f["clearing_s"] for f in summary["faults"].values())
     with open(os.path.join(out, "timeseries.csv")) as f:
         rows = list(csv.reader(f))
@@ -280,7 +284,8 @@ def main(argv):
         r5t["delta_change_on_fault_deg"]))
     early = simulate(ibrsim, "case5", tmp, "converter.gfl.lvrt.strategy=decoupled",
                      "converter.gfl.lvrt.activation_delay_s=0.05")
-    above = {st: time_above(ibrsim, "case5", tmp, 1.1, "converter.gfl.lvrt.strategy=" + st)
+    above = {st: time_above(c45[("case5", st, "rms")],
+                            run_dir(tmp, "case5", "rms", ("converter.gfl.lvrt.strategy=" + st,)), 1.1)
              for st in ("traditional", "decoupled")}
     w("overvoltage is not the paper's. Its peak is the first cycle after clearing, set by the")
     w("converter's delays before either law acts (the paper's own words for that spike), so both")

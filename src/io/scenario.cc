@@ -770,6 +770,16 @@ class ScenarioReader {
     s.motor_load = ml;
   }
 
+  // A model's own parameter check, its refusal reported at the table's key and line.
+  template <class Check>
+  static void fail_on_refusal(TableReader& t, Check&& check) {
+    try {
+      check();
+    } catch (const InputError& e) {
+      t.fail(e.key(), e.message());
+    }
+  }
+
   // The model, its data, the exciter and the governor: every key of [machine.NAME] but bus and
   // the dispatch.
   static void read_machine_body(TableReader& t, MachineUnitParams& u) {
@@ -797,11 +807,7 @@ class ScenarioReader {
       m.td02_s = t.positive("td02_s");
       m.tq02_s = t.positive("tq02_s");
     }
-    try {
-      check_machine_params(m, "");
-    } catch (const InputError& e) {
-      t.fail(e.key(), e.message());
-    }
+    fail_on_refusal(t, [&] { check_machine_params(m, ""); });
     if (m.h_s > 1000.0)
       t.fail("h_s", fmt::format("expected an inertia constant up to 1000 s, got {} s", m.h_s));
     if (t.has("exciter")) {
@@ -818,11 +824,7 @@ class ScenarioReader {
       e.v_rmin_pu = x.number_or("v_rmin_pu", e.v_rmin_pu);
       e.se_a = x.non_negative_or("se_a", e.se_a);
       e.se_b = x.non_negative_or("se_b", e.se_b);
-      try {
-        check_dc1a_params(e, "");
-      } catch (const InputError& err) {
-        x.fail(err.key(), err.message());
-      }
+      fail_on_refusal(x, [&] { check_dc1a_params(e, ""); });
       x.finish();
       u.has_exciter = true;
     } else {
@@ -839,11 +841,7 @@ class ScenarioReader {
       g.t2_s = x.non_negative_or("t2_s", g.t2_s);
       g.t3_s = x.positive_or("t3_s", g.t3_s);
       g.dt_pu = x.non_negative_or("dt_pu", g.dt_pu);
-      try {
-        check_tgov1_params(g, "");
-      } catch (const InputError& err) {
-        x.fail(err.key(), err.message());
-      }
+      fail_on_refusal(x, [&] { check_tgov1_params(g, ""); });
       x.finish();
       u.has_governor = true;
     } else {

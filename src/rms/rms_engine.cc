@@ -41,7 +41,6 @@ struct IdaUser {
   bool fresh_needed = true;  // after a (re)start, a Newton convergence failure, or enough reuses
   int reuses = 0;
   long conv_fails = 0;
-  int max_reuses = 0;
 };
 
 // How many of IDA's matrix requests in a row reuse the partials (docs/ARCHITECTURE.md): 5 cuts
@@ -95,7 +94,7 @@ int jacobian_fn(sunrealtype t, sunrealtype cj, N_Vector yy, N_Vector ypv, N_Vect
   const auto n = static_cast<std::size_t>(u.rows_of.size());
   long conv_fails = 0;
   IDAGetNumNonlinSolvConvFails(u.mem, &conv_fails);
-  if (conv_fails != u.conv_fails || u.reuses >= u.max_reuses) u.fresh_needed = true;
+  if (conv_fails != u.conv_fails || u.reuses >= kJacobianReuses) u.fresh_needed = true;
   u.conv_fails = conv_fails;
   if (u.fresh_needed) {
     // Finite differences over groups of columns that share no row: ∂F/∂y with y' held, then
@@ -295,7 +294,6 @@ SimulationResult simulate_rms(const Scenario& scenario, const RmsOptions& option
   user.atol = sim.atol;
   user.rows_of = model.jacobian_pattern();
   user.groups = column_groups(user.rows_of, n);
-  user.max_reuses = kJacobianReuses;
   check_flag(IDASetUserData(ida.mem, &user), "IDASetUserData");
   ida.a = check_ptr(SUNDenseMatrix(n, n, ida.ctx), "SUNDenseMatrix");
   ida.ls = check_ptr(make_dense_lu_solver(n, ida.ctx), "make_dense_lu_solver");
