@@ -52,8 +52,11 @@ add_library(ibrsim_engines STATIC
   rms/dense_lu.cc
   rms/rms_model.cc
   rms/rms_engine.cc
+  rms/serial_ops.cc
   emt/emt_engine.cc
 )
+# SUNDIALS's arithmetic, operation for operation: no fused multiply-add (rms/serial_ops.h).
+set_source_files_properties(rms/serial_ops.cc PROPERTIES COMPILE_OPTIONS -ffp-contract=off)
 add_library(ibrsim_studies STATIC
   studies/analyze.cc
   studies/simulate.cc

@@ -17,6 +17,7 @@
 #include "core/error.h"
 #include "rms/dense_lu.h"
 #include "rms/rms_model.h"
+#include "rms/serial_ops.h"
 #include "sim/outputs.h"
 #include "sim/power_flow_init.h"
 #include "sim/steady_state.h"
@@ -276,10 +277,13 @@ SimulationResult simulate_rms(const Scenario& scenario, const RmsOptions& option
   ida.y = check_ptr(N_VNew_Serial(n, ida.ctx), "N_VNew_Serial");
   ida.yp = check_ptr(N_VNew_Serial(n, ida.ctx), "N_VNew_Serial");
   ida.id = check_ptr(N_VNew_Serial(n, ida.ctx), "N_VNew_Serial");
-  ida.yout = check_ptr(N_VClone(ida.y), "N_VClone");
   // Fused vector kernels: IDA's many operations on these short vectors in single loops.
   N_VEnableFusedOps_Serial(ida.y, SUNTRUE);
   N_VEnableFusedOps_Serial(ida.yp, SUNTRUE);
+  // Compiled vector operations (Debian's SUNDIALS is built without optimisation); yout and
+  // IDA's own vectors are clones of y and inherit them.
+  for (N_Vector v : {ida.y, ida.yp, ida.id}) use_compiled_serial_ops(v);
+  ida.yout = check_ptr(N_VClone(ida.y), "N_VClone");
   std::copy(y.begin(), y.end(), N_VGetArrayPointer(ida.y));
   std::copy(yp.begin(), yp.end(), N_VGetArrayPointer(ida.yp));
   std::copy(model.differential().begin(), model.differential().end(), N_VGetArrayPointer(ida.id));
@@ -296,6 +300,7 @@ SimulationResult simulate_rms(const Scenario& scenario, const RmsOptions& option
   user.groups = column_groups(user.rows_of, n);
   check_flag(IDASetUserData(ida.mem, &user), "IDASetUserData");
   ida.a = check_ptr(SUNDenseMatrix(n, n, ida.ctx), "SUNDenseMatrix");
+  use_compiled_dense_ops(ida.a);
   ida.ls = check_ptr(make_dense_lu_solver(n, ida.ctx), "make_dense_lu_solver");
   check_flag(IDASetLinearSolver(ida.mem, ida.ls, ida.a), "IDASetLinearSolver");
   check_flag(IDASetJacFn(ida.mem, jacobian_fn), "IDASetJacFn");

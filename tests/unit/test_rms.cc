@@ -3,7 +3,10 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
+#include <functional>
 #include <random>
+#include <vector>
 
 #include <nvector/nvector_serial.h>
 #include <sundials/sundials_context.h>
@@ -13,6 +16,7 @@
 #include "io/scenario.h"
 #include "rms/dense_lu.h"
 #include "rms/rms_model.h"
+#include "rms/serial_ops.h"
 #include "sim/device_set.h"
 #include "sim/ports.h"
 #include "sim/steady_state.h"
@@ -68,6 +72,197 @@ TEST(DenseLu, ReportsASingularMatrixAsARecoverableFailure) {
   EXPECT_EQ(SUNLinSolLastFlag(ls), 2);
   SUNLinSolFree(ls);
   SUNMatDestroy(m);
+}
+
+// The compiled vector operations (rms/serial_ops.h) against SUNDIALS's own: the same operation
+// on the same data, one set of vectors with the library's operations and one with ours, every
+// result compared bit for bit; every special case of the coefficients (±1, equal, opposite, 0)
+// and of aliasing (an output that is an input) taken.
+class SerialOps : public ::testing::Test {
+ protected:
+  static constexpr int kLen = 13, kVecs = 8;
+  Sundials s;
+  std::vector<N_Vector> ref, ours;
+  std::mt19937_64 rng{20261216};
+
+  void SetUp() override {
+    for (int k = 0; k < kVecs; ++k) {
+      ref.push_back(N_VNew_Serial(kLen, s.ctx));
+      ours.push_back(N_VNew_Serial(kLen, s.ctx));
+      N_VEnableFusedOps_Serial(ref.back(), SUNTRUE);
+      N_VEnableFusedOps_Serial(ours.back(), SUNTRUE);
+      use_compiled_serial_ops(ours.back());
+    }
+  }
+  void TearDown() override {
+    for (auto* v : ref) N_VDestroy(v);
+    for (auto* v : ours) N_VDestroy(v);
+  }
+  // Fresh random data, the same in both sets; vector kVecs − 1 a 0/1 mask (IDA's id).
+  void fill() {
+    std::uniform_real_distribution<double> u(-3.0, 3.0);
+    for (int k = 0; k < kVecs; ++k)
+      for (int i = 0; i < kLen; ++i) {
+        const double x = k == kVecs - 1 ? static_cast<double>(rng() & 1) : u(rng);
+        NV_Ith_S(ref[k], i) = x;
+        NV_Ith_S(ours[k], i) = x;
+      }
+  }
+  // Runs op on both sets from the same data; the returned numbers and every vector must agree.
+  void check(const std::function<std::vector<double>(std::vector<N_Vector>&)>& op,
+             const std::string& what) {
+    fill();
+    const std::vector<double> r = op(ref), o = op(ours);
+    ASSERT_EQ(r.size(), o.size()) << what;
+    EXPECT_EQ(std::memcmp(r.data(), o.data(), r.size() * sizeof(double)), 0) << what;
+    for (int k = 0; k < kVecs; ++k)
+      EXPECT_EQ(std::memcmp(N_VGetArrayPointer(ref[k]), N_VGetArrayPointer(ours[k]),
+                            kLen * sizeof(double)),
+                0)
+          << what << ", vector " << k;
+  }
+};
+
+TEST_F(SerialOps, GiveSundialsResultsBitForBit) {
+  ASSERT_NE(ours[0]->ops->nvlinearsum, ref[0]->ops->nvlinearsum);  // replaced, not compared
+  ASSERT_NE(ours[0]->ops->nvlinearcombination, ref[0]->ops->nvlinearcombination);
+  const double coef[] = {1.0, -1.0, 0.3, -0.3, 2.5, 0.0};
+  using V = std::vector<N_Vector>;
+  const int m = kVecs - 1;  // the mask's index
+  for (double a : coef) {
+    for (double b : coef) {
+      const std::string ab = "a = " + std::to_string(a) + ", b = " + std::to_string(b);
+      for (int z : {2, 0, 1})  // distinct, z = x, z = y
+        check(
+            [&](V& v) {
+              N_VLinearSum(a, v[0], b, v[1], v[z]);
+              return std::vector<double>{};
+            },
+            "N_VLinearSum " + ab + ", z " + std::to_string(z));
+      // Arrays of three pairs: Z distinct, Z = X, Z = Y.
+      for (int mode = 0; mode < 3; ++mode)
+        check(
+            [&](V& v) {
+              N_Vector X[] = {v[0], v[1], v[2]}, Y[] = {v[3], v[4], v[5]};
+              N_Vector Zs[] = {v[6], v[6], v[6]};  // only used when distinct: one output
+              N_Vector* Z = mode == 1 ? X : mode == 2 ? Y : Zs;
+              const int nvec = mode == 0 ? 1 : 3;
+              return std::vector<double>{
+                  static_cast<double>(N_VLinearSumVectorArray(nvec, a, X, b, Y, Z))};
+            },
+            "N_VLinearSumVectorArray " + ab + ", mode " + std::to_string(mode));
+    }
+    const std::string ca = "c = " + std::to_string(a);
+    for (int z : {1, 0})
+      check(
+          [&](V& v) {
+            N_VScale(a, v[0], v[z]);
+            return std::vector<double>{};
+          },
+          "N_VScale " + ca + ", z " + std::to_string(z));
+    check(
+        [&](V& v) {
+          N_VConst(a, v[0]);
+          return std::vector<double>{};
+        },
+        "N_VConst " + ca);
+    check(
+        [&](V& v) {
+          N_VAddConst(v[0], a, v[1]);
+          return std::vector<double>{};
+        },
+        "N_VAddConst " + ca);
+    // Linear combinations of 1 to 6 vectors: z distinct or the first, c_0 = a.
+    for (int nvec = 1; nvec <= 6; ++nvec)
+      for (bool first : {false, true})
+        check(
+            [&](V& v) {
+              double c[6] = {a, 0.7, -1.0, 1.0, 2.5, -0.3};
+              N_Vector X[6] = {v[0], v[1], v[2], v[3], v[4], v[5]};
+              return std::vector<double>{
+                  static_cast<double>(N_VLinearCombination(nvec, c, X, first ? v[0] : v[6]))};
+            },
+            "N_VLinearCombination " + ca + ", nvec " + std::to_string(nvec) +
+                (first ? ", z = X0" : ""));
+  }
+  check(
+      [&](V& v) {
+        N_VProd(v[0], v[1], v[2]);
+        return std::vector<double>{};
+      },
+      "N_VProd");
+  check(
+      [&](V& v) {
+        N_VDiv(v[0], v[1], v[2]);
+        return std::vector<double>{};
+      },
+      "N_VDiv");
+  check(
+      [&](V& v) {
+        N_VAbs(v[0], v[1]);
+        return std::vector<double>{};
+      },
+      "N_VAbs");
+  check(
+      [&](V& v) {
+        N_VInv(v[0], v[1]);
+        return std::vector<double>{};
+      },
+      "N_VInv");
+  check([&](V& v) { return std::vector<double>{N_VWrmsNorm(v[0], v[1])}; }, "N_VWrmsNorm");
+  check([&](V& v) { return std::vector<double>{N_VWrmsNormMask(v[0], v[1], v[m])}; },
+        "N_VWrmsNormMask");
+  check([&](V& v) { return std::vector<double>{N_VWSqrSumLocal(v[0], v[1])}; }, "N_VWSqrSumLocal");
+  check([&](V& v) { return std::vector<double>{N_VWSqrSumMaskLocal(v[0], v[1], v[m])}; },
+        "N_VWSqrSumMaskLocal");
+  for (int nvec : {1, 3})
+    for (bool same : {false, true}) {
+      const std::string k = ", nvec " + std::to_string(nvec) + (same ? ", in place" : "");
+      check(
+          [&](V& v) {
+            double a[3] = {0.7, 1.0, -2.5};
+            N_Vector Y[] = {v[1], v[2], v[3]}, Z[] = {v[4], v[5], v[6]};
+            return std::vector<double>{
+                static_cast<double>(N_VScaleAddMulti(nvec, a, v[0], Y, same ? Y : Z))};
+          },
+          "N_VScaleAddMulti" + k);
+      check(
+          [&](V& v) {
+            double c[3] = {0.7, 1.0, -2.5};
+            N_Vector X[] = {v[1], v[2], v[3]}, Z[] = {v[4], v[5], v[6]};
+            return std::vector<double>{
+                static_cast<double>(N_VScaleVectorArray(nvec, c, X, same ? X : Z))};
+          },
+          "N_VScaleVectorArray" + k);
+      check(
+          [&](V& v) {
+            N_Vector X[] = {v[1], v[2], v[3]}, W[] = {v[4], v[5], v[6]};
+            double nrm[3] = {};
+            const int f = same ? N_VWrmsNormMaskVectorArray(nvec, X, W, v[m], nrm)
+                               : N_VWrmsNormVectorArray(nvec, X, W, nrm);
+            return std::vector<double>{static_cast<double>(f), nrm[0], nrm[1], nrm[2]};
+          },
+          (same ? "N_VWrmsNormMaskVectorArray" : "N_VWrmsNormVectorArray") + k);
+      check(
+          [&](V& v) {
+            N_Vector Z[] = {v[1], v[2], v[3]};
+            return std::vector<double>{static_cast<double>(N_VConstVectorArray(nvec, 0.25, Z))};
+          },
+          "N_VConstVectorArray" + k);
+    }
+  // A norm of zeros is zero (SUNDIALS's root of a non-positive sum).
+  N_VConst(0.0, ours[0]);
+  EXPECT_EQ(N_VWrmsNorm(ours[0], ours[1]), 0.0);
+}
+
+TEST(SerialOpsDense, ZeroClearsEveryEntry) {
+  Sundials s;
+  SUNMatrix a = SUNDenseMatrix(3, 4, s.ctx);
+  use_compiled_dense_ops(a);
+  for (sunindextype k = 0; k < SM_LDATA_D(a); ++k) SM_DATA_D(a)[k] = 1.0 + static_cast<double>(k);
+  ASSERT_EQ(SUNMatZero(a), SUNMAT_SUCCESS);
+  for (sunindextype k = 0; k < SM_LDATA_D(a); ++k) EXPECT_EQ(SM_DATA_D(a)[k], 0.0) << k;
+  SUNMatDestroy(a);
 }
 
 // Every entry of the numerical Jacobian ∂F/∂y + ∂F/∂y' (one column at a time) must be in the
