@@ -1,6 +1,8 @@
 // The ibrsim command-line program: parses arguments, calls the library, prints results.
 // Exit codes: 0 success (loss of synchronism included), 2 bad input, 3 numerical failure,
 // 4 an output that could not be written.
+#include <malloc.h>
+#include <sys/mman.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -8,7 +10,9 @@
 #include <chrono>
 #include <cmath>
 #include <csignal>
+#include <cstdint>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <iostream>
 #include <string>
@@ -78,6 +82,26 @@ int run_analyze(const CommonArgs& common, const AnalyzeOptions& opt, const std::
   return kExitOk;
 }
 
+// Makes `bytes` of heap resident in one system call, for the allocations of the run to come. On
+// this project's virtual machines a page fault costs about 10 µs and mapping a page in bulk under
+// 1 µs, and a Case 1 `simulate` process touched ~100 heap pages one fault at a time
+// (docs/PERFORMANCE.md). The block is freed back into malloc's main arena, below its mmap
+// threshold and above its trim threshold, so that later allocations reuse the resident pages.
+// Best effort: a kernel without MADV_POPULATE_WRITE (before 5.14) leaves the faults as they were.
+void prefault_heap(std::size_t bytes) {
+  mallopt(M_MMAP_THRESHOLD, 4 << 20);
+  mallopt(M_TRIM_THRESHOLD, 8 << 20);
+  void* block = std::malloc(bytes);
+  if (!block) return;
+#ifdef MADV_POPULATE_WRITE
+  const auto page = static_cast<std::uintptr_t>(sysconf(_SC_PAGESIZE));
+  const auto at = reinterpret_cast<std::uintptr_t>(block);
+  const std::uintptr_t begin = (at + page - 1) & ~(page - 1), end = (at + bytes) & ~(page - 1);
+  if (end > begin) madvise(reinterpret_cast<void*>(begin), end - begin, MADV_POPULATE_WRITE);
+#endif
+  std::free(block);
+}
+
 struct SimulateArgs {
   std::string engine = "rms";
   bool waveforms = false;
@@ -93,6 +117,7 @@ std::string fmt_metric(const nlohmann::json& v, const char* spec) {
 }
 
 int run_simulate(const CommonArgs& common, const SimulateArgs& a) {
+  prefault_heap(std::size_t{1} << 20);
   const Scenario s = load_scenario(common.scenario, common.overrides);
   if ((a.waveforms || a.comtrade) && s.converters.empty())
     throw InputError({}, a.comtrade ? "--comtrade" : "--waveforms",
@@ -372,148 +397,184 @@ int main(int argc, char** argv) {
   app.require_subcommand(1);
   app.set_version_flag("--version", std::string("ibrsim 0.1.0"));
 
+  // Only the subcommand named first is built when one is: CLI11 constructs every option of
+  // every subcommand it is given, a quarter of a `simulate` process's start (docs/PERFORMANCE.md).
+  // All of them for the program's own help, a misspelt name or none.
+  const char* const kSubcommands[] = {"analyze",   "simulate", "domain", "cct",
+                                      "powerflow", "export",   "sweep"};
+  const std::string first = argc > 1 ? argv[1] : "";
+  const bool build_all = std::none_of(std::begin(kSubcommands), std::end(kSubcommands),
+                                      [&](const char* name) { return first == name; });
+  auto wanted = [&](const char* name) { return build_all || first == name; };
+
   CommonArgs analyze_args;
   AnalyzeOptions analyze_opt;
   std::string surface_path, phase_path;
-  CLI::App* analyze_cmd = app.add_subcommand(
-      "analyze",
-      "Section II-III analysis: Thevenin equivalents, operating point, fault class, "
-      "delta trend, equilibria, critical angles and the Table I tendency (JSON)");
-  add_common(analyze_cmd, analyze_args);
-  analyze_cmd->add_option("--converter", analyze_opt.converter, "Converter name (default: first)");
-  analyze_cmd->add_option("--fault", analyze_opt.fault, "Fault name (default: first)");
-  analyze_cmd->add_option("--delta-deg", analyze_opt.delta_degs,
-                          "PLL angle at which to list post-fault equilibria; repeatable");
-  analyze_cmd->add_option("--surface", surface_path,
-                          "Write the Fig. 3 power-injection surface to this CSV file");
-  analyze_cmd->add_option("--phase-diagram", phase_path,
-                          "Write the Figs. 6-8 phase-diagram geometry to this JSON file");
-  analyze_cmd->add_option("--phase-delta-deg", analyze_opt.phase_delta_deg,
-                          "Draw the phase diagram's post-fault vectors at this PLL angle "
-                          "(default: the computed clearing angle)");
+  CLI::App* analyze_cmd = nullptr;
+  if (wanted("analyze")) {
+    analyze_cmd = app.add_subcommand(
+        "analyze",
+        "Section II-III analysis: Thevenin equivalents, operating point, fault class, "
+        "delta trend, equilibria, critical angles and the Table I tendency (JSON)");
+    add_common(analyze_cmd, analyze_args);
+    analyze_cmd->add_option("--converter", analyze_opt.converter,
+                            "Converter name (default: first)");
+    analyze_cmd->add_option("--fault", analyze_opt.fault, "Fault name (default: first)");
+    analyze_cmd->add_option("--delta-deg", analyze_opt.delta_degs,
+                            "PLL angle at which to list post-fault equilibria; repeatable");
+    analyze_cmd->add_option("--surface", surface_path,
+                            "Write the Fig. 3 power-injection surface to this CSV file");
+    analyze_cmd->add_option("--phase-diagram", phase_path,
+                            "Write the Figs. 6-8 phase-diagram geometry to this JSON file");
+    analyze_cmd->add_option("--phase-delta-deg", analyze_opt.phase_delta_deg,
+                            "Draw the phase diagram's post-fault vectors at this PLL angle "
+                            "(default: the computed clearing angle)");
+  }
 
   CommonArgs simulate_args;
   SimulateArgs sim_opt;
-  CLI::App* simulate_cmd = app.add_subcommand(
-      "simulate", "Time-domain simulation: writes DIR/timeseries.csv and DIR/summary.json");
-  add_common(simulate_cmd, simulate_args);
-  simulate_cmd->add_option("--engine", sim_opt.engine, "Engine: rms (phasor) or emt (three-phase)")
-      ->capture_default_str();
-  simulate_cmd->add_flag("--comtrade", sim_opt.comtrade,
-                         "EMT: also write DIR/<scenario>.cfg and .dat (IEEE C37.111-1999, ASCII) "
-                         "with the PCC voltages and currents");
-  simulate_cmd->add_flag("--waveforms", sim_opt.waveforms,
-                         "EMT: also write DIR/waveforms.csv (PCC v_abc, i_abc at every step)");
-  simulate_cmd->add_option("--out", sim_opt.out_dir,
-                           "Output folder (default: out/<scenario name>)");
-  simulate_cmd->add_option("--converter", sim_opt.converter,
-                           "Converter whose quantities are written (default: first)");
+  CLI::App* simulate_cmd = nullptr;
+  if (wanted("simulate")) {
+    simulate_cmd = app.add_subcommand(
+        "simulate", "Time-domain simulation: writes DIR/timeseries.csv and DIR/summary.json");
+    add_common(simulate_cmd, simulate_args);
+    simulate_cmd
+        ->add_option("--engine", sim_opt.engine, "Engine: rms (phasor) or emt (three-phase)")
+        ->capture_default_str();
+    simulate_cmd->add_flag("--comtrade", sim_opt.comtrade,
+                           "EMT: also write DIR/<scenario>.cfg and .dat (IEEE C37.111-1999, ASCII) "
+                           "with the PCC voltages and currents");
+    simulate_cmd->add_flag("--waveforms", sim_opt.waveforms,
+                           "EMT: also write DIR/waveforms.csv (PCC v_abc, i_abc at every step)");
+    simulate_cmd->add_option("--out", sim_opt.out_dir,
+                             "Output folder (default: out/<scenario name>)");
+    simulate_cmd->add_option("--converter", sim_opt.converter,
+                             "Converter whose quantities are written (default: first)");
+  }
 
   CommonArgs domain_args;
   DomainArgs dom;
-  CLI::App* domain_cmd = app.add_subcommand(
-      "domain",
-      "Post-fault stability domain of the ideal converter in the (delta, omega) plane "
-      "(Fig. 12): trajectory-reverse boundary and/or a grid of forward runs");
-  add_common(domain_cmd, domain_args);
-  domain_cmd->add_option("--method", dom.method, "reverse | grid | both")
-      ->check(CLI::IsMember({"reverse", "grid", "both"}))
-      ->capture_default_str();
-  domain_cmd->add_option("--out", dom.out_dir, "Output folder (default: out/<scenario>-domain)");
-  domain_cmd->add_option("--converter", dom.opt.converter, "Converter (default: first)");
-  domain_cmd
-      ->add_option("--delta-half-width-deg", dom.opt.delta_half_width_deg,
-                   "Window: delta_c0 +/- this (1 to 360)")
-      ->capture_default_str();
-  domain_cmd
-      ->add_option("--omega-max", dom.opt.omega_max_rad_s, "Window: omega in [-this, this] rad/s")
-      ->capture_default_str();
-  domain_cmd
-      ->add_option("--grid-points", dom.opt.grid_points, "Grid method: points per axis (3 to 5001)")
-      ->capture_default_str();
+  CLI::App* domain_cmd = nullptr;
+  if (wanted("domain")) {
+    domain_cmd = app.add_subcommand(
+        "domain",
+        "Post-fault stability domain of the ideal converter in the (delta, omega) plane "
+        "(Fig. 12): trajectory-reverse boundary and/or a grid of forward runs");
+    add_common(domain_cmd, domain_args);
+    domain_cmd->add_option("--method", dom.method, "reverse | grid | both")
+        ->check(CLI::IsMember({"reverse", "grid", "both"}))
+        ->capture_default_str();
+    domain_cmd->add_option("--out", dom.out_dir, "Output folder (default: out/<scenario>-domain)");
+    domain_cmd->add_option("--converter", dom.opt.converter, "Converter (default: first)");
+    domain_cmd
+        ->add_option("--delta-half-width-deg", dom.opt.delta_half_width_deg,
+                     "Window: delta_c0 +/- this (1 to 360)")
+        ->capture_default_str();
+    domain_cmd
+        ->add_option("--omega-max", dom.opt.omega_max_rad_s, "Window: omega in [-this, this] rad/s")
+        ->capture_default_str();
+    domain_cmd
+        ->add_option("--grid-points", dom.opt.grid_points,
+                     "Grid method: points per axis (3 to 5001)")
+        ->capture_default_str();
+  }
 
   CommonArgs cct_args;
   CctOptions cct_opt;
-  CLI::App* cct_cmd = app.add_subcommand(
-      "cct", "Critical clearing time: bisection on the fault duration over full simulations");
-  add_common(cct_cmd, cct_args);
-  cct_cmd->add_option("--engine", cct_opt.engine, "Engine: rms (phasor) or emt (three-phase)")
-      ->capture_default_str();
-  cct_cmd
-      ->add_option("--criterion", cct_opt.criterion,
-                   "synchronism | lvrt-curve:NAME (gbt19963, prc024, ieee1547-cat2)")
-      ->capture_default_str();
-  // Ranges are checked by the library (the same for the Python package).
-  cct_cmd->add_option("--tol-s", cct_opt.tol_s, "Bracket width at which to stop (1e-6 to 100 s)")
-      ->capture_default_str();
-  cct_cmd->add_option("--max-s", cct_opt.max_s, "Longest duration tried (at most 100 s)")
-      ->capture_default_str();
-  cct_cmd
-      ->add_option("--probes", cct_opt.probes,
-                   "Durations probed per round, in parallel (1 to 64): the result depends on this "
-                   "number, not on the cores")
-      ->capture_default_str();
-  cct_cmd->add_option("--fault", cct_opt.fault, "Fault whose duration is varied (default: first)");
-  cct_cmd->add_option("--converter", cct_opt.converter, "Converter (default: first)");
+  CLI::App* cct_cmd = nullptr;
+  if (wanted("cct")) {
+    cct_cmd = app.add_subcommand(
+        "cct", "Critical clearing time: bisection on the fault duration over full simulations");
+    add_common(cct_cmd, cct_args);
+    cct_cmd->add_option("--engine", cct_opt.engine, "Engine: rms (phasor) or emt (three-phase)")
+        ->capture_default_str();
+    cct_cmd
+        ->add_option("--criterion", cct_opt.criterion,
+                     "synchronism | lvrt-curve:NAME (gbt19963, prc024, ieee1547-cat2)")
+        ->capture_default_str();
+    // Ranges are checked by the library (the same for the Python package).
+    cct_cmd->add_option("--tol-s", cct_opt.tol_s, "Bracket width at which to stop (1e-6 to 100 s)")
+        ->capture_default_str();
+    cct_cmd->add_option("--max-s", cct_opt.max_s, "Longest duration tried (at most 100 s)")
+        ->capture_default_str();
+    cct_cmd
+        ->add_option(
+            "--probes", cct_opt.probes,
+            "Durations probed per round, in parallel (1 to 64): the result depends on this "
+            "number, not on the cores")
+        ->capture_default_str();
+    cct_cmd->add_option("--fault", cct_opt.fault,
+                        "Fault whose duration is varied (default: first)");
+    cct_cmd->add_option("--converter", cct_opt.converter, "Converter (default: first)");
+  }
 
   PowerFlowArgs pf_args;
-  CLI::App* pf_cmd = app.add_subcommand(
-      "powerflow",
-      "AC power flow (Newton-Raphson) of a MATPOWER case file, or of a scenario built on one");
-  pf_cmd
-      ->add_option("case", pf_args.common.scenario,
-                   "MATPOWER case file (.m), or a scenario with [network] matpower")
-      ->required();
-  pf_cmd
-      ->add_option("--set", pf_args.common.overrides,
-                   "Override a scenario value, KEY=VALUE (e.g. network.bus.5.pd_mw=120); "
-                   "repeatable")
-      ->type_name("KEY=VALUE");
-  pf_cmd->add_flag("--json", pf_args.json, "Print a JSON document instead of the tables");
-  pf_args.flat_start_opt = pf_cmd->add_flag(
-      "--flat-start", pf_args.flat_start,
-      "Start from 1 pu, 0 deg (generator buses at their set-points) instead of the case's "
-      "voltages");
-  pf_args.q_limits_opt =
-      pf_cmd->add_flag("--q-limits", pf_args.q_limits,
-                       "Enforce generator Q limits (a PV bus at a limit becomes PQ)");
-  pf_args.tol_opt =
-      pf_cmd
-          ->add_option("--tol", pf_args.tol,
-                       "Largest power mismatch accepted, pu on the case's base (1e-13 to 1e-2)")
-          ->capture_default_str();
-  pf_args.max_iter_opt =
-      pf_cmd->add_option("--max-iter", pf_args.max_iter, "Newton iterations (1 to 1000)")
-          ->capture_default_str();
+  CLI::App* pf_cmd = nullptr;
+  if (wanted("powerflow")) {
+    pf_cmd = app.add_subcommand(
+        "powerflow",
+        "AC power flow (Newton-Raphson) of a MATPOWER case file, or of a scenario built on one");
+    pf_cmd
+        ->add_option("case", pf_args.common.scenario,
+                     "MATPOWER case file (.m), or a scenario with [network] matpower")
+        ->required();
+    pf_cmd
+        ->add_option("--set", pf_args.common.overrides,
+                     "Override a scenario value, KEY=VALUE (e.g. network.bus.5.pd_mw=120); "
+                     "repeatable")
+        ->type_name("KEY=VALUE");
+    pf_cmd->add_flag("--json", pf_args.json, "Print a JSON document instead of the tables");
+    pf_args.flat_start_opt = pf_cmd->add_flag(
+        "--flat-start", pf_args.flat_start,
+        "Start from 1 pu, 0 deg (generator buses at their set-points) instead of the case's "
+        "voltages");
+    pf_args.q_limits_opt =
+        pf_cmd->add_flag("--q-limits", pf_args.q_limits,
+                         "Enforce generator Q limits (a PV bus at a limit becomes PQ)");
+    pf_args.tol_opt =
+        pf_cmd
+            ->add_option("--tol", pf_args.tol,
+                         "Largest power mismatch accepted, pu on the case's base (1e-13 to 1e-2)")
+            ->capture_default_str();
+    pf_args.max_iter_opt =
+        pf_cmd->add_option("--max-iter", pf_args.max_iter, "Newton iterations (1 to 1000)")
+            ->capture_default_str();
+  }
 
   CommonArgs export_args;
   ExportArgs export_opt;
-  CLI::App* export_cmd = app.add_subcommand(
-      "export", "The scenario as an ngspice netlist (one converter, ideal current source)");
-  add_common(export_cmd, export_args);
-  export_cmd->add_option("--format", export_opt.format, "Format: spice")
-      ->check(CLI::IsMember({"spice"}))
-      ->capture_default_str();
-  export_cmd->add_option("-o,--out", export_opt.out_file, "Output file (default: stdout)");
-  export_cmd
-      ->add_option("--data", export_opt.spice.data_file,
-                   "The file the netlist's ngspice run writes its results to")
-      ->capture_default_str();
+  CLI::App* export_cmd = nullptr;
+  if (wanted("export")) {
+    export_cmd = app.add_subcommand(
+        "export", "The scenario as an ngspice netlist (one converter, ideal current source)");
+    add_common(export_cmd, export_args);
+    export_cmd->add_option("--format", export_opt.format, "Format: spice")
+        ->check(CLI::IsMember({"spice"}))
+        ->capture_default_str();
+    export_cmd->add_option("-o,--out", export_opt.out_file, "Output file (default: stdout)");
+    export_cmd
+        ->add_option("--data", export_opt.spice.data_file,
+                     "The file the netlist's ngspice run writes its results to")
+        ->capture_default_str();
+  }
 
   SweepArgs sweep_args;
-  CLI::App* sweep_cmd = app.add_subcommand(
-      "sweep", "One study at every point of a parameter space (a sweep file, docs/CLI.md)");
-  sweep_cmd->add_option("sweep", sweep_args.common.scenario, "Sweep file (TOML)")->required();
-  sweep_cmd
-      ->add_option("--set", sweep_args.common.overrides,
-                   "Override a scenario value at every point, KEY=VALUE; repeatable")
-      ->type_name("KEY=VALUE");
-  sweep_cmd->add_option("--out", sweep_args.out_dir,
-                        "Output folder (default: out/<sweep file name>-sweep)");
-  sweep_cmd->add_option("--threads", sweep_args.opt.threads, "Threads (0: every core)")
-      ->capture_default_str();
-  sweep_cmd->add_flag("--resume", sweep_args.opt.resume,
-                      "Keep the rows of an earlier, interrupted run and compute the rest");
+  CLI::App* sweep_cmd = nullptr;
+  if (wanted("sweep")) {
+    sweep_cmd = app.add_subcommand(
+        "sweep", "One study at every point of a parameter space (a sweep file, docs/CLI.md)");
+    sweep_cmd->add_option("sweep", sweep_args.common.scenario, "Sweep file (TOML)")->required();
+    sweep_cmd
+        ->add_option("--set", sweep_args.common.overrides,
+                     "Override a scenario value at every point, KEY=VALUE; repeatable")
+        ->type_name("KEY=VALUE");
+    sweep_cmd->add_option("--out", sweep_args.out_dir,
+                          "Output folder (default: out/<sweep file name>-sweep)");
+    sweep_cmd->add_option("--threads", sweep_args.opt.threads, "Threads (0: every core)")
+        ->capture_default_str();
+    sweep_cmd->add_flag("--resume", sweep_args.opt.resume,
+                        "Keep the rows of an earlier, interrupted run and compute the rest");
+  }
 
   // Help and version text that did not arrive is an output error too.
   auto printed = [](int code) {
@@ -522,6 +583,7 @@ int main(int argc, char** argv) {
     std::cerr << "ibrsim: output error: standard output: writing failed" << std::endl;
     return kExitOutputError;
   };
+  auto parsed = [](const CLI::App* cmd) { return cmd && cmd->parsed(); };
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {
@@ -536,17 +598,17 @@ int main(int argc, char** argv) {
   }
 
   try {
-    if (analyze_cmd->parsed())
+    if (parsed(analyze_cmd))
       return run_analyze(analyze_args, analyze_opt, surface_path, phase_path);
-    if (simulate_cmd->parsed()) return run_simulate(simulate_args, sim_opt);
-    if (domain_cmd->parsed()) return run_domain(domain_args, dom);
-    if (cct_cmd->parsed()) return run_cct(cct_args, cct_opt);
-    if (pf_cmd->parsed()) return run_powerflow(pf_args);
-    if (export_cmd->parsed()) return run_export(export_args, export_opt);
+    if (parsed(simulate_cmd)) return run_simulate(simulate_args, sim_opt);
+    if (parsed(domain_cmd)) return run_domain(domain_args, dom);
+    if (parsed(cct_cmd)) return run_cct(cct_args, cct_opt);
+    if (parsed(pf_cmd)) return run_powerflow(pf_args);
+    if (parsed(export_cmd)) return run_export(export_args, export_opt);
 #ifdef IBRSIM_HAVE_MPI
     // Under mpirun: rank 0 runs the sweep, the others compute its points (mpi_sweep.h). Each
     // rank computes with one thread unless --threads says otherwise.
-    if (sweep_cmd->parsed() && launched_by_mpi()) {
+    if (parsed(sweep_cmd) && launched_by_mpi()) {
       if (sweep_args.opt.threads == 0) sweep_args.opt.threads = 1;
       return run_mpi(
           argc, argv,
@@ -560,12 +622,12 @@ int main(int argc, char** argv) {
     }
 #elif defined(IBRSIM_MPI_PROGRAM)
     // Under mpirun: the sweep over MPI is the program beside this one (mpi_launch.h).
-    if (sweep_cmd->parsed() && launched_by_mpi())
+    if (parsed(sweep_cmd) && launched_by_mpi())
       throw InputError({}, "sweep",
                        "started by an MPI launcher, but the MPI program could not run: " +
                            exec_beside_self(IBRSIM_MPI_PROGRAM, argv));
 #endif
-    if (sweep_cmd->parsed()) return run_sweep(sweep_args);
+    if (parsed(sweep_cmd)) return run_sweep(sweep_args);
   } catch (...) {
     return report_failure(std::current_exception());
   }

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstddef>
 
 #include "core/error.h"
 
@@ -64,12 +65,15 @@ double brent_root(const std::function<double(double)>& f, double a, double b, do
 
 std::vector<double> all_roots(const std::function<double(double)>& f, double a, double b,
                               int samples, const std::vector<double>& breakpoints, double x_tol) {
+  // The samples are in order already: only the breakpoints are sorted, then merged in.
   std::vector<double> xs;
   xs.reserve(samples + 1 + breakpoints.size());
   for (int i = 0; i <= samples; ++i) xs.push_back(a + (b - a) * i / samples);
+  const auto mid = static_cast<std::ptrdiff_t>(xs.size());
   for (double bp : breakpoints)
     if (bp > a && bp < b) xs.push_back(bp);
-  std::sort(xs.begin(), xs.end());
+  std::sort(xs.begin() + mid, xs.end());
+  std::inplace_merge(xs.begin(), xs.begin() + mid, xs.end());
   xs.erase(std::unique(xs.begin(), xs.end()), xs.end());
 
   std::vector<double> roots;

@@ -66,6 +66,11 @@ char* g10_fallback(char* p, double x) {
 
 char* write_g10(char* p, double x) {
   const double a = std::fabs(x);
+  if (a == 0.0) {  // "0" or "-0", as std::to_chars
+    if (std::signbit(x)) *p++ = '-';
+    *p++ = '0';
+    return p;
+  }
   if (!(a >= 1e-13 && a < 1e22)) return g10_fallback(p, x);  // zero, tiny, huge, inf, NaN
   std::uint64_t bits = 0;
   std::memcpy(&bits, &a, sizeof bits);
@@ -129,29 +134,61 @@ char* write_g10(char* p, double x) {
 
 namespace {
 
+// The text of numbers already written, by their bits: a table's repeated values (the selected
+// converter's columns written twice, flags and constants from row to row) formatted once.
+class G10Memo {
+ public:
+  char* write(char* p, double x) {
+    std::uint64_t bits = 0;
+    std::memcpy(&bits, &x, sizeof bits);
+    Entry& e = entries_[(bits * 0x9E3779B97F4A7C15ULL) >> 58];
+    if (e.size == 0 || e.bits != bits) {
+      e.bits = bits;
+      e.size = static_cast<std::uint8_t>(write_g10(e.text, x) - e.text);
+    }
+    std::memcpy(p, e.text, sizeof e.text);  // the whole entry: a fixed-size copy
+    return p + e.size;
+  }
+
+ private:
+  struct Entry {
+    std::uint64_t bits = 0;
+    std::uint8_t size = 0;  // 0: empty
+    char text[32] = {};
+  };
+  std::array<Entry, 64> entries_{};
+};
+
 // The CSV text of the table, handed to `sink(const char*, size)` in pieces of about `chunk`
 // bytes. Each number as printf's %.10g (write_g10: the text of std::to_chars, which was itself a
 // fifth of fmt's cost and still a third of a Case 4 `simulate` process; docs/PERFORMANCE.md).
 template <class Sink>
 bool csv_pieces(const std::vector<std::string>& header,
                 const std::vector<std::vector<double>>& rows, std::size_t chunk, Sink&& sink) {
-  std::string out;
-  for (std::size_t i = 0; i < header.size(); ++i) (out += i ? "," : "") += header[i];
-  out.push_back('\n');
-  char buf[32];
-  out.reserve(std::max(out.size(), chunk) + 4096);
+  std::string head;
+  for (std::size_t i = 0; i < header.size(); ++i) (head += i ? "," : "") += header[i];
+  head.push_back('\n');
+  G10Memo memo;
+  // The numbers written straight into a buffer with room for the longest row (32 characters
+  // and a separator a number) past the chunk.
+  std::size_t widest = 0;
+  for (const auto& row : rows) widest = std::max(widest, row.size());
+  std::string out(std::max(head.size(), chunk) + 33 * widest + 1, '\0');
+  std::memcpy(out.data(), head.data(), head.size());
+  char* const begin = out.data();
+  char* p = begin + head.size();
   for (const auto& row : rows) {
     for (std::size_t i = 0; i < row.size(); ++i) {
-      if (i) out.push_back(',');
-      out.append(buf, write_g10(buf, row[i]));
+      if (i) *p++ = ',';
+      p = memo.write(p, row[i]);
     }
-    out.push_back('\n');
-    if (out.size() >= chunk) {
-      if (!sink(out.data(), out.size())) return false;
-      out.clear();
+    *p++ = '\n';
+    if (static_cast<std::size_t>(p - begin) >= chunk) {
+      if (!sink(begin, static_cast<std::size_t>(p - begin))) return false;
+      p = begin;
     }
   }
-  return out.empty() || sink(out.data(), out.size());
+  return p == begin || sink(begin, static_cast<std::size_t>(p - begin));
 }
 
 }  // namespace
