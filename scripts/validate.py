@@ -301,6 +301,21 @@ def main(argv):
     w("decoupled peak is %.3f pu (RMS), the paper's direction; the paper's PSCAD timing is not" % (
         early["max_voltage_pu_post"]))
     w("known. Not tuned per case: the same delay is kept.")
+    # The coupling's size: the PLL's drift on the fault, driven by u_q = R·I_cq of the
+    # converter's own current through the resistance between it and the fault.
+    fast = {st: simulate(ibrsim, "case5", tmp, "converter.gfl.lvrt.strategy=" + st,
+                         "converter.gfl.pll.ki=1000") for st in ("traditional", "decoupled")}
+    w("")
+    w("What sets the coupling is the PLL's drift on the fault. With the fault's voltage near zero,")
+    w("the converter's own current through the resistance towards the fault drives the PLL's")
+    w("u_q ≈ R·I_max, and its angle moves by about (K_p·t + K_i·t²/2)·R·I_max: Case 5 (R_7 = 0.05 pu,")
+    w("I_max = 1.2 pu, K_p = 20, K_i = 500, 0.1 s) about 15°, Case 1 (0.1 pu, 1.0 pu, 20, 1 000,")
+    w("0.15 s) about 80° (ours: %.1f° and %.1f°). With Case 1's K_i = 1 000 in Case 5, a sensitivity" % (
+        r5t["delta_change_on_fault_deg"], c1t["delta_change_on_fault_deg"]))
+    w("run and not the case, δ_c falls by %.1f° and the peak is %.4f pu traditional against %.4f pu" % (
+        -fast["traditional"]["delta_change_on_fault_deg"], fast["traditional"]["max_voltage_pu_post"],
+        fast["decoupled"]["max_voltage_pu_post"]))
+    w("decoupled: the paper's order, which needs a drift larger than Table IV's gains give here.")
     w("")
     w("Case 1 in full (calibrated dynamics), RMS and EMT:")
     w("")
