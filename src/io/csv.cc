@@ -22,6 +22,38 @@ constexpr std::array<u128, 31> kPow10 = [] {
   return p;
 }();
 
+// 5^0 … 5^31 (5^31 < 2^72.1, so that a mantissa below 2^53 times it fits 128 bits).
+constexpr std::array<u128, 32> kPow5 = [] {
+  std::array<u128, 32> p{};
+  p[0] = 1;
+  for (std::size_t i = 1; i < p.size(); ++i) p[i] = p[i - 1] * 5;
+  return p;
+}();
+
+// 10^e as doubles for e from kPow10DoubleMin to 23: write_g10's first guess of the decimal
+// exponent (exact from 1e0 up; below, the nearest double, a guess the digits' range corrects).
+constexpr int kPow10DoubleMin = -23;
+constexpr std::array<double, 47> kPow10Double = [] {
+  std::array<double, 47> p{};
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    const int e = static_cast<int>(i) + kPow10DoubleMin;
+    double x = 1.0;
+    for (int j = 0; j < (e < 0 ? -e : e); ++j) x *= 10.0;
+    p[i] = e < 0 ? 1.0 / x : x;
+  }
+  return p;
+}();
+
+// "00" to "99".
+constexpr std::array<char, 200> kDigitPairs = [] {
+  std::array<char, 200> t{};
+  for (std::size_t i = 0; i < 100; ++i) {
+    t[2 * i] = static_cast<char>('0' + i / 10);
+    t[2 * i + 1] = static_cast<char>('0' + i % 10);
+  }
+  return t;
+}();
+
 // n / d rounded to nearest, ties to even.
 u128 divide_rounded(u128 n, u128 d) {
   u128 q = n / d;
@@ -41,12 +73,13 @@ u128 shift_rounded(u128 n, int sh) {
 // m·2^k·10^s rounded to an integer (ties to even), or 0 when it does not fit the 128-bit range
 // used here (the caller then falls back).
 u128 scaled_rounded(std::uint64_t m, int k, int s) {
-  if (s >= 0) {
-    if (s > 22) return 0;
-    const u128 n = static_cast<u128>(m) * kPow10[static_cast<std::size_t>(s)];  // < 2^126.1
-    if (k >= 0) return k > 1 ? 0 : n << k;
-    if (-k >= 127) return 0;
-    return shift_rounded(n, -k);
+  if (s >= 0) {  // m·5^s / 2^−(k+s): 10^s = 5^s·2^s
+    if (s > 31) return 0;
+    const u128 n = static_cast<u128>(m) * kPow5[static_cast<std::size_t>(s)];  // < 2^125.1
+    const int sh = -(k + s);
+    if (sh <= 0) return sh < -1 ? 0 : n << -sh;
+    if (sh >= 127) return 0;
+    return shift_rounded(n, sh);
   }
   if (-s > 19) return 0;
   const u128 p = kPow10[static_cast<std::size_t>(-s)];
@@ -71,15 +104,17 @@ char* write_g10(char* p, double x) {
     *p++ = '0';
     return p;
   }
-  if (!(a >= 1e-13 && a < 1e22)) return g10_fallback(p, x);  // zero, tiny, huge, inf, NaN
+  if (!(a >= 1e-22 && a < 1e22)) return g10_fallback(p, x);  // tiny, huge, inf, NaN
   std::uint64_t bits = 0;
   std::memcpy(&bits, &a, sizeof bits);
   // A normal double: a = m·2^k with the implicit bit, m < 2^53.
   const std::uint64_t m = (bits & ((std::uint64_t{1} << 52) - 1)) | (std::uint64_t{1} << 52);
   const int k = static_cast<int>(bits >> 52) - 1075;
   // Ten significant digits D = round(a·10^(9−E)) in [1e9, 1e10), E the decimal exponent of a
-  // after rounding; E first estimated from the binary exponent (within one), then corrected.
-  int e10 = static_cast<int>(std::floor((k + 52) * 0.30102999566398120));
+  // after rounding; E first estimated from the binary exponent (floor((k + 52)·log10 2), low by
+  // at most one) and a comparison with the next power of ten, then corrected by D's range.
+  int e10 = ((k + 52) * 1262611) >> 22;
+  if (a >= kPow10Double[static_cast<std::size_t>(e10 + 1 - kPow10DoubleMin)]) ++e10;
   const u128 lo = kPow10[9], hi = kPow10[10];
   u128 d = 0;
   for (int tries = 0; tries < 3; ++tries) {
@@ -96,9 +131,11 @@ char* write_g10(char* p, double x) {
   if (d < lo || d >= hi) return g10_fallback(p, x);
   char digits[10];
   auto v = static_cast<std::uint64_t>(d);
-  for (int i = 9; i >= 0; --i) {
-    digits[i] = static_cast<char>('0' + v % 10);
-    v /= 10;
+  for (int i = 8; i >= 0; i -= 2) {  // two digits at a time
+    const auto pair = static_cast<std::size_t>(v % 100) * 2;
+    v /= 100;
+    digits[i] = kDigitPairs[pair];
+    digits[i + 1] = kDigitPairs[pair + 1];
   }
   int last = 9;  // the last significant digit kept (%g drops trailing zeros)
   while (last > 0 && digits[last] == '0') --last;

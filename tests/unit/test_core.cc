@@ -145,14 +145,14 @@ TEST(Csv, TenDigitNumbersAreToCharsText) {
   EXPECT_EQ(g10(1.0 / 3.0), "0.3333333333");
   EXPECT_EQ(g10(2.0 / 3.0), "0.6666666667");
   EXPECT_EQ(g10(1e21), "1e+21");
-  // The fall-backs: zero, the ends of the range, the non-finite.
-  for (double x : {0.0, -0.0, 1e-13, 9.99e-14, 1e22, -3e200, 5e-324,
+  // Zero (written directly), the ends of the fast range and beyond (to_chars), the non-finite.
+  for (double x : {0.0, -0.0, 1e-13, 9.99e-14, 1e-22, 9.99e-23, 1e22, -3e200, 5e-324,
                    std::numeric_limits<double>::infinity(), std::nan("")})
     EXPECT_EQ(g10(x), g10_reference(x)) << x;
   // Random doubles over every decimal exponent the fast path takes and a few beyond, random
   // bits of mantissa, and integers and halves near ties.
   std::mt19937_64 rng(20261216);
-  std::uniform_real_distribution<double> exponent(-16.0, 24.0);
+  std::uniform_real_distribution<double> exponent(-25.0, 24.0);
   int checked = 0;
   for (int i = 0; i < 200000; ++i) {
     double x = std::pow(10.0, exponent(rng));
