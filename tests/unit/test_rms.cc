@@ -114,7 +114,9 @@ class SerialOps : public ::testing::Test {
     fill();
     const std::vector<double> r = op(ref), o = op(ours);
     ASSERT_EQ(r.size(), o.size()) << what;
-    EXPECT_EQ(std::memcmp(r.data(), o.data(), r.size() * sizeof(double)), 0) << what;
+    if (!r.empty()) {  // (an empty vector's data() may be null, which memcmp must not see)
+      EXPECT_EQ(std::memcmp(r.data(), o.data(), r.size() * sizeof(double)), 0) << what;
+    }
     for (int k = 0; k < kVecs; ++k)
       EXPECT_EQ(std::memcmp(N_VGetArrayPointer(ref[k]), N_VGetArrayPointer(ours[k]),
                             kLen * sizeof(double)),
