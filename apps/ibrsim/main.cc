@@ -398,8 +398,8 @@ int main(int argc, char** argv) {
   app.set_version_flag("--version", std::string("ibrsim 0.1.0"));
 
   // Only the subcommand named first is built when one is: CLI11 constructs every option of
-  // every subcommand it is given, a quarter of a `simulate` process's start (docs/PERFORMANCE.md).
-  // All of them for the program's own help, a misspelt name or none.
+  // every subcommand it is given, 0.55 M instructions, most of a `--version` process's
+  // (docs/PERFORMANCE.md). All of them for the program's own help, a misspelt name or none.
   const char* const kSubcommands[] = {"analyze",   "simulate", "domain", "cct",
                                       "powerflow", "export",   "sweep"};
   const std::string first = argc > 1 ? argv[1] : "";
