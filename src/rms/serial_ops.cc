@@ -190,62 +190,13 @@ int scale_add_multi(int nvec, double* a, N_Vector x, N_Vector* Y, N_Vector* Z) {
   return 0;
 }
 
+// Pair by pair. SUNDIALS decides its cases once for the arrays (and tests the arrays, not the
+// pairs, for an output that is an input), but every case it may then take for a pair computes
+// that pair's linear_sum expression: the aliased branches differ only by the order of an
+// addition's operands.
 int linear_sum_vector_array(int nvec, double a, N_Vector* X, double b, N_Vector* Y, N_Vector* Z) {
   if (nvec < 1) return -1;
-  if (nvec == 1) {
-    linear_sum(a, X[0], b, Y[0], Z[0]);
-    return 0;
-  }
-  // The same cases as linear_sum, decided once for the whole array (the aliasing test is of
-  // the arrays, as SUNDIALS's).
-  auto each = [&](auto f) {
-    for (int i = 0; i < nvec; ++i) f(X[i], Y[i], Z[i]);
-  };
-  if (b == 1.0 && Z == Y) {
-    each([a](N_Vector x, N_Vector y, N_Vector) { axpy(a, x, y); });
-  } else if (a == 1.0 && Z == X) {
-    each([b](N_Vector x, N_Vector y, N_Vector) { axpy(b, y, x); });
-  } else if (a == 1.0 && b == 1.0) {
-    each([](N_Vector x, N_Vector y, N_Vector z) {
-      zip(x, y, z, [](double u, double v) { return u + v; });
-    });
-  } else if (a == 1.0 && b == -1.0) {
-    each([](N_Vector x, N_Vector y, N_Vector z) {
-      zip(x, y, z, [](double u, double v) { return u - v; });
-    });
-  } else if (a == -1.0 && b == 1.0) {
-    each([](N_Vector x, N_Vector y, N_Vector z) {
-      zip(y, x, z, [](double u, double v) { return u - v; });
-    });
-  } else if (a == 1.0) {
-    each([b](N_Vector x, N_Vector y, N_Vector z) {
-      zip(y, x, z, [b](double u, double v) { return b * u + v; });
-    });
-  } else if (b == 1.0) {
-    each([a](N_Vector x, N_Vector y, N_Vector z) {
-      zip(x, y, z, [a](double u, double v) { return a * u + v; });
-    });
-  } else if (a == -1.0) {
-    each([b](N_Vector x, N_Vector y, N_Vector z) {
-      zip(y, x, z, [b](double u, double v) { return b * u - v; });
-    });
-  } else if (b == -1.0) {
-    each([a](N_Vector x, N_Vector y, N_Vector z) {
-      zip(x, y, z, [a](double u, double v) { return a * u - v; });
-    });
-  } else if (a == b) {
-    each([a](N_Vector x, N_Vector y, N_Vector z) {
-      zip(x, y, z, [a](double u, double v) { return a * (u + v); });
-    });
-  } else if (a == -b) {
-    each([a](N_Vector x, N_Vector y, N_Vector z) {
-      zip(x, y, z, [a](double u, double v) { return a * (u - v); });
-    });
-  } else {
-    each([a, b](N_Vector x, N_Vector y, N_Vector z) {
-      zip(x, y, z, [a, b](double u, double v) { return a * u + b * v; });
-    });
-  }
+  for (int i = 0; i < nvec; ++i) linear_sum(a, X[i], b, Y[i], Z[i]);
   return 0;
 }
 
