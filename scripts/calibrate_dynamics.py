@@ -5,9 +5,12 @@ The paper (PSCAD/EMTDC) does not give its measurement filter, current-loop respo
 SPEC.md asks to calibrate them once and use the same values in every case. This script runs
 `ibrsim simulate` on cases/paper/case1.toml over a grid of (measurement_tau_s, current_tau_s,
 delay_s), with both LVRT strategies, and ranks the points by the mean absolute relative error
-over the six Case 1 numbers of SPEC.md §8. Standard library only.
+over the six Case 1 numbers of SPEC.md §8. The calibration in the case files was made with
+the RMS engine (the default here); `--engine emt` ranks the same grid by the EMT engine, and
+`--engine both` by the mean of the two. `--point TM,TI,TD` (seconds) prints one point's errors
+and its rank. Standard library only.
 
-Usage: calibrate_dynamics.py IBRSIM [--top N]
+Usage: calibrate_dynamics.py IBRSIM [--engine rms|emt|both] [--top N] [--jobs N] [--point TM,TI,TD]
 """
 import itertools
 import json
@@ -15,6 +18,7 @@ import os
 import subprocess
 import sys
 import tempfile
+from concurrent.futures import ThreadPoolExecutor
 
 TARGETS = {  # SPEC.md §8, Case 1
     ("traditional", "max_voltage_pu_post"): 1.246,
@@ -31,8 +35,8 @@ GRID = {
 }
 
 
-def run(ibrsim, case, strategy, dyn, out):
-    cmd = [ibrsim, "simulate", case, "--out", out, "--set",
+def run(ibrsim, case, engine, strategy, dyn, out):
+    cmd = [ibrsim, "simulate", case, "--engine", engine, "--out", out, "--set",
            "converter.gfl.lvrt.strategy=" + strategy]
     for k, v in dyn.items():
         cmd += ["--set", "converter.gfl.dynamics.%s=%g" % (k, v)]
@@ -43,30 +47,63 @@ def run(ibrsim, case, strategy, dyn, out):
         return json.load(f)
 
 
+def option(argv, name, default):
+    return argv[argv.index(name) + 1] if name in argv else default
+
+
 def main(argv):
     ibrsim = argv[1]
-    top = int(argv[argv.index("--top") + 1]) if "--top" in argv else 10
+    top = int(option(argv, "--top", "10"))
+    jobs = int(option(argv, "--jobs", str(os.cpu_count() or 1)))
+    which = option(argv, "--engine", "rms")
+    if which not in ("rms", "emt", "both"):
+        print("--engine: expected rms, emt or both", file=sys.stderr)
+        return 2
+    engines = ("rms", "emt") if which == "both" else (which,)
+    point = option(argv, "--point", None)
     case = os.path.join(os.path.dirname(__file__), "..", "cases", "paper", "case1.toml")
-    results = []
+    points = [dict(zip(GRID.keys(), values)) for values in itertools.product(*GRID.values())]
+    if point is not None:
+        extra = dict(zip(GRID.keys(), (float(x) for x in point.split(","))))
+        if extra not in points:
+            points.append(extra)
     with tempfile.TemporaryDirectory() as tmp:
-        for values in itertools.product(*GRID.values()):
-            dyn = dict(zip(GRID.keys(), values))
-            errs, got = [], {}
-            for strategy in ("traditional", "decoupled"):
-                s = run(ibrsim, case, strategy, dyn, os.path.join(tmp, strategy))
-                for (st, key), target in TARGETS.items():
-                    if st != strategy:
-                        continue
-                    v = None if s is None else s.get(key)
-                    got[(st, key)] = v
-                    errs.append(1.0 if v is None else abs(v - target) / abs(target))
-            results.append((sum(errs) / len(errs), dyn, got))
+        tasks = [(i, engine, strategy) for i in range(len(points)) for engine in engines
+                 for strategy in ("traditional", "decoupled")]
+
+        def work(task):
+            i, engine, strategy = task
+            out = os.path.join(tmp, "%d-%s-%s" % task)
+            return task, run(ibrsim, case, engine, strategy, points[i], out)
+
+        with ThreadPoolExecutor(max_workers=max(1, jobs)) as pool:
+            summaries = dict(pool.map(work, tasks))
+    results = []
+    for i, dyn in enumerate(points):
+        errs, got = [], {}
+        for engine in engines:
+            for (st, key), target in TARGETS.items():
+                s = summaries[(i, engine, st)]
+                v = None if s is None else s.get(key)
+                got[(engine, st, key)] = v
+                errs.append(1.0 if v is None else abs(v - target) / abs(target))
+        results.append((sum(errs) / len(errs), dyn, got))
     results.sort(key=lambda r: r[0])
-    for err, dyn, got in results[:top]:
-        print("mean rel. error %.3f  %s" % (err, " ".join("%s=%g" % kv for kv in dyn.items())))
-        for (st, key), target in TARGETS.items():
-            v = got[(st, key)]
-            print("    %-11s %-20s %8s  (paper %g)" % (st, key, "-" if v is None else "%.4g" % v, target))
+
+    def show(rank, err, dyn, got):
+        print("#%d  mean rel. error %.3f  %s" % (rank, err, " ".join("%s=%g" % kv for kv in dyn.items())))
+        for engine in engines:
+            for (st, key), target in TARGETS.items():
+                v = got[(engine, st, key)]
+                print("    %-4s %-11s %-20s %8s  (paper %g)" % (engine, st, key, "-" if v is None else "%.4g" % v, target))
+
+    for rank, (err, dyn, got) in enumerate(results[:top], 1):
+        show(rank, err, dyn, got)
+    if point is not None:
+        for rank, (err, dyn, got) in enumerate(results, 1):
+            if dyn == extra:
+                print("the point asked for:")
+                show(rank, err, dyn, got)
     return 0
 
 

@@ -13,6 +13,7 @@ import os
 import subprocess
 import sys
 import tempfile
+from concurrent.futures import ThreadPoolExecutor
 
 ROOT = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..")
 CASES = os.path.join(ROOT, "cases", "paper")
@@ -316,6 +317,33 @@ def main(argv):
         -fast["traditional"]["delta_change_on_fault_deg"], fast["traditional"]["max_voltage_pu_post"],
         fast["decoupled"]["max_voltage_pu_post"]))
     w("decoupled: the paper's order, which needs a drift larger than Table IV's gains give here.")
+    # Nor do the calibrated inner dynamics decide it: the same values in Case 5, both laws, both
+    # engines, over a neighbourhood of the calibrated point (docs/MODEL.md §9).
+    grid = [(tm, ti, td) for tm in (0.001, 0.002, 0.004) for ti in (0.005, 0.007, 0.010)
+            for td in (0.0, 0.0015, 0.003)]
+
+    def peak(args):
+        (tm, ti, td), st, eng = args
+        return simulate(ibrsim, "case5", tmp, "converter.gfl.lvrt.strategy=" + st,
+                        "converter.gfl.dynamics.measurement_tau_s=%g" % tm,
+                        "converter.gfl.dynamics.current_tau_s=%g" % ti,
+                        "converter.gfl.dynamics.delay_s=%g" % td, engine=eng)["max_voltage_pu_post"]
+
+    jobs = [(p, st, eng) for p in grid for st in ("traditional", "decoupled") for eng in ("rms", "emt")]
+    with ThreadPoolExecutor(max_workers=os.cpu_count() or 1) as pool:
+        peaks = dict(zip(jobs, pool.map(peak, jobs)))
+    gap = {eng: [peaks[(p, "traditional", eng)] - peaks[(p, "decoupled", eng)] for p in grid]
+           for eng in ("rms", "emt")}
+    w("")
+    w("Nor do the inner dynamics calibrated on Case 1 decide it. Over the %d points T_m ∈ {1, 2, 4} ms," % len(grid))
+    w("T_i ∈ {5, 7, 10} ms, T_d ∈ {0, 1.5, 3} ms about the calibrated one, the traditional peak minus the")
+    w("decoupled one is %+.3f to %+.3f pu in RMS (positive at %d points) and %+.3f to %+.3f pu in EMT" % (
+        min(gap["rms"]), max(gap["rms"]), sum(g > 0 for g in gap["rms"]), min(gap["emt"]), max(gap["emt"])))
+    w("(positive at %d); the paper's is %+.3f pu. The two laws' peaks differ by a few hundredths" % (
+        sum(g > 0 for g in gap["emt"]), 1.530 - 1.222))
+    w("whatever the delays, in either order, and the traditional peak stays at %.3f–%.3f pu (RMS)," % (
+        min(peaks[(p, "traditional", "rms")] for p in grid), max(peaks[(p, "traditional", "rms")] for p in grid)))
+    w("far from 1.530 pu: the paper's gap is not a matter of the converter's delays in this model.")
     w("")
     w("Case 1 in full (calibrated dynamics), RMS and EMT:")
     w("")
