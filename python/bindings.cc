@@ -19,6 +19,7 @@
 #include "io/scenario.h"
 #include "studies/analyze.h"
 #include "studies/cct.h"
+#include "studies/domain_study.h"
 #include "studies/powerflow.h"
 #include "studies/simulate.h"
 #include "studies/sweep.h"
@@ -458,7 +459,7 @@ PYBIND11_MODULE(_ibrsim, m) {
             const Run run = without_gil([&] {
               const Scenario s = src.load();
               Run out;
-              out.r = stability_domain(s, o);
+              out.r = domain_study(s, o);
               out.report = domain_report(s, out.r, method);
               if (out.r.area_reverse) out.boundary = domain_boundary_rows(out.r);
               return out;

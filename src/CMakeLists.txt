@@ -61,6 +61,7 @@ add_library(ibrsim_studies STATIC
   studies/analyze.cc
   studies/simulate.cc
   studies/cct.cc
+  studies/domain_study.cc
   studies/sweep.cc
   studies/powerflow.cc
   studies/spice_export.cc

@@ -31,6 +31,7 @@
 #include "mpi_launch.h"
 #include "studies/analyze.h"
 #include "studies/cct.h"
+#include "studies/domain_study.h"
 #include "studies/powerflow.h"
 #include "studies/simulate.h"
 #include "studies/spice_export.h"
@@ -263,7 +264,7 @@ int run_domain(const CommonArgs& common, DomainArgs& a) {
   a.opt.method = parse_domain_method(a.method);
   Progress progress("domain grid");
   a.opt.progress = [&](long done, long total) { progress(done, total); };
-  const DomainResult r = stability_domain(s, a.opt);
+  const DomainResult r = domain_study(s, a.opt);
   nlohmann::json j = domain_report(s, r, a.method);
   const std::string dir = a.out_dir.empty() ? "out/" + s.name + "-domain" : a.out_dir;
   OutputFolder out(dir, {"boundary.csv", "grid.csv"});

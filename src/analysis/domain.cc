@@ -10,11 +10,20 @@
 
 namespace ibrsim {
 
-PllPlane make_pll_plane(const Scenario& s, const GflConverterParams& conv) {
+namespace {
+
+void refuse_motors(const Scenario& s) {
   if (!s.motors.empty())
-    throw InputError(s.where("motor"), "motor",
+    throw InputError(s.where(s.motor_load ? "network.motor_load" : "motor"),
+                     s.motor_load ? "network.motor_load" : "motor",
                      "the stability domain is computed for impedance loads only (the paper's "
-                     "Section IV-B); remove the [motor] tables");
+                     "Section IV-B); remove the induction motors");
+}
+
+}  // namespace
+
+PllPlane make_pll_plane(const Scenario& s, const GflConverterParams& conv) {
+  refuse_motors(s);
   // The post-fault system: the network after the first fault, without the branches it trips.
   const Network post = s.faults.empty() ? s.network : s.network_after(s.faults.front());
   IdealConverter c{thevenin_at(post, conv.bus), conv.s_mva / s.base.s_base_mva, conv.refs,
@@ -179,12 +188,13 @@ void check_options(const DomainOptions& o) {
 }  // namespace
 
 DomainResult stability_domain(const Scenario& s, const DomainOptions& opt) {
+  refuse_motors(s);
+  // studies/domain_study.h reduces these first (power flow, machines as sources).
   if (s.power_system || !s.machines.empty())
     throw InputError(s.where(s.power_system ? "network.matpower" : "machine"),
                      s.power_system ? "network.matpower" : "machine",
-                     "`domain` studies one converter's ideal model against a Thevenin "
-                     "equivalent; a network with synchronous machines has none (use `simulate` or "
-                     "`cct`)");
+                     "the plane needs a network of fixed sources and impedances: reduce the "
+                     "scenario with domain_study (studies/domain_study.h) first");
   check_options(opt);
   const GflConverterParams& conv = s.select_converter(opt.converter);
   const std::string pll_key = "converter." + conv.name + ".pll";

@@ -103,9 +103,6 @@ ClearingState clearing_by_rms(const Scenario& s, const GflConverterParams& conv,
 AnalysisResult analyze(const Scenario& scenario, const AnalyzeOptions& opt) {
   std::optional<Scenario> initialized;
   const Scenario& s = dynamic_scenario(scenario, initialized, "analyze");
-  // Section III sees the network from the converter as a Thevenin equivalent; with machines it
-  // needs them behind their transient reactances, which is not built yet: refused rather than
-  // analysed against a network without its generators.
   // PLL angles a user asked for: finite and within a few turns (one period is 360°).
   auto check_angle = [&](double d, const char* dashed) {
     if (!(std::fabs(d) <= 3600.0))

@@ -28,6 +28,7 @@
 #include "io/output.h"
 #include "io/toml_reader.h"
 #include "studies/analyze.h"
+#include "studies/domain_study.h"
 #include "studies/powerflow.h"
 #include "studies/simulate.h"
 
@@ -253,7 +254,7 @@ std::vector<std::string> run_study(const SweepSpec& spec, const Scenario& s, boo
                                               : DomainMethod::kReverse;  // read as a choice
     o.grid_points = spec.domain_grid_points;
     o.threads = 1;
-    const DomainResult r = stability_domain(s, o);
+    const DomainResult r = domain_study(s, o);
     if (r.area_reverse) out.push_back(number_text(*r.area_reverse));
     if (r.area_grid) out.push_back(number_text(*r.area_grid));
   } else if (spec.study == "powerflow") {

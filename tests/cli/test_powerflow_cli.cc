@@ -127,10 +127,9 @@ TEST(PowerFlowCli, DynamicCommandsRefuseAPowerFlowScenario) {
   for (const char* cmd : {"simulate", "analyze", "cct", "domain"}) {
     const auto r = ibrsim(std::string(cmd) + " " + example("case9_powerflow"));
     EXPECT_EQ(r.code, 2) << cmd;
-    std::string expected = "`";
+    std::string expected = "`";  // appended, not `+`: GCC 12's -Wrestrict misfires on `+`
     expected += cmd;
-    expected += std::string(cmd) == "domain" ? "` studies one converter's ideal model"
-                                             : "` needs a dynamic model of every generator";
+    expected += "` needs a dynamic model of every generator";
     EXPECT_NE(r.err.find(expected), std::string::npos) << cmd << ": " << r.err;
   }
 }

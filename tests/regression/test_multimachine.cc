@@ -10,12 +10,15 @@
 #include "common.h"
 #include "core/complex.h"
 #include "core/error.h"
+#include "core/per_unit.h"
+#include "devices/gfl_converter/ideal_converter.h"
 #include "emt/emt_engine.h"
 #include "io/scenario.h"
 #include "rms/rms_engine.h"
 #include "sim/power_flow_init.h"
 #include "studies/analyze.h"
 #include "studies/cct.h"
+#include "studies/domain_study.h"
 
 namespace ibrsim {
 namespace {
@@ -250,6 +253,50 @@ TEST(MultiMachine, SectionThreeOnTheNineBusSystem) {
   // The pre-fault PLL angle equals the power flow's angle at the converter's bus.
   const ConverterPowerFlow pf = power_flow_with_converters(paper("case5"));
   EXPECT_NEAR(a5.report["pre_fault"]["delta_deg"].get<double>(), pf.result.va_deg[1], 1e-6);
+}
+
+// Section IV on the 9-bus system: `domain` sees the machines as fixed sources E' behind x'_d,
+// as `analyze` does. Its stable equilibrium is the power flow's angle at the converter's bus
+// (Case 5 trips nothing, so the post-fault network is the pre-fault one), U_cq vanishes at its
+// equilibria for the ideal converter against `analyze`'s post-fault Thevenin equivalent, and
+// the boundary's area is the grid of forward runs'. Case 4's motors are refused.
+TEST(MultiMachine, StabilityDomainWithTheMachinesAsSources) {
+  const Scenario s5 = paper("case5");
+  DomainOptions o;
+  o.method = DomainMethod::kBoth;
+  o.grid_points = 61;
+  const DomainResult d = domain_study(s5, o);
+  ASSERT_EQ(d.stable.size(), 1u);
+  ASSERT_EQ(d.unstable.size(), 1u);
+  const ConverterPowerFlow pf = power_flow_with_converters(s5);
+  EXPECT_NEAR(d.stable[0].delta_rad, deg_to_rad(pf.result.va_deg[1]), 1e-7);
+  ASSERT_EQ(d.notes.size(), 1u);
+  EXPECT_NE(d.notes[0].find("E'"), std::string::npos) << d.notes[0];
+
+  const nlohmann::json th = analyze(s5, {}).report["thevenin"]["post_fault"];
+  const GflConverterParams& c = s5.converters.front();
+  const IdealConverter ideal{
+      {Complex(th["u_pu"][0], th["u_pu"][1]), Complex(th["z_pu"][0], th["z_pu"][1])},
+      converter_to_system(c.s_mva, s5.base),
+      c.refs,
+      c.lvrt};
+  // U_cq = U·sin θ_v vanishes at each: aligned (the operating point) or opposed (the saddle).
+  auto u_cq_zero = [&](double delta_rad) {
+    for (const auto& p : equilibria_at_delta(ideal, delta_rad))
+      if (std::fabs(p.u_pu * std::sin(p.theta_v_rad)) < 1e-6) return true;
+    return false;
+  };
+  EXPECT_TRUE(u_cq_zero(d.stable[0].delta_rad));
+  EXPECT_TRUE(u_cq_zero(d.unstable[0].delta_rad)) << rad_to_deg(d.unstable[0].delta_rad);
+  ASSERT_TRUE(d.area_reverse && d.area_grid);
+  EXPECT_NEAR(*d.area_grid, *d.area_reverse, 0.02);
+
+  try {
+    domain_study(paper("case4"), o);
+    ADD_FAILURE() << "Case 4's motors accepted";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("impedance loads only"), std::string::npos) << e.what();
+  }
 }
 
 // A classical machine (H = 4 s, x'_d = 0.2) delivering 0.8 pu at 1 pu through X = 0.4 to an
