@@ -80,6 +80,14 @@ def test_cct_and_domain_equal_the_cli():
     close(d, cli)
     assert grid["stable"].shape == (41 * 41,)
     assert boundary["delta_deg"].shape[0] == cli["boundary_points"]
+    # On the 9-bus system the machines are fixed sources E' behind x'_d, as on the command line.
+    d5 = ibrsim.load(case("case5")).domain()
+    cli5 = cli_json("domain", case("case5"), "--out",
+                    os.path.join(os.environ.get("TMPDIR", "/tmp"), "ibrsim-pytest-domain5"))
+    cli5.pop("out")
+    d5.pop("boundary")
+    close(d5, cli5)
+    assert any("E'" in n for n in d5["notes"])
 
 
 def test_emt_engine_from_python():
