@@ -395,6 +395,17 @@ def main(argv):
     w("clearing): CCT %s s (traditional), %s s (decoupled); the paper states only that the"
       % (fmt(cct12["traditional"]["cct_s"]), fmt(cct12["decoupled"]["cct_s"])))
     w("decoupled domain, and so the CCT, is larger.")
+    area5 = {}
+    for st in ("traditional", "decoupled"):
+        with tempfile.TemporaryDirectory() as dtmp:
+            j = json.loads(run_json([ibrsim, "domain", os.path.join(CASES, "case5.toml"), "--out", dtmp,
+                                     "--set", "converter.gfl.lvrt.strategy=" + st,
+                                     "--set", "converter.gfl.lvrt.activation=at_clearing"]))
+        area5[st] = j["area_fraction"]
+    w("On the modified 9-bus system (Case 5, the machines as fixed sources E′ behind x′_d, the")
+    w("decoupled law switching at clearing) the post-fault domain's area fraction is %.3f" % area5["traditional"])
+    w("(traditional) against %.3f (decoupled) in the window ±180° × ±60 rad/s: larger under the" % area5["decoupled"])
+    w("decoupled law here too.")
     w("")
     w("## Section III analysis")
     w("")
