@@ -277,6 +277,13 @@ INSTANTIATE_TEST_SUITE_P(
             "dc_link_without_phase_margin",
             "simulate " + paper("case3") + " --engine emt --set converter.gfl.dc_link.u_dc_kv=1e-9",
             2, "has no phase margin"},
+        // Without a transport delay the continuous DC loop always has a phase margin; the EMT
+        // engine's one-step sampling delay does not leave it one.
+        Refusal{"emt_step_beyond_the_dc_loop_delay_margin",
+                "simulate " + paper("case3") +
+                    " --engine emt --set converter.gfl.dynamics.delay_s=0 --set "
+                    "converter.gfl.dc_link.u_dc_kv=1",
+                2, "the DC-voltage loop, whose phase margin a delay of"},
         Refusal{"motor_inertia_absurd",
                 "simulate " + paper("case3") + " --engine emt --set motor.im.h_s=1e-9", 2,
                 "motor.im.h_s: expected an inertia constant between 0.01 and 100 s"},

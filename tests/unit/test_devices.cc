@@ -115,6 +115,33 @@ TEST(DcLink, EnergyTimeConstantAndPi) {
   EXPECT_DOUBLE_EQ(gfl_d_reference(c, 1.5, 0.0), 0.833);
 }
 
+// The DC-voltage loop's margins by hand. With K_i = 0 and no current lag or delay,
+// L(s) = K_p / (2·H_dc·s): crossover ω_c = K_p / (2·H_dc), phase −90°, so the phase margin is
+// 90° and the delay margin (π/2)/ω_c = π·H_dc/K_p. A transport delay T_d takes ω_c·T_d off the
+// phase margin and T_d off the delay margin; the crossover does not move.
+TEST(DcLink, PhaseAndDelayMarginsOfTheVoltageLoop) {
+  GflConverterParams c;
+  c.s_mva = 120.0;
+  c.dc_link.enabled = true;
+  c.dc_link.c_uf = 100.0;
+  c.dc_link.u_dc_kv = 640.0;
+  c.dc_link.kp = 2.0;
+  c.dc_link.ki = 0.0;
+  c.dynamics.current_tau_s = 0.0;
+  c.dynamics.delay_s = 0.0;
+  const double h = c.dc_link.energy_time_s(c.s_mva), wc = 2.0 / (2.0 * h);
+  EXPECT_NEAR(dc_loop_phase_margin_deg(c), 90.0, 1e-6);
+  EXPECT_NEAR(dc_loop_delay_margin_s(c), kPi * h / 2.0, 1e-9);
+  c.dynamics.delay_s = 0.1;
+  EXPECT_NEAR(dc_loop_phase_margin_deg(c), 90.0 - rad_to_deg(wc * 0.1), 1e-6);
+  EXPECT_NEAR(dc_loop_delay_margin_s(c), kPi * h / 2.0 - 0.1, 1e-9);
+  c.dynamics.delay_s = kPi * h;  // beyond the margin: none left
+  EXPECT_LT(dc_loop_phase_margin_deg(c), 0.0);
+  EXPECT_DOUBLE_EQ(dc_loop_delay_margin_s(c), 0.0);
+  c.dc_link.kp = 0.0;  // no loop
+  EXPECT_TRUE(std::isinf(dc_loop_delay_margin_s(c)));
+}
+
 // The converter device's guards (devices/gfl_converter/gfl_converter.h): which are declared for
 // each strategy, their values by hand, and their actions.
 GflConverterParams guard_converter(LvrtStrategy st) {

@@ -39,9 +39,12 @@ double dc_chopper_power(const DcLinkParams& d, double u_dc_pu) {
 }
 
 namespace {
-double phase_margin_at(const GflConverterParams& c, double h_dc) {
+struct LoopMargin {
+  double phase_deg, crossover_rad_s;
+};
+LoopMargin margin_at(const GflConverterParams& c, double h_dc) {
   const double kp = c.dc_link.kp, ki = c.dc_link.ki;
-  if (kp == 0.0 && ki == 0.0) return std::numeric_limits<double>::infinity();
+  if (kp == 0.0 && ki == 0.0) return {std::numeric_limits<double>::infinity(), 0.0};
   const double ti = c.dynamics.current_tau_s, td = c.dynamics.delay_s;
   // |L(jω)| falls monotonically: the crossover by bisection on log ω.
   auto gain = [&](double w) {
@@ -55,12 +58,21 @@ double phase_margin_at(const GflConverterParams& c, double h_dc) {
   }
   const double w = std::sqrt(lo * hi);
   const double phase = -kPi / 2.0 + std::atan2(-ki / w, kp) - w * td - std::atan(w * ti);
-  return rad_to_deg(kPi + phase);
+  return {rad_to_deg(kPi + phase), w};
+}
+double phase_margin_at(const GflConverterParams& c, double h_dc) {
+  return margin_at(c, h_dc).phase_deg;
 }
 }  // namespace
 
 double dc_loop_phase_margin_deg(const GflConverterParams& c) {
   return phase_margin_at(c, c.dc_link.energy_time_s(c.s_mva));
+}
+
+double dc_loop_delay_margin_s(const GflConverterParams& c) {
+  const LoopMargin m = margin_at(c, c.dc_link.energy_time_s(c.s_mva));
+  if (!std::isfinite(m.phase_deg)) return std::numeric_limits<double>::infinity();
+  return std::max(0.0, deg_to_rad(m.phase_deg) / m.crossover_rad_s);
 }
 
 double dc_link_min_energy_time_s(const GflConverterParams& c) {

@@ -87,6 +87,9 @@ double dc_chopper_power(const DcLinkParams& d, double u_dc_pu);
 // the DC PI setting I_cd,ref through the transport delay and the current lag into the
 // capacitor's energy balance. Positive: stable. +infinity when the PI has no gain (no loop).
 double dc_loop_phase_margin_deg(const GflConverterParams& c);
+// The delay margin (s) of that loop: the further transport delay that takes its phase margin to
+// zero (the crossover does not move with a delay). +infinity when there is no loop.
+double dc_loop_delay_margin_s(const GflConverterParams& c);
 // The smallest energy time H_dc (s) with a positive phase margin, the other values kept.
 double dc_link_min_energy_time_s(const GflConverterParams& c);
 

@@ -119,6 +119,16 @@ std::vector<EmtStepLimit> GflConverter::emt_step_limits(const EmtAttachment& a) 
   const double slack = 2.0 / p_.pll.kp - 2.0 * max_inductance(a, false) * k_ * p_.refs.i_max_pu;
   if (p_.pll.kp > 0.0 && slack > 0.0)
     out.push_back({slack / 1.2, fmt::format("the PLL gain K_p = {:.4g}", p_.pll.kp)});
+  // The DC-voltage PI is sampled once a step: a step's further delay in its loop, which must
+  // leave the loop a phase margin (with no transport delay the continuous loop always has one).
+  if (p_.dc_link.enabled) {
+    const double margin = dc_loop_delay_margin_s(p_);
+    if (std::isfinite(margin))
+      out.push_back({margin, fmt::format("the DC-voltage loop, whose phase margin a delay of "
+                                         "{:.3g} s uses up (H_dc = {:.3g} s, kp = {}, ki = {})",
+                                         margin, p_.dc_link.energy_time_s(p_.s_mva), p_.dc_link.kp,
+                                         p_.dc_link.ki)});
+  }
   if (!p_.emt_ideal_current_source) {
     // The current PIs: 20 steps per T_i (the IMC tuning), and the one-step-late voltage
     // feed-forward, whose current error is about ω0²·h·T_i/X_f (at most 0.5).
