@@ -16,6 +16,13 @@ std::size_t DeviceSet::index_of(const std::string& name) const {
   throw std::out_of_range("no device " + name);
 }
 
+void add_machines_as_sources(const DeviceSet& d, Network& net) {
+  for (const SyncMachine* m : d.machines) {
+    const Thevenin e = m->transient_source();
+    net.sources.push_back({"machine " + m->name(), m->bus(), e.u_pu, e.z_pu});
+  }
+}
+
 DeviceSet make_devices(const Scenario& s) {
   DeviceSet set;
   for (const auto& p : s.converters) {

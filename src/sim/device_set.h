@@ -11,6 +11,7 @@
 #include "devices/induction_motor/induction_motor.h"
 #include "devices/sync_machine/sync_machine.h"
 #include "io/scenario.h"
+#include "network/network.h"
 
 namespace ibrsim {
 
@@ -28,5 +29,10 @@ struct DeviceSet {
 
 // A fresh set for one run (devices hold the state of a run).
 DeviceSet make_devices(const Scenario& s);
+
+// Each synchronous machine of `d`, at the operating point its steady state set, added to `net`
+// as the source E′ behind r_a + j·x′_d it is in the first swing (SyncMachine::transient_source):
+// how the static analyses (`analyze`, `domain`) see machines.
+void add_machines_as_sources(const DeviceSet& d, Network& net);
 
 }  // namespace ibrsim

@@ -140,10 +140,7 @@ AnalysisResult analyze(const Scenario& scenario, const AnalyzeOptions& opt) {
     PortNetwork ports(s, devices.buses());
     solve_steady_state(devices, ports);
     for (const InductionMotor* m : devices.motors) slip0.push_back(m->slip0());
-    for (const SyncMachine* m : devices.machines) {
-      const Thevenin e = m->transient_source();
-      base_net.sources.push_back({"machine " + m->name(), m->bus(), e.u_pu, e.z_pu});
-    }
+    add_machines_as_sources(devices, base_net);
     if (!s.machines.empty())
       notes.push_back(
           "synchronous machines are sources E' behind r_a + jx'_d at their operating point "

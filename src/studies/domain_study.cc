@@ -2,7 +2,6 @@
 
 #include <optional>
 
-#include "devices/sync_machine/sync_machine.h"
 #include "sim/device_set.h"
 #include "sim/ports.h"
 #include "sim/power_flow_init.h"
@@ -20,10 +19,7 @@ DomainResult domain_study(const Scenario& scenario, const DomainOptions& o) {
     DeviceSet devices = make_devices(s);
     PortNetwork ports(s, devices.buses());
     solve_steady_state(devices, ports);
-    for (const SyncMachine* m : devices.machines) {
-      const Thevenin e = m->transient_source();
-      reduced.network.sources.push_back({"machine " + m->name(), m->bus(), e.u_pu, e.z_pu});
-    }
+    add_machines_as_sources(devices, reduced.network);
     reduced.machines.clear();
   }
   DomainResult r = stability_domain(reduced, o);

@@ -60,13 +60,10 @@ LoopMargin margin_at(const GflConverterParams& c, double h_dc) {
   const double phase = -kPi / 2.0 + std::atan2(-ki / w, kp) - w * td - std::atan(w * ti);
   return {rad_to_deg(kPi + phase), w};
 }
-double phase_margin_at(const GflConverterParams& c, double h_dc) {
-  return margin_at(c, h_dc).phase_deg;
-}
 }  // namespace
 
 double dc_loop_phase_margin_deg(const GflConverterParams& c) {
-  return phase_margin_at(c, c.dc_link.energy_time_s(c.s_mva));
+  return margin_at(c, c.dc_link.energy_time_s(c.s_mva)).phase_deg;
 }
 
 double dc_loop_delay_margin_s(const GflConverterParams& c) {
@@ -79,7 +76,7 @@ double dc_link_min_energy_time_s(const GflConverterParams& c) {
   double lo = 1e-12, hi = 1e6;
   for (int i = 0; i < 200; ++i) {
     const double mid = std::sqrt(lo * hi);
-    (phase_margin_at(c, mid) > 0.0 ? hi : lo) = mid;
+    (margin_at(c, mid).phase_deg > 0.0 ? hi : lo) = mid;
   }
   return hi;
 }
