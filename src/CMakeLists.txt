@@ -70,6 +70,7 @@ add_library(ibrsim_model STATIC
 add_library(ibrsim_engines STATIC
   sim/device_set.cc
   sim/ports.cc
+  sim/bus_network.cc
   sim/steady_state.cc
   sim/power_flow_init.cc
   sim/outputs.cc
@@ -78,6 +79,9 @@ add_library(ibrsim_engines STATIC
   rms/bus_channels.cc
   rms/rms_engine.cc
   rms/grouped_jacobian.cc
+  rms/network_rows.cc
+  rms/sparse_jacobian.cc
+  rms/klu_solver.cc
   rms/serial_ops.cc
   emt/emt_engine.cc
 )
@@ -134,7 +138,10 @@ target_link_libraries(ibrsim_engines PUBLIC ibrsim_model
                                      PRIVATE SUNDIALS::ida_${IBRSIM_SUNDIALS_KIND}
                                              SUNDIALS::nvecserial_${IBRSIM_SUNDIALS_KIND}
                                              SUNDIALS::sunmatrixdense_${IBRSIM_SUNDIALS_KIND}
-                                             SUNDIALS::sunlinsoldense_${IBRSIM_SUNDIALS_KIND})
+                                             SUNDIALS::sunmatrixsparse_${IBRSIM_SUNDIALS_KIND}
+                                             SUNDIALS::sunlinsoldense_${IBRSIM_SUNDIALS_KIND}
+                                             ${KLU_LIBRARY})
+target_include_directories(ibrsim_engines SYSTEM PRIVATE ${KLU_INCLUDE_DIR})
 target_link_libraries(ibrsim_studies PUBLIC ibrsim_engines Threads::Threads)
 
 add_library(ibrsim_lib INTERFACE)

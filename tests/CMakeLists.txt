@@ -11,6 +11,7 @@ add_executable(ibrsim_unit_tests
   unit/test_analysis.cc
   unit/test_devices.cc
   unit/test_rms.cc
+  unit/test_sparse_rms.cc
   unit/test_sweep.cc
   unit/test_hdf5_table.cc
   unit/test_powerflow.cc

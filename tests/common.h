@@ -31,7 +31,7 @@ inline ConverterOperatingPoint steady_converter(const Scenario& s) {
   DeviceSet d = make_devices(s);
   PortNetwork ports(s, d.buses());
   const SteadyState ss = solve_steady_state(d, ports);
-  return {ss.v_port[ports.port_of_device(0)], rad_to_deg(d.converters.front()->delta0_rad())};
+  return {ss.v_node[ports.port_of_device(0)], rad_to_deg(d.converters.front()->delta0_rad())};
 }
 
 inline std::string read_text_file(const std::string& path) {

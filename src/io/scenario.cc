@@ -198,6 +198,7 @@ class ScenarioReader {
     p.step_s = t.positive_or("step_s", p.step_s);
     p.rtol = t.positive_or("rtol", p.rtol);
     p.atol = t.positive_or("atol", p.atol);
+    p.rms_network = t.choice("rms_network", {"auto", "ports", "buses"}, p.rms_network);
     if (p.output_step_s > p.t_end_s)
       t.fail("output_step_s", fmt::format("expected at most t_end_s = {} s", p.t_end_s));
     // step_s is the EMT engine's alone: that engine checks it against output_step_s when it

@@ -29,6 +29,9 @@ struct SimulationParams {
   double rtol = 1e-6;           // RMS engine: relative tolerance (docs/PERFORMANCE.md)
   double atol = 1e-6;           // RMS engine: absolute tolerance
   long max_steps = 0;           // RMS engine: step budget (0: from t_end_s and max_step_s)
+  // RMS engine: the network's formulation (rms/network_rows.h): "ports" (Kron-reduced, dense),
+  // "buses" (every bus, sparse), or "auto" (buses above kAutoBusesThreshold buses).
+  std::string rms_network = "auto";
 };
 
 // `[output]`: the channels a run records (glob patterns over the column names, `*` and `?`;

@@ -1,35 +1,43 @@
 #include "network/case_network.h"
 
+#include <algorithm>
+#include <map>
+#include <utility>
+
 #include <fmt/format.h>
 
 namespace ibrsim {
 
-std::string case_branch_name(const PowerSystemCase& c, std::size_t k) {
-  const PfBranch& br = c.branches[k];
-  auto parallel = [&](const PfBranch& x) {
-    return (x.from == br.from && x.to == br.to) || (x.from == br.to && x.to == br.from);
-  };
-  std::size_t count = 0, ordinal = 0;
-  for (std::size_t i = 0; i < c.branches.size(); ++i)
-    if (parallel(c.branches[i])) {
-      ++count;
-      if (i == k) ordinal = count;
+std::vector<std::string> case_branch_names(const PowerSystemCase& c) {
+  // The circuits between each pair of buses, in the case's order: one pass and a map, so that a
+  // case of 10 000 buses is named in milliseconds.
+  std::map<std::pair<std::size_t, std::size_t>, std::vector<std::size_t>> circuits;
+  for (std::size_t k = 0; k < c.branches.size(); ++k) {
+    const PfBranch& br = c.branches[k];
+    circuits[std::minmax(br.from, br.to)].push_back(k);
+  }
+  std::vector<std::string> names(c.branches.size());
+  for (const auto& [ends, ks] : circuits)
+    for (std::size_t ordinal = 0; ordinal < ks.size(); ++ordinal) {
+      const PfBranch& br = c.branches[ks[ordinal]];
+      names[ks[ordinal]] = fmt::format("{}-{}", c.buses[br.from].id, c.buses[br.to].id);
+      if (ks.size() > 1) names[ks[ordinal]] += fmt::format("-{}", ordinal + 1);
     }
-  std::string name = fmt::format("{}-{}", c.buses[br.from].id, c.buses[br.to].id);
-  if (count > 1) name += fmt::format("-{}", ordinal);
-  return name;
+  return names;
 }
 
 Network network_of_case(const PowerSystemCase& c) {
   Network net;
-  for (const auto& b : c.buses) net.add_bus(std::to_string(b.id));
+  // The case's bus numbers are distinct (the reader refuses a repeated one).
+  for (const auto& b : c.buses) net.buses.push_back({std::to_string(b.id)});
+  const std::vector<std::string> names = case_branch_names(c);
   for (std::size_t k = 0; k < c.branches.size(); ++k) {
     const PfBranch& pb = c.branches[k];
     if (!pb.in_service || c.buses[pb.from].type == PfBusType::kIsolated ||
         c.buses[pb.to].type == PfBusType::kIsolated)
       continue;
     Branch br;
-    br.name = case_branch_name(c, k);
+    br.name = names[k];
     br.from = pb.from;
     br.to = pb.to;
     br.z_pu = Complex(pb.r_pu, pb.x_pu);

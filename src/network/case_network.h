@@ -6,6 +6,7 @@
 #pragma once
 
 #include <string>
+#include <vector>
 
 #include "network/network.h"
 #include "network/powerflow.h"
@@ -14,7 +15,7 @@ namespace ibrsim {
 
 Network network_of_case(const PowerSystemCase& c);
 
-// The name network_of_case gives branch `k` of the case.
-std::string case_branch_name(const PowerSystemCase& c, std::size_t k);
+// The names network_of_case gives the case's branches, in the case's order.
+std::vector<std::string> case_branch_names(const PowerSystemCase& c);
 
 }  // namespace ibrsim

@@ -14,22 +14,37 @@ std::vector<std::size_t> device_and_recorded_buses(const DeviceSet& d, const Out
 }
 }  // namespace
 
-RmsBusChannels::RmsBusChannels(const Scenario& s, const DeviceSet& d, const OutputLayout& layout)
-    : layout_(&layout), devices_(d.all.size()), net_(s, device_and_recorded_buses(d, layout)) {}
+RmsBusChannels::RmsBusChannels(const Scenario& s, const DeviceSet& d, const OutputLayout& layout,
+                               const NetworkRows& rows)
+    : layout_(&layout), devices_(d.all.size()) {
+  if (dynamic_cast<const BusRows*>(&rows)) {
+    for (std::size_t bus : layout.buses()) node_.push_back(*rows.node_of_bus(bus));
+  } else {
+    net_ = std::make_unique<PortNetwork>(s, device_and_recorded_buses(d, layout));
+  }
+}
 
 void RmsBusChannels::fill(const RmsModel& model, double t, const double* y,
                           std::vector<double>& row) {
+  auto put = [&](std::size_t k, Complex v) {
+    row[layout_->bus_column(k)] = std::abs(v);
+    row[layout_->bus_column(k) + 1] = rad_to_deg(std::arg(v));
+  };
+  if (!net_) {
+    for (std::size_t k = 0; k < node_.size(); ++k)
+      put(k, Complex(y[2 * node_[k]], y[2 * node_[k] + 1]));
+    return;
+  }
   const std::vector<Complex> inj = model.device_injections(t, y);
-  std::vector<Complex> port_current(net_.size(), 0.0);
-  for (std::size_t i = 0; i < devices_; ++i) port_current[net_.port_of_device(i)] += inj[i];
-  const PortEquivalent& eq = net_.equivalent(model.faults(), model.tripped());
+  std::vector<Complex> port_current(net_->size(), 0.0);
+  for (std::size_t i = 0; i < devices_; ++i) port_current[net_->port_of_device(i)] += inj[i];
+  const PortEquivalent& eq = net_->equivalent(model.faults(), model.tripped());
   for (std::size_t k = 0; k < layout_->buses().size(); ++k) {
-    const auto p = static_cast<Eigen::Index>(net_.port_of_device(devices_ + k));
+    const auto p = static_cast<Eigen::Index>(net_->port_of_device(devices_ + k));
     Complex v = eq.u_open(p);
     for (std::size_t q = 0; q < port_current.size(); ++q)
       v += eq.z(p, static_cast<Eigen::Index>(q)) * port_current[q];
-    row[layout_->bus_column(k)] = std::abs(v);
-    row[layout_->bus_column(k) + 1] = rad_to_deg(std::arg(v));
+    put(k, v);
   }
 }
 

@@ -6,6 +6,8 @@
 #include <sunmatrix/sunmatrix_dense.h>
 #include <Eigen/Dense>
 
+#include "rms/direct_solver.h"
+
 namespace ibrsim {
 
 namespace {
@@ -17,18 +19,7 @@ struct Content {
 };
 
 Content* content(SUNLinearSolver s) {
-  return static_cast<Content*>(s->content);
-}
-
-SUNLinearSolver_Type get_type(SUNLinearSolver) {
-  return SUNLINEARSOLVER_DIRECT;
-}
-SUNLinearSolver_ID get_id(SUNLinearSolver) {
-  return SUNLINEARSOLVER_CUSTOM;
-}
-int initialize(SUNLinearSolver s) {
-  content(s)->last_flag = SUNLS_SUCCESS;
-  return SUNLS_SUCCESS;
+  return solver_content<Content>(s);
 }
 
 int setup(SUNLinearSolver s, SUNMatrix a) {
@@ -57,35 +48,13 @@ int solve(SUNLinearSolver s, SUNMatrix, N_Vector x, N_Vector b, sunrealtype) {
   return SUNLS_SUCCESS;
 }
 
-sunindextype last_flag(SUNLinearSolver s) {
-  return content(s)->last_flag;
-}
-
-int free_solver(SUNLinearSolver s) {
-  if (s == nullptr) return SUNLS_SUCCESS;
-  delete content(s);
-  s->content = nullptr;
-  SUNLinSolFreeEmpty(s);
-  return SUNLS_SUCCESS;
-}
-
 }  // namespace
 
 SUNLinearSolver make_dense_lu_solver(int n, SUNContext ctx) {
-  SUNLinearSolver s = SUNLinSolNewEmpty(ctx);
-  if (s == nullptr) return nullptr;
-  s->ops->gettype = get_type;
-  s->ops->getid = get_id;
-  s->ops->initialize = initialize;
-  s->ops->setup = setup;
-  s->ops->solve = solve;
-  s->ops->lastflag = last_flag;
-  s->ops->free = free_solver;
   auto* c = new Content;
   c->a.resize(n, n);
   c->lu = Eigen::PartialPivLU<Eigen::MatrixXd>(n);
-  s->content = c;
-  return s;
+  return make_direct_solver(ctx, c, setup, solve);
 }
 
 }  // namespace ibrsim

@@ -41,15 +41,15 @@ std::vector<std::vector<int>> column_groups(const std::vector<std::vector<int>>&
 
 }  // namespace
 
-void GroupedDenseJacobian::attach(Ida& ida, IDALsJacFn jac_fn, const RmsModel& model, double rtol,
-                                  double atol) {
-  const int n = model.size();
-  model_ = &model;
-  mem_ = ida.mem;
-  rtol_ = rtol;
-  atol_ = atol;
+GroupedDenseJacobian::GroupedDenseJacobian(const RmsModel& model, double rtol, double atol)
+    : model_(&model), rtol_(rtol), atol_(atol) {
   rows_of_ = model.jacobian_pattern();
-  groups_ = column_groups(rows_of_, n);
+  groups_ = column_groups(rows_of_, model.size());
+}
+
+void GroupedDenseJacobian::attach(Ida& ida, IDALsJacFn jac_fn) {
+  const int n = model_->size();
+  mem_ = ida.mem;
   ida.a = check_ptr(SUNDenseMatrix(n, n, ida.ctx), "SUNDenseMatrix");
   use_compiled_dense_ops(ida.a);
   ida.ls = check_ptr(make_dense_lu_solver(n, ida.ctx), "make_dense_lu_solver");

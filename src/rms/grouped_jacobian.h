@@ -13,26 +13,22 @@
 #include <sundials/sundials_nvector.h>
 
 #include "rms/ida_handle.h"
+#include "rms/jacobian_piece.h"
 #include "rms/rms_model.h"
 
 namespace ibrsim {
 
-class GroupedDenseJacobian {
+class GroupedDenseJacobian final : public JacobianPiece {
  public:
-  // Creates the matrix and the solver (owned by `ida`) and makes them IDA's linear solver, with
-  // `jac_fn` as its Jacobian function (a function of IDA's user data that calls evaluate()).
-  void attach(Ida& ida, IDALsJacFn jac_fn, const RmsModel& model, double rtol, double atol);
-  // The next matrix request differences the model afresh: after a restart, the modes or the
-  // topology may have changed the partials.
-  void invalidate() { fresh_needed_ = true; }
-  // IDA's matrix request: J = ∂F/∂y + cj·∂F/∂y' at (t, y, y'), whose residual is r. Returns 0,
-  // or 1 (a recoverable failure: IDA cuts its step) when a residual is not finite.
-  int evaluate(double t, double cj, N_Vector y, N_Vector yp, N_Vector r, SUNMatrix jac);
+  GroupedDenseJacobian(const RmsModel& model, double rtol, double atol);
+  void attach(Ida& ida, IDALsJacFn jac_fn) override;
+  void invalidate() override { fresh_needed_ = true; }
+  int evaluate(double t, double cj, N_Vector y, N_Vector yp, N_Vector r, SUNMatrix jac) override;
 
  private:
   bool difference(double t, double cj, const double* y, const double* yp, const double* r0);
 
-  const RmsModel* model_ = nullptr;
+  const RmsModel* model_;
   void* mem_ = nullptr;
   double rtol_ = 0.0, atol_ = 0.0;
   std::vector<std::vector<int>> rows_of_;  // structural pattern, per column

@@ -16,8 +16,10 @@
 #include "rms/bus_channels.h"
 #include "rms/grouped_jacobian.h"
 #include "rms/ida_handle.h"
+#include "rms/network_rows.h"
 #include "rms/rms_model.h"
 #include "rms/serial_ops.h"
+#include "rms/sparse_jacobian.h"
 #include "sim/outputs.h"
 #include "sim/power_flow_init.h"
 #include "sim/steady_state.h"
@@ -29,7 +31,7 @@ namespace {
 // What IDA's callbacks see: the model, and the linear-solver piece.
 struct IdaUser {
   const RmsModel* model = nullptr;
-  GroupedDenseJacobian* jacobian = nullptr;
+  JacobianPiece* jacobian = nullptr;
 };
 
 // A residual that is not finite is a recoverable failure: IDA cuts its step and retries.
@@ -91,7 +93,7 @@ std::string ida_failure(int flag, double h) {
 
 // The SUNDIALS set-up of a run: IDA on the model's DAE from (y, y') at t = 0, the linear-solver
 // piece attached, the algebraic variables out of the error test, the model's root functions.
-void set_up_ida(Ida& ida, IdaUser& user, GroupedDenseJacobian& jacobian, const RmsModel& model,
+void set_up_ida(Ida& ida, IdaUser& user, JacobianPiece& jacobian, const RmsModel& model,
                 const SimulationParams& sim, const std::vector<double>& y,
                 const std::vector<double>& yp) {
   const int n = model.size();
@@ -116,7 +118,7 @@ void set_up_ida(Ida& ida, IdaUser& user, GroupedDenseJacobian& jacobian, const R
   user.model = &model;
   user.jacobian = &jacobian;
   check_flag(IDASetUserData(ida.mem, &user), "IDASetUserData");
-  jacobian.attach(ida, jacobian_fn, model, sim.rtol, sim.atol);
+  jacobian.attach(ida, jacobian_fn);
   check_flag(IDASetId(ida.mem, ida.id), "IDASetId");
   // Algebraic variables are solved exactly by the corrector; leaving them out of the local error
   // test keeps a limiter with an infinite slope (I_cd = √(I_max² − I_cq²) as I_cq leaves −I_max)
@@ -180,6 +182,40 @@ nlohmann::json summarize_with_event_rows(const Scenario& s, const DeviceSet& dev
   return summary;
 }
 
+// The network of a run in the formulation the scenario asks for (SimulationParams::rms_network),
+// and the steady state of its devices on it.
+struct RmsNetwork {
+  std::unique_ptr<PortNetwork> ports;
+  std::unique_ptr<BusNetwork> buses;
+  std::unique_ptr<NetworkRows> rows;
+  SteadyState ss;
+};
+
+RmsNetwork set_up_network(const Scenario& s, DeviceSet& devices) {
+  RmsNetwork net;
+  if (uses_bus_formulation(s)) {
+    net.buses = std::make_unique<BusNetwork>(s);
+    net.ss = solve_steady_state(devices, *net.buses);
+    net.rows = std::make_unique<BusRows>(*net.buses, devices.buses());
+  } else {
+    net.ports = std::make_unique<PortNetwork>(s, devices.buses());
+    net.ss = solve_steady_state(devices, *net.ports);
+    net.rows = std::make_unique<PortRows>(*net.ports);
+  }
+  return net;
+}
+
+std::unique_ptr<JacobianPiece> make_jacobian(RmsModel& model, const RmsNetwork& net,
+                                             const SimulationParams& sim) {
+  if (!net.buses) return std::make_unique<GroupedDenseJacobian>(model, sim.rtol, sim.atol);
+  auto sparse = std::make_unique<SparseBusJacobian>(model, static_cast<const BusRows&>(*net.rows),
+                                                    sim.rtol, sim.atol);
+  SparseBusJacobian* j = sparse.get();
+  model.set_newton_step([j](double t, const std::vector<double>& y, const std::vector<int>& alg,
+                            const Eigen::VectorXd& fa) { return j->newton_step(t, y, alg, fa); });
+  return sparse;
+}
+
 // One run of the RMS engine: the model of the scenario, IDA's state on it (with the linear-solver
 // piece), and the series. simulate_rms is its loop. Not copyable: the model points into it.
 class RmsRun {
@@ -231,8 +267,7 @@ class RmsRun {
   const RmsOptions& options_;
   DeviceSet devices_;
   const OutputLayout layout_;
-  PortNetwork ports_;
-  const SteadyState ss_;
+  RmsNetwork net_;
   RmsModel model_;
   const int n_;
   const std::vector<TimeEvent> tev_;
@@ -245,7 +280,7 @@ class RmsRun {
   std::vector<double> full_row_;
   std::vector<double> y_, yp_;  // the state at a restart, made consistent
 
-  GroupedDenseJacobian jacobian_;
+  std::unique_ptr<JacobianPiece> jacobian_;
   IdaUser user_;
   Ida ida_;
 
@@ -270,9 +305,8 @@ RmsRun::RmsRun(const Scenario& s, const RmsOptions& options)
       options_(options),
       devices_(make_devices(s)),
       layout_(s, devices_, options.converter),
-      ports_(s, devices_.buses()),
-      ss_(solve_steady_state(devices_, ports_)),
-      model_(s, devices_, ports_, ss_),
+      net_(set_up_network(s, devices_)),
+      model_(s, devices_, *net_.rows, net_.ss.v_node),
       n_(model_.size()),
       tev_(time_events(s)),
       step_budget_(sim_.max_steps > 0
@@ -282,19 +316,20 @@ RmsRun::RmsRun(const Scenario& s, const RmsOptions& options)
       t_end_(sim_.t_end_s),
       eps_(1e-12 * std::max(1.0, t_end_)),
       found_(std::max(1, model_.num_roots())) {
+  jacobian_ = make_jacobian(model_, net_, sim_);
   res_.engine = "rms";
   res_.converter = layout_.selected_name();
   res_.series.columns = layout_.recorded_names();
   res_.written_columns = layout_.written();
   reserve_series(s_, res_.series);
-  if (!layout_.buses().empty()) bus_channels_.emplace(s_, devices_, layout_);
+  if (!layout_.buses().empty()) bus_channels_.emplace(s_, devices_, layout_, *net_.rows);
 }
 
 void RmsRun::start() {
   y_ = model_.initial_y();
   yp_.assign(n_, 0.0);
   add_event(0.0, model_.settle(0.0, y_, yp_));
-  set_up_ida(ida_, user_, jacobian_, model_, sim_, y_, yp_);
+  set_up_ida(ida_, user_, *jacobian_, model_, sim_, y_, yp_);
   record(0.0, N_VGetArrayPointer(ida_.y));
 }
 
@@ -394,6 +429,7 @@ void RmsRun::handle_roots(double t) {
 
 SimulationResult RmsRun::finish(std::chrono::steady_clock::time_point wall_start) {
   res_.steps = total_steps();
+
   res_.summary = summarize_with_event_rows(s_, devices_, layout_, res_.series, event_rows_);
   res_.wall_time_s =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
@@ -404,7 +440,7 @@ SimulationResult RmsRun::finish(std::chrono::steady_clock::time_point wall_start
 }
 
 void RmsRun::restart(double t, double h0, Restart why, bool cleared) {
-  jacobian_.invalidate();  // the modes or the topology may have changed the partials
+  jacobian_->invalidate();  // the modes or the topology may have changed the partials
   long nst = 0;
   IDAGetNumSteps(ida_.mem, &nst);
   steps_ += nst;

@@ -38,9 +38,10 @@ std::string no_solution_hint(const DeviceSet& devices) {
   return "";
 }
 
-RmsModel::RmsModel(const Scenario& s, DeviceSet& devices, PortNetwork& ports, const SteadyState& ss)
-    : devices_(&devices), ports_(&ports) {
-  const int np = static_cast<int>(ports.size());
+RmsModel::RmsModel(const Scenario& s, DeviceSet& devices, NetworkRows& net,
+                   const std::vector<Complex>& v_node)
+    : devices_(&devices), net_(&net) {
+  const int np = static_cast<int>(net.nodes());
   int off = 2 * np;
   for (const auto& d : devices.all) {
     dev_off_.push_back(off);
@@ -50,8 +51,8 @@ RmsModel::RmsModel(const Scenario& s, DeviceSet& devices, PortNetwork& ports, co
   y0_.assign(n_, 0.0);
   diff_.assign(n_, 0.0);
   for (int p = 0; p < np; ++p) {
-    y0_[2 * p] = ss.v_port[p].real();
-    y0_[2 * p + 1] = ss.v_port[p].imag();
+    y0_[2 * p] = v_node[p].real();
+    y0_[2 * p + 1] = v_node[p].imag();
   }
   for (std::size_t i = 0; i < devices.all.size(); ++i) {
     const Device& d = *devices.all[i];
@@ -73,31 +74,23 @@ void RmsModel::set_faults(const std::vector<bool>& active, const std::vector<boo
   active_faults_ = active;
   tripped_ = tripped;
   tripped_.resize(active.size(), false);
-  eq_ = &ports_->equivalent(active_faults_, tripped_);
+  net_->set_topology(active_faults_, tripped_);
 }
 
 Complex RmsModel::device_voltage(std::size_t i, const double* y) const {
-  return port_voltage(y, ports_->port_of_device(i));
+  return port_voltage(y, net_->node_of_device(i));
 }
 
 bool RmsModel::residual(double t, const double* y, const double* yp, double* r) const {
-  const std::size_t np = ports_->size();
   std::vector<Complex>& inj = injection_;
-  inj.assign(np, 0.0);
+  inj.assign(net_->nodes(), 0.0);
   const auto& all = devices_->all;
   for (std::size_t i = 0; i < all.size(); ++i) {
-    const std::size_t p = ports_->port_of_device(i);
+    const std::size_t p = net_->node_of_device(i);
     const int o = dev_off_[i];
     inj[p] += all[i]->rms_residual(t, port_voltage(y, p), y + o, yp + o, r + o);
   }
-  const PortEquivalent& eq = *eq_;
-  for (std::size_t p = 0; p < np; ++p) {
-    Complex e = port_voltage(y, p) - eq.u_open(static_cast<Eigen::Index>(p));
-    for (std::size_t q = 0; q < np; ++q)
-      e -= eq.z(static_cast<Eigen::Index>(p), static_cast<Eigen::Index>(q)) * inj[q];
-    r[2 * p] = e.real();
-    r[2 * p + 1] = e.imag();
-  }
+  net_->residual(y, inj.data(), r);
   for (int k = 0; k < n_; ++k)
     if (!std::isfinite(r[k])) return false;
   return true;
@@ -118,22 +111,31 @@ std::vector<Complex> RmsModel::device_injections(double t, const double* y) cons
 std::vector<std::vector<int>> RmsModel::jacobian_pattern() const {
   std::vector<std::vector<int>> rows(n_);
   auto dep = [&](int row, int col) { rows[col].push_back(row); };
-  const int np = static_cast<int>(ports_->size());
+  const int np = static_cast<int>(net_->nodes());
   const auto& all = devices_->all;
-  // Every network row depends on every port voltage (the reduced Z couples them all) and on
+  // A network row depends on the node voltages it holds (ports: its own; buses: Y's
+  // neighbours), and, through the injections, on the voltage of every node with a device and on
   // every variable an injection depends on.
-  std::vector<int> injection_cols;
-  for (int c = 0; c < 2 * np; ++c) injection_cols.push_back(c);
+  for (int c = 0; c < 2 * np; ++c)
+    for (int row : net_->voltage_rows(c)) dep(row, c);
+  std::vector<bool> injects(static_cast<std::size_t>(np), false);
   std::vector<RmsPattern> patterns;
   for (std::size_t i = 0; i < all.size(); ++i) {
     patterns.push_back(all[i]->rms_pattern());
-    for (int k : patterns.back().injection) injection_cols.push_back(dev_off_[i] + k);
+    const std::size_t p = net_->node_of_device(i);
+    const std::vector<int> inj_rows = net_->injection_rows(p);
+    for (int k : patterns.back().injection)
+      for (int row : inj_rows) dep(row, dev_off_[i] + k);
+    if (injects[p]) continue;
+    injects[p] = true;
+    for (int row : inj_rows) {
+      dep(row, static_cast<int>(2 * p));
+      dep(row, static_cast<int>(2 * p + 1));
+    }
   }
-  for (int row = 0; row < 2 * np; ++row)
-    for (int col : injection_cols) dep(row, col);
   for (std::size_t i = 0; i < all.size(); ++i) {
     const int o = dev_off_[i];
-    const int p = static_cast<int>(ports_->port_of_device(i));
+    const int p = static_cast<int>(net_->node_of_device(i));
     for (const auto& [row, col] : patterns[i].entries) {
       const int c = col == kBusVoltageRe ? 2 * p : col == kBusVoltageIm ? 2 * p + 1 : o + col;
       dep(o + row, c);
@@ -212,17 +214,23 @@ void RmsModel::make_consistent(double t, std::vector<double>& y, std::vector<dou
   f(y, fa);
   int it = 0;
   for (; it < 60 && std::isfinite(fa.norm()) && fa.norm() > 1e-12; ++it) {
-    Eigen::MatrixXd J(na, na);
-    for (Eigen::Index b = 0; b < na; ++b) {
-      std::vector<double> yb = y;
-      const double h = 1e-8 * std::max(1.0, std::fabs(y[alg[b]]));
-      yb[alg[b]] += h;
-      Eigen::VectorXd fb;
-      f(yb, fb);
-      J.col(b) = (fb - fa) / h;
+    Eigen::VectorXd dx;
+    if (newton_step_) {
+      dx = newton_step_(t, y, alg, fa);
+      if (dx.size() != na) break;
+    } else {
+      Eigen::MatrixXd J(na, na);
+      for (Eigen::Index b = 0; b < na; ++b) {
+        std::vector<double> yb = y;
+        const double h = 1e-8 * std::max(1.0, std::fabs(y[alg[b]]));
+        yb[alg[b]] += h;
+        Eigen::VectorXd fb;
+        f(yb, fb);
+        J.col(b) = (fb - fa) / h;
+      }
+      if (!J.allFinite()) break;
+      dx = J.fullPivLu().solve(-fa);
     }
-    if (!J.allFinite()) break;
-    const Eigen::VectorXd dx = J.fullPivLu().solve(-fa);
     double lambda = 1.0;
     std::vector<double> yn;
     Eigen::VectorXd fn;

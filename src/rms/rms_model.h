@@ -1,17 +1,20 @@
-// The phasor-domain (RMS) model of a scenario as a semi-explicit DAE  F(t, y, y') = 0: the port
-// voltages (algebraic, two per port: V_ports = u_open + Z·I_ports of the topology in force) and
+// The phasor-domain (RMS) model of a scenario as a semi-explicit DAE  F(t, y, y') = 0: the node
+// voltages (algebraic, two per node) with the network's rows in one of two formulations
+// (rms/network_rows.h: the ports' dense equivalent, or every bus and its current balance), and
 // each device's variables with its residual rows (Device::rms_residual). The model holds no
 // device equation: it loops over the devices. The discrete state (each device's mode, the
 // applied faults) changes only at events, located by the devices' guards and by time events.
 #pragma once
 
+#include <functional>
 #include <string>
 #include <vector>
 
+#include <Eigen/Dense>
+
 #include "io/scenario.h"
+#include "rms/network_rows.h"
 #include "sim/device_set.h"
-#include "sim/ports.h"
-#include "sim/steady_state.h"
 
 namespace ibrsim {
 
@@ -28,7 +31,9 @@ std::string no_solution_hint(const DeviceSet& devices);
 
 class RmsModel {
  public:
-  RmsModel(const Scenario& s, DeviceSet& devices, PortNetwork& ports, const SteadyState& ss);
+  // v_node: the steady state's node voltages (SteadyState::v_node), in the formulation of net.
+  RmsModel(const Scenario& s, DeviceSet& devices, NetworkRows& net,
+           const std::vector<Complex>& v_node);
 
   int size() const { return n_; }
   int num_roots() const { return static_cast<int>(guard_of_root_.size()); }
@@ -64,6 +69,13 @@ class RmsModel {
   // Solves the algebraic variables for fixed differential ones and returns consistent y'.
   // Throws NumericalError when the algebraic equations have no solution.
   void make_consistent(double t, std::vector<double>& y, std::vector<double>& yp) const;
+  // The Newton step of make_consistent: dx over the algebraic variables `alg` at (t, y) with
+  // their residuals fa (y' = 0); an empty vector when the matrix is singular. By default dense
+  // differences and a full-pivoting LU; a sparse formulation sets its own.
+  using NewtonStep =
+      std::function<Eigen::VectorXd(double t, const std::vector<double>& y,
+                                    const std::vector<int>& alg, const Eigen::VectorXd& fa)>;
+  void set_newton_step(NewtonStep step) { newton_step_ = std::move(step); }
 
   // The current each device injects at its bus (system pu) at the state y: what the network
   // equations see (it depends on y alone, not on y').
@@ -72,7 +84,7 @@ class RmsModel {
   const DeviceSet& devices() const { return *devices_; }
   int device_offset(std::size_t i) const { return dev_off_[i]; }
   Complex device_voltage(std::size_t i, const double* y) const;
-  const PortNetwork& ports() const { return *ports_; }
+  const NetworkRows& network() const { return *net_; }
 
   // A readable account of the state for error messages.
   std::string describe(const double* y) const;
@@ -82,7 +94,7 @@ class RmsModel {
 
  private:
   DeviceSet* devices_;
-  PortNetwork* ports_;
+  NetworkRows* net_;
   int n_ = 0;
   std::vector<int> dev_off_;  // first variable of each device
   std::vector<double> y0_, diff_;
@@ -90,8 +102,8 @@ class RmsModel {
   std::vector<int> root_off_;                               // first root of each device
   std::vector<int> root_dir_;
   std::vector<bool> active_faults_, tripped_;
-  const PortEquivalent* eq_ = nullptr;
-  mutable std::vector<Complex> injection_;  // residual() scratch: port current injections
+  NewtonStep newton_step_;
+  mutable std::vector<Complex> injection_;  // residual() scratch: node current injections
 };
 
 }  // namespace ibrsim

@@ -21,6 +21,21 @@ PortNetwork::PortNetwork(const Scenario& s, const std::vector<std::size_t>& devi
   }
 }
 
+FaultedTopology faulted_topology(const Scenario& s, const std::vector<bool>& active,
+                                 const std::vector<bool>& tripped) {
+  FaultedTopology t;
+  for (std::size_t f = 0; f < active.size(); ++f) {
+    const FaultParams& fp = s.faults[f];
+    if (active[f]) {
+      t.extra.push_back(fp.as_shunt());
+      t.names += (t.names.empty() ? "" : ", ") + fp.name;
+    }
+    if (f < tripped.size() && tripped[f])
+      t.open.insert(t.open.end(), fp.trip_branches.begin(), fp.trip_branches.end());
+  }
+  return t;
+}
+
 const PortEquivalent& PortNetwork::equivalent(const std::vector<bool>& active,
                                               const std::vector<bool>& tripped) {
   std::vector<bool> trip = tripped;
@@ -28,26 +43,13 @@ const PortEquivalent& PortNetwork::equivalent(const std::vector<bool>& active,
   const auto key = std::pair{active, trip};
   auto it = cache_.find(key);
   if (it != cache_.end()) return it->second;
-  std::vector<Shunt> extra;
-  std::vector<std::size_t> open;
-  std::string names;
-  for (std::size_t f = 0; f < active.size(); ++f) {
-    const FaultParams& fp = scenario_->faults[f];
-    if (active[f]) {
-      extra.push_back(fp.as_shunt());
-      names += (names.empty() ? "" : ", ") + fp.name;
-    }
-    if (trip[f]) open.insert(open.end(), fp.trip_branches.begin(), fp.trip_branches.end());
-  }
-  try {
-    return cache_
-        .emplace(key, reduce_to_ports(without_branches(scenario_->network, open), buses_, extra))
-        .first->second;
-  } catch (const InputError& e) {
-    throw InputError({scenario_->file, 0, {}}, "",
-                     fmt::format("network with fault(s) [{}] applied{}: {}", names,
-                                 open.empty() ? "" : " and tripped branches open", e.message()));
-  }
+  const FaultedTopology t = faulted_topology(*scenario_, active, trip);
+  return cache_
+      .emplace(key, build_topology(*scenario_, t,
+                                   [&](const Network& net, const std::vector<Shunt>& extra) {
+                                     return reduce_to_ports(net, buses_, extra);
+                                   }))
+      .first->second;
 }
 
 }  // namespace ibrsim

@@ -4,12 +4,39 @@
 #pragma once
 
 #include <map>
+#include <string>
 #include <vector>
 
+#include <fmt/format.h>
+
+#include "core/error.h"
 #include "io/scenario.h"
 #include "network/thevenin.h"
 
 namespace ibrsim {
+
+// A topology of the run: the applied faults as shunts, the branches opened by the tripped
+// faults' protection, and the applied faults' names (for messages).
+struct FaultedTopology {
+  std::vector<Shunt> extra;
+  std::vector<std::size_t> open;
+  std::string names;
+};
+FaultedTopology faulted_topology(const Scenario& s, const std::vector<bool>& active,
+                                 const std::vector<bool>& tripped);
+// Builds a topology's network form with `build(network, extra shunts)`; an InputError from it is
+// rethrown naming the scenario file and the faults.
+template <class Build>
+auto build_topology(const Scenario& s, const FaultedTopology& t, const Build& build) {
+  try {
+    return t.open.empty() ? build(s.network, t.extra)
+                          : build(without_branches(s.network, t.open), t.extra);
+  } catch (const InputError& e) {
+    throw InputError({s.file, 0, {}}, "",
+                     fmt::format("network with fault(s) [{}] applied{}: {}", t.names,
+                                 t.open.empty() ? "" : " and tripped branches open", e.message()));
+  }
+}
 
 class PortNetwork {
  public:

@@ -9,19 +9,27 @@
 
 #include <Eigen/Dense>
 
+#include "sim/bus_network.h"
 #include "sim/device_set.h"
 #include "sim/ports.h"
 
 namespace ibrsim {
 
 struct SteadyState {
-  std::vector<Complex> v_port;         // port voltages (system pu)
+  // The node voltages (system pu): the ports' (the PortNetwork form) or every bus's (BusNetwork).
+  std::vector<Complex> v_node;
   std::vector<std::vector<double>> x;  // per device (DeviceSet::all order), its static unknowns
 };
 
 // Solves, then fixes every device's operating point (Device::set_operating_point). Throws
 // NumericalError when there is no steady state (with the failing quantity).
 SteadyState solve_steady_state(DeviceSet& devices, PortNetwork& ports);
+// The same on every bus (sim/bus_network.h), with a sparse Newton matrix: the network's rows are
+// Y, the devices' rows and their injections are differenced device by device, so an iteration
+// costs in proportion to the network's size. Started from the power flow's voltages where the
+// run has them (each device's guess against its bus held there), else from the open-circuit
+// voltages and each device's Thevenin equivalent.
+SteadyState solve_steady_state(DeviceSet& devices, BusNetwork& net);
 
 // The resistance (pu) an ideal source (z = 0) stands behind in a three-phase circuit: the EMT
 // engine's and the ngspice netlist's (studies/spice_export.h).

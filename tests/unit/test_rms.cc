@@ -15,6 +15,7 @@
 
 #include "io/scenario.h"
 #include "rms/dense_lu.h"
+#include "rms/network_rows.h"
 #include "rms/rms_model.h"
 #include "rms/serial_ops.h"
 #include "sim/device_set.h"
@@ -270,12 +271,18 @@ TEST(SerialOpsDense, ZeroClearsEveryEntry) {
 // Every entry of the numerical Jacobian ∂F/∂y + ∂F/∂y' (one column at a time) must be in the
 // model's structural pattern, in every LVRT mode, with and without the fault, at perturbed
 // states: the grouped-difference Jacobian of the engine relies on it.
-void expect_pattern_covers_jacobian(const std::string& file, const std::vector<std::string>& sets) {
+// Both network formulations (rms/network_rows.h).
+void expect_pattern_covers_jacobian(const std::string& file, const std::vector<std::string>& sets,
+                                    bool buses) {
   const Scenario s = load_scenario(std::string(IBRSIM_SOURCE_DIR) + "/cases/" + file, sets);
   DeviceSet devices = make_devices(s);
   PortNetwork ports(s, devices.buses());
-  const SteadyState ss = solve_steady_state(devices, ports);
-  RmsModel model(s, devices, ports, ss);
+  BusNetwork bus_net(s);
+  PortRows port_rows(ports);
+  BusRows bus_rows(bus_net, devices.buses());
+  const SteadyState ss =
+      buses ? solve_steady_state(devices, bus_net) : solve_steady_state(devices, ports);
+  RmsModel model(s, devices, buses ? static_cast<NetworkRows&>(bus_rows) : port_rows, ss.v_node);
   const int n = model.size();
   const auto rows_of = model.jacobian_pattern();
   ASSERT_EQ(static_cast<int>(rows_of.size()), n);
@@ -317,19 +324,25 @@ void expect_pattern_covers_jacobian(const std::string& file, const std::vector<s
 }
 
 TEST(RmsModel, JacobianPatternCoversEveryDependency) {
-  expect_pattern_covers_jacobian("paper/case1.toml", {});
-  expect_pattern_covers_jacobian("paper/case1.toml", {"converter.gfl.lvrt.strategy=decoupled"});
-  // No measurement filter, no delay, no current lag: the algebraic forms of the lags.
-  expect_pattern_covers_jacobian("paper/case2.toml", {"converter.gfl.dynamics.measurement_tau_s=0",
-                                                      "converter.gfl.dynamics.delay_s=0",
-                                                      "converter.gfl.dynamics.current_tau_s=0"});
-  // DC link and the third-order motor; and the first-order motor.
-  expect_pattern_covers_jacobian("paper/case3.toml", {"converter.gfl.lvrt.strategy=decoupled"});
-  expect_pattern_covers_jacobian("paper/case3.toml", {"motor.im.model=first_order"});
-  // Several converters and motors on several ports: the network rows couple them all.
-  expect_pattern_covers_jacobian("examples/three_converters_motors.toml", {});
-  expect_pattern_covers_jacobian("examples/three_converters_motors.toml",
-                                 {"motor.m1.model=first_order"});
+  for (const bool buses : {false, true}) {
+    expect_pattern_covers_jacobian("paper/case1.toml", {}, buses);
+    expect_pattern_covers_jacobian("paper/case1.toml", {"converter.gfl.lvrt.strategy=decoupled"},
+                                   buses);
+    // No measurement filter, no delay, no current lag: the algebraic forms of the lags.
+    expect_pattern_covers_jacobian(
+        "paper/case2.toml",
+        {"converter.gfl.dynamics.measurement_tau_s=0", "converter.gfl.dynamics.delay_s=0",
+         "converter.gfl.dynamics.current_tau_s=0"},
+        buses);
+    // DC link and the third-order motor; and the first-order motor.
+    expect_pattern_covers_jacobian("paper/case3.toml", {"converter.gfl.lvrt.strategy=decoupled"},
+                                   buses);
+    expect_pattern_covers_jacobian("paper/case3.toml", {"motor.im.model=first_order"}, buses);
+    // Several converters and motors on several ports: the network rows couple them all.
+    expect_pattern_covers_jacobian("examples/three_converters_motors.toml", {}, buses);
+    expect_pattern_covers_jacobian("examples/three_converters_motors.toml",
+                                   {"motor.m1.model=first_order"}, buses);
+  }
 }
 
 }  // namespace
