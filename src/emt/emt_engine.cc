@@ -302,15 +302,19 @@ class Meters {
   double span_ = 0.0;
 };
 
-}  // namespace
+std::string event_text(double t, const std::string& what) {
+  return fmt::format("t = {:.6f} s: {}", t, what);
+}
+// Appends a device's report of what it did to `what` ("name: text; ...").
+void note(std::string& what, const Device& d, const std::string& text) {
+  if (!text.empty()) what += (what.empty() ? "" : "; ") + d.name() + ": " + text;
+}
 
-SimulationResult simulate_emt(const Scenario& scenario, const EmtOptions& options) {
-  const auto wall_start = std::chrono::steady_clock::now();
-  std::optional<Scenario> initialized;
-  const Scenario& s = dynamic_scenario(scenario, initialized, "simulate");
+// The checks of the run's step that need no device (its count, the output step, the
+// fundamental); returns the warnings.
+std::vector<std::string> check_run_step(const Scenario& s) {
   const SimulationParams& sim = s.simulation;
   const double w0 = s.base.omega0_rad_s(), h = sim.step_s;
-
   // A run of more steps than any EMT study needs is refused (an RMS run of the same scenario is
   // not: the limit is this engine's).
   if (sim.t_end_s / h > kMaxEmtSteps)
@@ -325,251 +329,105 @@ SimulationResult simulate_emt(const Scenario& scenario, const EmtOptions& option
                      fmt::format("the EMT step {} s is longer than simulation.output_step_s = {} "
                                  "s: expected at most the output step",
                                  h, sim.output_step_s));
-  // Instants closer than eps are one (1e-12 s at the default 20 µs): a tolerance relative to the
-  // step, so that a 0.1 µs run's rounding residues are below it and its steps above it.
-  const double eps = 5e-8 * h;
   std::vector<std::string> warnings;
   // The fundamental: at least about 60 steps per cycle (ω0·h ≤ 0.1).
   check_step(s, h, {{0.1 / w0, "the fundamental frequency (ω0·h ≤ 0.1)"}}, "the network", warnings);
-  DeviceSet devices = make_devices(s);
-  const OutputLayout layout(s, devices, options.converter);
-  PortNetwork ports(s, devices.buses());
-  solve_steady_state(devices, ports);  // fixes every device's operating point
-  const Eigen::VectorXcd v0 = network_phasors(s, devices);
+  return warnings;
+}
 
-  EmtCircuit circuit(network_nodes(s));
-  EmtNetwork net = build_network(s, v0, w0, circuit);
-  std::vector<EmtAttachment> attach(devices.all.size());
-  for (std::size_t i = 0; i < devices.all.size(); ++i) {
-    EmtAttachment& a = attach[i];
-    a.circuit = &circuit;
-    for (int k = 0; k < 3; ++k) a.node[k] = bus_node(devices.all[i]->bus(), k);
-    a.omega0_rad_s = w0;
-    a.step_s = h;
-    a.s_base_mva = s.base.s_base_mva;
-    a.topologies = topology_views(s, devices.all[i]->bus());
-    try {
-      devices.all[i]->emt_validate(a);
-    } catch (const InputError& e) {
-      // A device knows the key it refuses; the scenario knows where that key was written.
-      if (!e.where().file.empty() || !e.where().override_text.empty()) throw;
-      throw InputError(s.where(e.key()), e.key(), e.message());
-    }
-    std::vector<EmtStepLimit> limits = devices.all[i]->emt_step_limits(a);
-    check_step(s, h, limits, fmt::format("{} '{}'", devices.all[i]->kind(), devices.all[i]->name()),
-               warnings);
-  }
-  for (std::size_t i = 0; i < devices.all.size(); ++i) devices.all[i]->emt_attach(attach[i]);
-  circuit.initialize(0.0, net.v_init);
+// One run of the EMT engine: the devices at their operating point, the circuit of the network
+// and the devices, the switchings to come, the meters and the series. simulate_emt is its loop.
+// Not copyable: the devices' attachments point into the circuit.
+class EmtRun {
+ public:
+  EmtRun(const Scenario& s, const EmtOptions& options);
+  EmtRun(const EmtRun&) = delete;
+  EmtRun& operator=(const EmtRun&) = delete;
 
-  SimulationResult res;
-  res.warnings = warnings;
-  res.engine = "emt";
-  res.converter = layout.selected_name();
-  TimeSeries& ts = res.series;
-  ts.columns = layout.recorded_names();
-  res.written_columns = layout.written();
-  // The waveforms are the selected converter's terminal.
-  if (options.waveforms && layout.selected() == OutputLayout::kNone)
-    throw InputError({}, "--waveforms",
-                     "the waveforms are recorded at a converter's terminal, and the scenario "
-                     "has no converter");
-  const Device* wave_dev =
-      layout.selected() == OutputLayout::kNone ? nullptr : devices.converters[layout.selected()];
-  if (options.waveforms)
-    res.waveforms.columns = {"t_s", "v_a_pu", "v_b_pu", "v_c_pu", "i_a_pu", "i_b_pu", "i_c_pu"};
-  // Every step makes a waveform row (and the steps shortened onto the breakers' current zeros).
-  const std::uint64_t waveform_rows =
-      options.waveforms
-          ? static_cast<std::uint64_t>(std::ceil(sim.t_end_s / h)) + 16 * s.faults.size() + 16
-          : 0;
-  reserve_series(s, ts, waveform_rows, options.waveforms ? &res.waveforms : nullptr);
-  auto event_text = [](double t, const std::string& what) {
-    return fmt::format("t = {:.6f} s: {}", t, what);
-  };
-  auto note = [&](std::string& what, const Device& d, const std::string& text) {
-    if (!text.empty()) what += (what.empty() ? "" : "; ") + d.name() + ": " + text;
-  };
+  // The start: measurements, the modes consistent with them, the first row, the switchings due
+  // at t = 0.
+  void start();
+  bool before_end() const { return circuit_.t() < sim_.t_end_s - eps_ && !stopped_at_; }
+  // One step: to the next grid instant, or shortened onto a switching or a predicted current
+  // zero; then the switches that open or close there, and the damping after them.
+  void step();
+  SimulationResult finish(std::chrono::steady_clock::time_point wall_start);
 
-  // Guards: the values after the last step (or the last action), per device.
-  std::vector<std::vector<double>> g_prev(devices.all.size()), g_now(devices.all.size());
-  for (std::size_t i = 0; i < devices.all.size(); ++i) {
-    g_prev[i].resize(devices.all[i]->guards().size());
-    g_now[i].resize(devices.all[i]->guards().size());
-  }
-  auto evaluate_guards = [&](std::vector<std::vector<double>>& g) {
-    const double t = circuit.t();
-    for (std::size_t i = 0; i < devices.all.size(); ++i)
-      if (!g[i].empty()) devices.all[i]->emt_guards(t, g[i].data());
-  };
+ private:
+  // The devices checked against the step and attached to the circuit; the circuit initialised.
+  void attach_devices();
+  // The series' columns, the waveforms' and the memory they will take.
+  void set_up_outputs();
+  // The faults' switching instants, in order.
+  void schedule_switchings();
+
+  // Before a step to t_next: the grid sources' voltages, the devices' sources or injections.
+  void before_step(double t_next);
+  // A circuit step to t_next of length dt and everything after it: the devices' measurements,
+  // guards and states, the output rows, the switch currents remembered.
+  void advance(double t_next, double dt, Integration rule);
+  void control(double dt);
+  void evaluate_guards(std::vector<std::vector<double>>& g);
   // The level check of every device until nothing changes; returns what changed.
-  auto settle = [&] {
-    std::string what;
-    const double t = circuit.t();
-    for (int iter = 0; iter < 10; ++iter) {
-      bool changed = false;
-      for (auto& d : devices.all) {
-        const std::string w = d->emt_settle(t);
-        if (w.empty()) continue;
-        changed = true;
-        note(what, *d, w);
-      }
-      if (!changed) break;
-    }
-    return what;
-  };
+  std::string settle();
   // Sign check of every guard over the last step: the actions of those that crossed in their
   // direction (kinks have none here), then the level check.
-  auto check_guards = [&] {
-    const double t = circuit.t();
-    evaluate_guards(g_now);
-    std::string what;
-    bool fired = false;
-    for (std::size_t i = 0; i < devices.all.size(); ++i) {
-      Device& d = *devices.all[i];
-      const auto& info = d.guards();
-      for (std::size_t k = 0; k < info.size(); ++k) {
-        if (info[k].kink) continue;
-        const double a = g_prev[i][k], b = g_now[i][k];
-        const bool falling = a > 0.0 && b <= 0.0, rising = a < 0.0 && b >= 0.0;
-        const GuardDirection dir = info[k].direction;
-        if ((falling && dir != GuardDirection::kRising) ||
-            (rising && dir != GuardDirection::kFalling)) {
-          fired = true;
-          note(what, d, d.fire(static_cast<int>(k), rising ? 1 : -1, t));
-        }
-      }
-    }
-    if (fired) {
-      const std::string more = settle();
-      if (!more.empty()) what += (what.empty() ? "" : "; ") + more;
-      evaluate_guards(g_prev);
-    } else {
-      std::swap(g_prev, g_now);
-    }
-    if (!what.empty()) res.events.push_back(event_text(t, what));
-  };
-
+  void check_guards();
   // The output row of the present state; the metered channels as one-cycle averages.
-  const double period = 1.0 / s.base.f_hz;
-  std::vector<double> row_now(layout.size()), row_prev;
-  std::vector<std::size_t> metered;  // the devices' metered columns (the unprefixed are copies)
-  if (!devices.all.empty())
-    for (std::size_t c = layout.device_column(0); c < layout.size(); ++c)
-      if (layout.metered(c)) metered.push_back(c);
-  Meters meters(metered.size());
-  // Every step feeds the meters; the full row is needed only at the steps around an output
-  // instant (the emitted rows interpolate between two consecutive steps).
-  long k_out = 0;
-  auto fill_row = [&](double dt) {
-    const double t = circuit.t();
-    const double t_next_out = static_cast<double>(k_out) * sim.output_step_s;
-    const bool full = t_next_out <= t + h * (1.0 + 1e-9);
-    row_now[0] = t;
-    for (std::size_t i = 0; i < devices.all.size(); ++i)
-      devices.all[i]->emt_outputs(t, row_now.data() + layout.device_column(i), !full);
-    // The bus channels: the space vector of the bus's phase voltages, (2/3)(v_a + a·v_b +
-    // a²·v_c), turned back by ω0·t: the phasor itself in a balanced state.
-    const Complex back = layout.buses().empty() ? Complex(1.0) : unit_phasor(-w0 * t);
-    for (std::size_t k = 0; k < layout.buses().size(); ++k) {
-      Complex vs = 0.0;
-      for (int ph = 0; ph < 3; ++ph)
-        vs += circuit.voltage(bus_node(layout.buses()[k], ph)) * std::conj(kPhaseShift[ph]);
-      const Complex v = (2.0 / 3.0) * vs * back;
-      row_now[layout.bus_column(k)] = std::abs(v);
-      row_now[layout.bus_column(k) + 1] = rad_to_deg(std::arg(v));
-    }
-    meters.add(dt, row_now, metered, period);
-    if (full) layout.fill_unprefixed(row_now);
-    if (options.waveforms) try {
-        std::vector<double> w(7, 0.0);
-        w[0] = t;
-        for (int k = 0; k < 3; ++k) w[1 + k] = circuit.voltage(bus_node(wave_dev->bus(), k));
-        wave_dev->emt_bus_currents(w.data() + 4);
-        res.waveforms.rows.push_back(std::move(w));
-      } catch (const std::bad_alloc&) {
-        throw_out_of_memory(t, res.waveforms, "the waveforms");
-      }
-  };
+  void fill_row(double dt);
+  // Output rows at the multiples of output_step_s passed by the last step.
+  void emit();
   // A diverged or non-finite state ends the run: the EMT engine never reports garbage.
-  auto check_state = [&] {
-    const double t = circuit.t();
-    for (int nd = 0; nd < circuit.nodes(); ++nd) {
-      const double v = circuit.voltage(nd);
-      if (!(std::fabs(v) <= 1e3))  // also NaN
-        throw NumericalError(t, fmt::format("node {} voltage {:.4g} pu", nd, v),
-                             "the EMT solution diverged", NumericalError::Kind::kDiverged);
-    }
-    for (const auto& d : devices.all)
-      if (const std::string bad = d->emt_check(); !bad.empty())
-        throw NumericalError(t, bad + "; " + d->emt_describe(), "the EMT solution diverged",
-                             NumericalError::Kind::kDiverged);
-  };
-  // After each step: measurements, the discrete logic, every other state, the output row.
-  // Checked every few steps: a state that has diverged stays so, and the run ends within them.
-  long since_check = 0;
-  auto control = [&](double dt) {
-    for (auto& d : devices.all) d->emt_measure(dt);
-    check_guards();
-    for (auto& d : devices.all) d->emt_advance(dt);
-    if (++since_check >= 8 || circuit.t() >= sim.t_end_s - eps) {
-      check_state();
-      since_check = 0;
-    }
-    fill_row(dt);
-  };
-  for (auto& g : net.grid_sources) g.frame.reset(w0, h, 0.0, 0.0);
-  auto before_step = [&](double t_next) {
-    for (auto& g : net.grid_sources) {
-      double e_abc[3];
-      phase_values_rot(g.u, g.frame.advance(t_next, 0.0), e_abc);
-      for (int k = 0; k < 3; ++k) circuit.set_source_voltage(g.el[k], e_abc[k]);
-    }
-    for (auto& d : devices.all) d->emt_before_step(t_next);
-  };
+  void check_state();
 
-  // Switching instants, in order.
+  void remember_currents();
+  // The predicted instant of the next zero of a switch's current, or +inf.
+  double predicted_zero(int el) const;
+  // Opens the switches whose current has crossed zero (or sits at one); returns whether any did.
+  bool open_at_zeros(int landed);
+  // A fault's last phase has opened: its interruption, and the devices told of the clearing.
+  void fault_interrupted(std::size_t f);
+  // The switchings due at the circuit's time: faults applied, clearing commands.
+  bool switch_now();
+  // Critical damping adjustment: two backward-Euler half steps after a switching.
+  void damp();
+
+  const Scenario& s_;
+  const SimulationParams& sim_;
+  const EmtOptions& options_;
+  const double w0_, h_;
+  // Instants closer than eps are one (1e-12 s at the default 20 µs): a tolerance relative to the
+  // step, so that a 0.1 µs run's rounding residues are below it and its steps above it.
+  const double eps_;
+  std::vector<std::string> warnings_;
+  DeviceSet devices_;
+  const OutputLayout layout_;
+  PortNetwork ports_;
+  EmtCircuit circuit_;
+  EmtNetwork net_;
+  SimulationResult res_;
+  const Device* wave_dev_ = nullptr;
+
+  // Guards: the values after the last step (or the last action), per device.
+  std::vector<std::vector<double>> g_prev_, g_now_;
+
+  const double period_;
+  std::vector<double> row_now_, row_prev_;
+  std::vector<std::size_t> metered_;  // the devices' metered columns (the unprefixed are copies)
+  std::optional<Meters> meters_;
+  long k_out_ = 0;  // the next output instant: k_out_·output_step_s
+
   struct Switching {
     double t;
     std::size_t fault;
     bool close;
   };
-  std::vector<Switching> sw;
-  for (std::size_t f = 0; f < s.faults.size(); ++f) {
-    sw.push_back({s.faults[f].start_s, f, true});
-    if (s.faults[f].clearing_s() < sim.t_end_s) sw.push_back({s.faults[f].clearing_s(), f, false});
-  }
-  std::stable_sort(sw.begin(), sw.end(), [](const auto& a, const auto& b) { return a.t < b.t; });
+  std::vector<Switching> sw_;
+  std::size_t next_sw_ = 0;
+  long steps_ = 0;
+  long since_check_ = 0;  // steps since the last check_state
+  std::optional<double> stopped_at_;
 
-  long steps = 0;
-  std::optional<double> stopped_at;
-  std::size_t next_sw = 0;
-  const auto n_cols = layout.size();
-  auto emit = [&] {
-    // Output rows at the multiples of output_step_s passed by this step, interpolated linearly
-    // (mode flags are not interpolated).
-    while (true) {
-      const double t_out = static_cast<double>(k_out) * sim.output_step_s;
-      if (t_out > row_now[0] + eps || t_out > sim.t_end_s + eps) break;
-      try {
-        std::vector<double> r = row_now;
-        if (!row_prev.empty() && row_now[0] > row_prev[0]) {
-          const double a = (t_out - row_prev[0]) / (row_now[0] - row_prev[0]);
-          for (std::size_t i = 1; i < n_cols; ++i)
-            if (!layout.discrete(i)) r[i] = row_prev[i] + a * (row_now[i] - row_prev[i]);
-        }
-        r[0] = t_out;
-        if (options.stop_when && !stopped_at && options.stop_when(r)) stopped_at = t_out;
-        ts.rows.push_back(layout.records_all() ? std::move(r) : layout.gather(r));
-      } catch (const std::bad_alloc&) {
-        throw_out_of_memory(t_out, ts, "the time series");
-      }
-      ++k_out;
-    }
-    // The next fill_row rewrites every column of row_now.
-    if (row_prev.size() != row_now.size()) row_prev.resize(row_now.size());
-    std::swap(row_prev, row_now);
-  };
   // Opening switches (a cleared fault's, the breakers it trips) interrupt at their current's
   // next zero, as a fault arc and a breaker do (PSCAD's faults and breakers by default): opening
   // an inductive current at an instant would force L·di/dt spikes no real circuit shows. The
@@ -580,176 +438,438 @@ SimulationResult simulate_emt(const Scenario& scenario, const EmtOptions& option
     double t_cmd;
     bool instant;  // fault.NAME.emt_interruption = "instant"
   };
-  std::vector<Opening> opening;
-  std::vector<double> interrupted(s.faults.size(), std::numeric_limits<double>::quiet_NaN());
-  std::vector<double> i_last(static_cast<std::size_t>(circuit.num_elements()), 0.0);
-  double t_last = 0.0;
-  std::vector<int> watched;  // every fault switch and breaker
-  for (const auto& f : net.fault_switch) watched.insert(watched.end(), f.begin(), f.end());
-  for (const auto& b : net.breaker_switch) watched.insert(watched.end(), b.begin(), b.end());
+  std::vector<Opening> opening_;
+  std::vector<double> interrupted_;
+  std::vector<int> watched_;  // every fault switch and breaker
   // The switch currents of the last two steps (by element).
-  std::vector<double> i_before(i_last.size(), 0.0);
-  double t_before = -1.0;
-  auto remember_currents = [&] {
-    for (int el : watched) {
-      i_before[el] = i_last[el];
-      i_last[el] = circuit.current(el);
-    }
-    t_before = t_last;
-    t_last = circuit.t();
-  };
-  // The predicted instant of the next zero of a switch's current, or +inf.
-  auto predicted_zero = [&](int el) {
-    const double i = circuit.current(el), t = circuit.t();
-    if (i == 0.0) return t;
-    if (!(t > t_before)) return std::numeric_limits<double>::infinity();
-    const double slope = (i - i_before[el]) / (t - t_before);
-    if (slope == 0.0 || (i > 0.0) == (slope > 0.0)) return std::numeric_limits<double>::infinity();
-    return t - i / slope;
-  };
+  std::vector<double> i_last_, i_before_;
+  double t_last_ = 0.0, t_before_ = -1.0;
   // A cycle without a current zero (a fault current's DC offset): open anyway, and say so.
-  const double max_wait_s = 10.0 / s.base.f_hz;
-  // Opens the switches whose current has crossed zero (or sits at one); returns whether any did.
-  auto open_at_zeros = [&](int landed) {
-    bool any = false;
-    for (std::size_t k = 0; k < opening.size();) {
-      const int el = opening[k].el;
-      const double i = circuit.current(el), ip = i_before[el];
-      const bool crossed =
-          opening[k].instant || el == landed || i == 0.0 || (i > 0.0) != (ip > 0.0);
-      const bool overdue = circuit.t() - opening[k].t_cmd > max_wait_s;
-      if (!crossed && !overdue) {
-        ++k;
-        continue;
-      }
-      if (overdue)
-        res.warnings.push_back(fmt::format(
-            "fault {}: a switch current had no zero for {:.0f} ms after the clearing command (DC "
-            "offset); opened at t = {:.6f} s with {:.3g} pu",
-            s.faults[opening[k].fault].name, 1e3 * max_wait_s, circuit.t(), i));
-      circuit.set_switch(el, false);
-      const std::size_t f = opening[k].fault;
-      opening.erase(opening.begin() + static_cast<long>(k));
-      any = true;
-      if (std::none_of(opening.begin(), opening.end(),
-                       [&](const Opening& o) { return o.fault == f; })) {
-        interrupted[f] = circuit.t();
-        res.events.push_back(
-            event_text(circuit.t(), fmt::format("fault {} interrupted ({})", s.faults[f].name,
-                                                s.faults[f].emt_interrupt_at_current_zero
-                                                    ? "every phase at its current zero"
-                                                    : "at the clearing instant")));
-        // The devices learn of the clearing when the network is the post-fault one (the phasor
-        // engine's clearing instant).
-        std::string what;
-        for (auto& d : devices.all) note(what, *d, d->on_fault_cleared(circuit.t()));
-        if (!what.empty()) {
-          const std::string more = settle();
-          if (!more.empty()) what += "; " + more;
-          evaluate_guards(g_prev);
-          res.events.push_back(event_text(circuit.t(), what));
-        }
-      }
-    }
-    return any;
-  };
-  auto after_step = [&] { remember_currents(); };
-  // The switchings due at the circuit's time: faults applied, clearing commands.
-  auto switch_now = [&] {
-    bool any = false;
-    while (next_sw < sw.size() && sw[next_sw].t <= circuit.t() + eps) {
-      const Switching& e = sw[next_sw++];
-      const FaultParams& fp = s.faults[e.fault];
-      if (e.close) {
-        for (int k = 0; k < 3; ++k) circuit.set_switch(net.fault_switch[e.fault][k], true);
-      } else {
-        const bool instant = !fp.emt_interrupt_at_current_zero;
-        for (int k = 0; k < 3; ++k)
-          opening.push_back({net.fault_switch[e.fault][k], e.fault, circuit.t(), instant});
-        for (std::size_t b : fp.trip_branches)
-          for (int el : net.breaker_switch[b])
-            opening.push_back({el, e.fault, circuit.t(), instant});
-        any = any || instant;
-      }
-      res.events.push_back(event_text(circuit.t(), fault_event_text(s, fp, e.close)));
-      any = e.close || any;
-    }
-    if (any) open_at_zeros(-1);  // the instant openings
-    return any;
-  };
-  // Critical damping adjustment: two backward-Euler half steps after a switching.
-  auto damp = [&] {
-    for (int half = 0; half < 2 && circuit.t() < sim.t_end_s - eps && !stopped_at; ++half) {
-      before_step(circuit.t() + h / 2);
-      circuit.step(h / 2, Integration::kBackwardEuler);
-      ++steps;
-      control(h / 2);
-      emit();
-      after_step();
-      open_at_zeros(-1);
-    }
-  };
-
-  // The start: measurements, the modes consistent with them, the first row.
-  for (auto& d : devices.all) d->emt_measure(0.0);
-  if (const std::string what = settle(); !what.empty()) res.events.push_back(event_text(0.0, what));
-  evaluate_guards(g_prev);
-  for (auto& d : devices.all) d->emt_advance(0.0);
-  fill_row(0.0);
-  emit();
-  remember_currents();
-  if (switch_now()) damp();
+  const double max_wait_s_;
   // The step grid is counted, not summed: k_grid is the last grid instant k·h reached (within
   // eps), and a step onto the grid ends exactly at (k_grid + 1)·h. Repeated additions t + h drift
   // from the grid by rounding (by more than a 0.1 µs step's tolerance within 10^5 steps), and a
   // step back onto a grid instant computed from the drifted time could fall below eps and never
   // be taken: the run stood still.
-  long k_grid = 0;
-  auto grid_time = [&](long k) { return static_cast<double>(k) * h; };
-  while (circuit.t() < sim.t_end_s - eps && !stopped_at) {
-    while (grid_time(k_grid + 1) <= circuit.t() + eps) ++k_grid;
-    const double t = circuit.t();
-    // The step's end: the next grid instant (back onto it after an instant off it: a switching,
-    // a current zero), the end of the run, the next switching or a predicted current zero.
-    double t_next = std::min(grid_time(k_grid + 1), sim.t_end_s);
-    bool at_switching = next_sw < sw.size() && sw[next_sw].t <= t_next + eps;
-    if (at_switching) t_next = std::max(t, sw[next_sw].t);
-    int landing = -1;
-    for (const Opening& o : opening) {
-      const double tz = predicted_zero(o.el);
-      if (tz < t_next - eps) {
-        t_next = std::max(t, tz);
-        landing = o.el;
-        at_switching = false;
+  long k_grid_ = 0;
+};
+
+EmtRun::EmtRun(const Scenario& s, const EmtOptions& options)
+    : s_(s),
+      sim_(s.simulation),
+      options_(options),
+      w0_(s.base.omega0_rad_s()),
+      h_(sim_.step_s),
+      eps_(5e-8 * h_),
+      warnings_(check_run_step(s)),
+      devices_(make_devices(s)),
+      layout_(s, devices_, options.converter),
+      ports_(s, devices_.buses()),
+      circuit_(network_nodes(s)),
+      period_(1.0 / s.base.f_hz),
+      interrupted_(s.faults.size(), std::numeric_limits<double>::quiet_NaN()),
+      max_wait_s_(10.0 / s.base.f_hz) {
+  solve_steady_state(devices_, ports_);  // fixes every device's operating point
+  const Eigen::VectorXcd v0 = network_phasors(s_, devices_);
+  net_ = build_network(s_, v0, w0_, circuit_);
+  attach_devices();
+  set_up_outputs();
+  for (auto& g : net_.grid_sources) g.frame.reset(w0_, h_, 0.0, 0.0);
+  schedule_switchings();
+  i_last_.assign(static_cast<std::size_t>(circuit_.num_elements()), 0.0);
+  i_before_.assign(i_last_.size(), 0.0);
+  for (const auto& f : net_.fault_switch) watched_.insert(watched_.end(), f.begin(), f.end());
+  for (const auto& b : net_.breaker_switch) watched_.insert(watched_.end(), b.begin(), b.end());
+}
+
+void EmtRun::attach_devices() {
+  std::vector<EmtAttachment> attach(devices_.all.size());
+  for (std::size_t i = 0; i < devices_.all.size(); ++i) {
+    EmtAttachment& a = attach[i];
+    Device& d = *devices_.all[i];
+    a.circuit = &circuit_;
+    for (int k = 0; k < 3; ++k) a.node[k] = bus_node(d.bus(), k);
+    a.omega0_rad_s = w0_;
+    a.step_s = h_;
+    a.s_base_mva = s_.base.s_base_mva;
+    a.topologies = topology_views(s_, d.bus());
+    try {
+      d.emt_validate(a);
+    } catch (const InputError& e) {
+      // A device knows the key it refuses; the scenario knows where that key was written.
+      if (!e.where().file.empty() || !e.where().override_text.empty()) throw;
+      throw InputError(s_.where(e.key()), e.key(), e.message());
+    }
+    std::vector<EmtStepLimit> limits = d.emt_step_limits(a);
+    check_step(s_, h_, limits, fmt::format("{} '{}'", d.kind(), d.name()), warnings_);
+  }
+  for (std::size_t i = 0; i < devices_.all.size(); ++i) devices_.all[i]->emt_attach(attach[i]);
+  circuit_.initialize(0.0, net_.v_init);
+}
+
+void EmtRun::set_up_outputs() {
+  res_.warnings = warnings_;
+  res_.engine = "emt";
+  res_.converter = layout_.selected_name();
+  TimeSeries& ts = res_.series;
+  ts.columns = layout_.recorded_names();
+  res_.written_columns = layout_.written();
+  // The waveforms are the selected converter's terminal.
+  if (options_.waveforms && layout_.selected() == OutputLayout::kNone)
+    throw InputError({}, "--waveforms",
+                     "the waveforms are recorded at a converter's terminal, and the scenario "
+                     "has no converter");
+  wave_dev_ =
+      layout_.selected() == OutputLayout::kNone ? nullptr : devices_.converters[layout_.selected()];
+  if (options_.waveforms)
+    res_.waveforms.columns = {"t_s", "v_a_pu", "v_b_pu", "v_c_pu", "i_a_pu", "i_b_pu", "i_c_pu"};
+  // Every step makes a waveform row (and the steps shortened onto the breakers' current zeros).
+  const std::uint64_t waveform_rows =
+      options_.waveforms
+          ? static_cast<std::uint64_t>(std::ceil(sim_.t_end_s / h_)) + 16 * s_.faults.size() + 16
+          : 0;
+  reserve_series(s_, ts, waveform_rows, options_.waveforms ? &res_.waveforms : nullptr);
+
+  g_prev_.resize(devices_.all.size());
+  g_now_.resize(devices_.all.size());
+  for (std::size_t i = 0; i < devices_.all.size(); ++i) {
+    g_prev_[i].resize(devices_.all[i]->guards().size());
+    g_now_[i].resize(devices_.all[i]->guards().size());
+  }
+  row_now_.resize(layout_.size());
+  if (!devices_.all.empty())
+    for (std::size_t c = layout_.device_column(0); c < layout_.size(); ++c)
+      if (layout_.metered(c)) metered_.push_back(c);
+  meters_.emplace(metered_.size());
+}
+
+void EmtRun::schedule_switchings() {
+  for (std::size_t f = 0; f < s_.faults.size(); ++f) {
+    sw_.push_back({s_.faults[f].start_s, f, true});
+    if (s_.faults[f].clearing_s() < sim_.t_end_s)
+      sw_.push_back({s_.faults[f].clearing_s(), f, false});
+  }
+  std::stable_sort(sw_.begin(), sw_.end(), [](const auto& a, const auto& b) { return a.t < b.t; });
+}
+
+void EmtRun::evaluate_guards(std::vector<std::vector<double>>& g) {
+  const double t = circuit_.t();
+  for (std::size_t i = 0; i < devices_.all.size(); ++i)
+    if (!g[i].empty()) devices_.all[i]->emt_guards(t, g[i].data());
+}
+
+std::string EmtRun::settle() {
+  std::string what;
+  const double t = circuit_.t();
+  for (int iter = 0; iter < 10; ++iter) {
+    bool changed = false;
+    for (auto& d : devices_.all) {
+      const std::string w = d->emt_settle(t);
+      if (w.empty()) continue;
+      changed = true;
+      note(what, *d, w);
+    }
+    if (!changed) break;
+  }
+  return what;
+}
+
+void EmtRun::check_guards() {
+  const double t = circuit_.t();
+  evaluate_guards(g_now_);
+  std::string what;
+  bool fired = false;
+  for (std::size_t i = 0; i < devices_.all.size(); ++i) {
+    Device& d = *devices_.all[i];
+    const auto& info = d.guards();
+    for (std::size_t k = 0; k < info.size(); ++k) {
+      if (info[k].kink) continue;
+      const double a = g_prev_[i][k], b = g_now_[i][k];
+      const bool falling = a > 0.0 && b <= 0.0, rising = a < 0.0 && b >= 0.0;
+      const GuardDirection dir = info[k].direction;
+      if ((falling && dir != GuardDirection::kRising) ||
+          (rising && dir != GuardDirection::kFalling)) {
+        fired = true;
+        note(what, d, d.fire(static_cast<int>(k), rising ? 1 : -1, t));
       }
     }
-    // A step of length h up to rounding (onto the grid, or onto a switching within eps of it) is
-    // the step h itself: its factorisation, and h for the devices.
-    const double dt = std::fabs(t_next - t - h) <= 1e-6 * h ? h : t_next - t;
-    if (dt > eps) {
-      before_step(t_next);
-      circuit.step_to(t_next, dt);
-      ++steps;
-      control(dt);
-      emit();
-      after_step();
-    }
-    const bool opened = !opening.empty() && open_at_zeros(landing);
-    const bool closed = at_switching && switch_now();
-    if (opened || closed) damp();
   }
+  if (fired) {
+    const std::string more = settle();
+    if (!more.empty()) what += (what.empty() ? "" : "; ") + more;
+    evaluate_guards(g_prev_);
+  } else {
+    std::swap(g_prev_, g_now_);
+  }
+  if (!what.empty()) res_.events.push_back(event_text(t, what));
+}
+
+// Every step feeds the meters; the full row is needed only at the steps around an output
+// instant (the emitted rows interpolate between two consecutive steps).
+void EmtRun::fill_row(double dt) {
+  const double t = circuit_.t();
+  const double t_next_out = static_cast<double>(k_out_) * sim_.output_step_s;
+  const bool full = t_next_out <= t + h_ * (1.0 + 1e-9);
+  row_now_[0] = t;
+  for (std::size_t i = 0; i < devices_.all.size(); ++i)
+    devices_.all[i]->emt_outputs(t, row_now_.data() + layout_.device_column(i), !full);
+  // The bus channels: the space vector of the bus's phase voltages, (2/3)(v_a + a·v_b +
+  // a²·v_c), turned back by ω0·t: the phasor itself in a balanced state.
+  const Complex back = layout_.buses().empty() ? Complex(1.0) : unit_phasor(-w0_ * t);
+  for (std::size_t k = 0; k < layout_.buses().size(); ++k) {
+    Complex vs = 0.0;
+    for (int ph = 0; ph < 3; ++ph)
+      vs += circuit_.voltage(bus_node(layout_.buses()[k], ph)) * std::conj(kPhaseShift[ph]);
+    const Complex v = (2.0 / 3.0) * vs * back;
+    row_now_[layout_.bus_column(k)] = std::abs(v);
+    row_now_[layout_.bus_column(k) + 1] = rad_to_deg(std::arg(v));
+  }
+  meters_->add(dt, row_now_, metered_, period_);
+  if (full) layout_.fill_unprefixed(row_now_);
+  if (options_.waveforms) try {
+      std::vector<double> w(7, 0.0);
+      w[0] = t;
+      for (int k = 0; k < 3; ++k) w[1 + k] = circuit_.voltage(bus_node(wave_dev_->bus(), k));
+      wave_dev_->emt_bus_currents(w.data() + 4);
+      res_.waveforms.rows.push_back(std::move(w));
+    } catch (const std::bad_alloc&) {
+      throw_out_of_memory(t, res_.waveforms, "the waveforms");
+    }
+}
+
+void EmtRun::check_state() {
+  const double t = circuit_.t();
+  for (int nd = 0; nd < circuit_.nodes(); ++nd) {
+    const double v = circuit_.voltage(nd);
+    if (!(std::fabs(v) <= 1e3))  // also NaN
+      throw NumericalError(t, fmt::format("node {} voltage {:.4g} pu", nd, v),
+                           "the EMT solution diverged", NumericalError::Kind::kDiverged);
+  }
+  for (const auto& d : devices_.all)
+    if (const std::string bad = d->emt_check(); !bad.empty())
+      throw NumericalError(t, bad + "; " + d->emt_describe(), "the EMT solution diverged",
+                           NumericalError::Kind::kDiverged);
+}
+
+// After each step: measurements, the discrete logic, every other state, the output row.
+// Checked every few steps: a state that has diverged stays so, and the run ends within them.
+void EmtRun::control(double dt) {
+  for (auto& d : devices_.all) d->emt_measure(dt);
+  check_guards();
+  for (auto& d : devices_.all) d->emt_advance(dt);
+  if (++since_check_ >= 8 || circuit_.t() >= sim_.t_end_s - eps_) {
+    check_state();
+    since_check_ = 0;
+  }
+  fill_row(dt);
+}
+
+void EmtRun::before_step(double t_next) {
+  for (auto& g : net_.grid_sources) {
+    double e_abc[3];
+    phase_values_rot(g.u, g.frame.advance(t_next, 0.0), e_abc);
+    for (int k = 0; k < 3; ++k) circuit_.set_source_voltage(g.el[k], e_abc[k]);
+  }
+  for (auto& d : devices_.all) d->emt_before_step(t_next);
+}
+
+void EmtRun::advance(double t_next, double dt, Integration rule) {
+  before_step(t_next);
+  circuit_.step_to(t_next, dt, rule);
+  ++steps_;
+  control(dt);
+  emit();
+  remember_currents();
+}
+
+void EmtRun::emit() {
+  // Output rows at the multiples of output_step_s passed by this step, interpolated linearly
+  // (mode flags are not interpolated).
+  const auto n_cols = layout_.size();
+  TimeSeries& ts = res_.series;
+  while (true) {
+    const double t_out = static_cast<double>(k_out_) * sim_.output_step_s;
+    if (t_out > row_now_[0] + eps_ || t_out > sim_.t_end_s + eps_) break;
+    try {
+      std::vector<double> r = row_now_;
+      if (!row_prev_.empty() && row_now_[0] > row_prev_[0]) {
+        const double a = (t_out - row_prev_[0]) / (row_now_[0] - row_prev_[0]);
+        for (std::size_t i = 1; i < n_cols; ++i)
+          if (!layout_.discrete(i)) r[i] = row_prev_[i] + a * (row_now_[i] - row_prev_[i]);
+      }
+      r[0] = t_out;
+      if (options_.stop_when && !stopped_at_ && options_.stop_when(r)) stopped_at_ = t_out;
+      ts.rows.push_back(layout_.records_all() ? std::move(r) : layout_.gather(r));
+    } catch (const std::bad_alloc&) {
+      throw_out_of_memory(t_out, ts, "the time series");
+    }
+    ++k_out_;
+  }
+  // The next fill_row rewrites every column of row_now.
+  if (row_prev_.size() != row_now_.size()) row_prev_.resize(row_now_.size());
+  std::swap(row_prev_, row_now_);
+}
+
+void EmtRun::remember_currents() {
+  for (int el : watched_) {
+    i_before_[el] = i_last_[el];
+    i_last_[el] = circuit_.current(el);
+  }
+  t_before_ = t_last_;
+  t_last_ = circuit_.t();
+}
+
+double EmtRun::predicted_zero(int el) const {
+  const double i = circuit_.current(el), t = circuit_.t();
+  if (i == 0.0) return t;
+  if (!(t > t_before_)) return std::numeric_limits<double>::infinity();
+  const double slope = (i - i_before_[el]) / (t - t_before_);
+  if (slope == 0.0 || (i > 0.0) == (slope > 0.0)) return std::numeric_limits<double>::infinity();
+  return t - i / slope;
+}
+
+bool EmtRun::open_at_zeros(int landed) {
+  bool any = false;
+  for (std::size_t k = 0; k < opening_.size();) {
+    const int el = opening_[k].el;
+    const double i = circuit_.current(el), ip = i_before_[el];
+    const bool crossed = opening_[k].instant || el == landed || i == 0.0 || (i > 0.0) != (ip > 0.0);
+    const bool overdue = circuit_.t() - opening_[k].t_cmd > max_wait_s_;
+    if (!crossed && !overdue) {
+      ++k;
+      continue;
+    }
+    if (overdue)
+      res_.warnings.push_back(fmt::format(
+          "fault {}: a switch current had no zero for {:.0f} ms after the clearing command (DC "
+          "offset); opened at t = {:.6f} s with {:.3g} pu",
+          s_.faults[opening_[k].fault].name, 1e3 * max_wait_s_, circuit_.t(), i));
+    circuit_.set_switch(el, false);
+    const std::size_t f = opening_[k].fault;
+    opening_.erase(opening_.begin() + static_cast<long>(k));
+    any = true;
+    if (std::none_of(opening_.begin(), opening_.end(),
+                     [&](const Opening& o) { return o.fault == f; }))
+      fault_interrupted(f);
+  }
+  return any;
+}
+
+void EmtRun::fault_interrupted(std::size_t f) {
+  const double t = circuit_.t();
+  interrupted_[f] = t;
+  res_.events.push_back(event_text(
+      t, fmt::format("fault {} interrupted ({})", s_.faults[f].name,
+                     s_.faults[f].emt_interrupt_at_current_zero ? "every phase at its current zero"
+                                                                : "at the clearing instant")));
+  // The devices learn of the clearing when the network is the post-fault one (the phasor
+  // engine's clearing instant).
+  std::string what;
+  for (auto& d : devices_.all) note(what, *d, d->on_fault_cleared(t));
+  if (!what.empty()) {
+    const std::string more = settle();
+    if (!more.empty()) what += "; " + more;
+    evaluate_guards(g_prev_);
+    res_.events.push_back(event_text(t, what));
+  }
+}
+
+bool EmtRun::switch_now() {
+  bool any = false;
+  while (next_sw_ < sw_.size() && sw_[next_sw_].t <= circuit_.t() + eps_) {
+    const Switching& e = sw_[next_sw_++];
+    const FaultParams& fp = s_.faults[e.fault];
+    if (e.close) {
+      for (int el : net_.fault_switch[e.fault]) circuit_.set_switch(el, true);
+    } else {
+      const bool instant = !fp.emt_interrupt_at_current_zero;
+      for (int el : net_.fault_switch[e.fault])
+        opening_.push_back({el, e.fault, circuit_.t(), instant});
+      for (std::size_t b : fp.trip_branches)
+        for (int el : net_.breaker_switch[b])
+          opening_.push_back({el, e.fault, circuit_.t(), instant});
+      any = any || instant;
+    }
+    res_.events.push_back(event_text(circuit_.t(), fault_event_text(s_, fp, e.close)));
+    any = e.close || any;
+  }
+  if (any) open_at_zeros(-1);  // the instant openings
+  return any;
+}
+
+void EmtRun::damp() {
+  for (int half = 0; half < 2 && circuit_.t() < sim_.t_end_s - eps_ && !stopped_at_; ++half) {
+    advance(circuit_.t() + h_ / 2, h_ / 2, Integration::kBackwardEuler);
+    open_at_zeros(-1);
+  }
+}
+
+void EmtRun::start() {
+  for (auto& d : devices_.all) d->emt_measure(0.0);
+  if (const std::string what = settle(); !what.empty())
+    res_.events.push_back(event_text(0.0, what));
+  evaluate_guards(g_prev_);
+  for (auto& d : devices_.all) d->emt_advance(0.0);
+  fill_row(0.0);
+  emit();
+  remember_currents();
+  if (switch_now()) damp();
+}
+
+void EmtRun::step() {
+  auto grid_time = [&](long k) { return static_cast<double>(k) * h_; };
+  while (grid_time(k_grid_ + 1) <= circuit_.t() + eps_) ++k_grid_;
+  const double t = circuit_.t();
+  // The step's end: the next grid instant (back onto it after an instant off it: a switching,
+  // a current zero), the end of the run, the next switching or a predicted current zero.
+  double t_next = std::min(grid_time(k_grid_ + 1), sim_.t_end_s);
+  bool at_switching = next_sw_ < sw_.size() && sw_[next_sw_].t <= t_next + eps_;
+  if (at_switching) t_next = std::max(t, sw_[next_sw_].t);
+  int landing = -1;
+  for (const Opening& o : opening_) {
+    const double tz = predicted_zero(o.el);
+    if (tz < t_next - eps_) {
+      t_next = std::max(t, tz);
+      landing = o.el;
+      at_switching = false;
+    }
+  }
+  // A step of length h up to rounding (onto the grid, or onto a switching within eps of it) is
+  // the step h itself: its factorisation, and h for the devices.
+  const double dt = std::fabs(t_next - t - h_) <= 1e-6 * h_ ? h_ : t_next - t;
+  if (dt > eps_) advance(t_next, dt, Integration::kTrapezoidal);
+  const bool opened = !opening_.empty() && open_at_zeros(landing);
+  const bool closed = at_switching && switch_now();
+  if (opened || closed) damp();
+}
+
+SimulationResult EmtRun::finish(std::chrono::steady_clock::time_point wall_start) {
   check_state();
-  res.steps = steps;
-  res.summary = summarize(s, devices, layout, ts, period, interrupted);
-  res.wall_time_s =
+  res_.steps = steps_;
+  res_.summary = summarize(s_, devices_, layout_, res_.series, period_, interrupted_);
+  res_.wall_time_s =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
-  res.summary["engine"] = "emt";
-  if (stopped_at) res.summary["stopped_early_s"] = *stopped_at;
-  res.summary["emt_fundamental"] =
+  res_.summary["engine"] = "emt";
+  if (stopped_at_) res_.summary["stopped_early_s"] = *stopped_at_;
+  res_.summary["emt_fundamental"] =
       "u_pu, p_mw, q_mvar: one-cycle moving averages of the PLL-frame dq quantities; the other "
       "columns: instantaneous PLL-frame values";
-  res.summary["steps"] = res.steps;
-  return res;
+  res_.summary["steps"] = res_.steps;
+  return std::move(res_);
+}
+
+}  // namespace
+
+// The algorithm: from the devices' steady state and the network's phasor solution, fixed steps
+// on the counted grid, each shortened to land on a switching or a predicted current zero; after
+// every switching two backward-Euler half steps.
+SimulationResult simulate_emt(const Scenario& scenario, const EmtOptions& options) {
+  const auto wall_start = std::chrono::steady_clock::now();
+  std::optional<Scenario> initialized;
+  EmtRun run(dynamic_scenario(scenario, initialized, "simulate"), options);
+  run.start();
+  while (run.before_end()) run.step();
+  return run.finish(wall_start);
 }
 
 }  // namespace ibrsim
