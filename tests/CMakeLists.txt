@@ -52,7 +52,8 @@ add_executable(ibrsim_cli_tests cli/test_cli.cc cli/test_hostile_input.cc cli/te
                                cli/test_issue24_export_matpower.cc
                                cli/test_issue24_sweep.cc
                                cli/test_issue24_engines.cc
-                               cli/test_comply_cli.cc)
+                               cli/test_comply_cli.cc
+                               cli/test_unbalanced_faults_cli.cc)
 target_link_libraries(ibrsim_cli_tests PRIVATE GTest::gtest_main nlohmann_json::nlohmann_json)
 target_compile_definitions(ibrsim_cli_tests PRIVATE
   IBRSIM_BINARY="$<TARGET_FILE:ibrsim>"

@@ -31,7 +31,7 @@ constexpr double kSmallR = kIdealSourceR_pu;  // an ideal source or a bolted swi
 struct EmtNetwork {
   int nodes = 0;
   std::vector<double> v_init;                    // initial node voltages
-  std::vector<std::array<int, 3>> fault_switch;  // per fault
+  std::vector<std::vector<int>> fault_switch;    // per fault: one switch per leg (fault_legs)
   std::vector<std::vector<int>> breaker_switch;  // per branch: 6 switches (both ends) or none
   struct GridSource {
     Complex u;
@@ -56,6 +56,79 @@ std::array<std::array<double, 3>, 3> phase_shifter_ratio(double tap, double shif
     for (int j = 0; j < 3; ++j)
       a[k][j] = (1.0 / 3.0 + 2.0 / 3.0 * std::cos((j - k) * kTwoPiThird - shift_rad)) / tap;
   return a;
+}
+
+// A fault's legs (SPEC.md §2b): each a switch from a bus phase (phase) to its target, in series
+// with the leg's impedance. A line-to-line fault is one leg from its first phase to the second
+// (2·z: the two phases carry one current); a line-to-ground fault one leg to ground (z + z_g);
+// the other types a leg per faulted phase, to ground when z_g = 0 (the three-phase fault as the
+// engine has always stamped it), else to a fault point that z_g grounds.
+struct FaultLeg {
+  int phase;  // 0, 1, 2: a, b, c
+  int to;     // -1: ground; 0..2: that phase of the bus (line to line); 3: the fault point
+  Complex z;
+};
+std::vector<FaultLeg> fault_legs(const FaultParams& f) {
+  const auto ph = f.phases();
+  std::vector<int> p;
+  for (int k = 0; k < 3; ++k)
+    if (ph[k]) p.push_back(k);
+  // "ca" is c and a: its current leaves phase c (the first letter) into phase a.
+  if (f.type == FaultType::kCa) std::swap(p[0], p[1]);
+  if (!f.grounded()) return {{p[0], p[1], 2.0 * f.z_pu}};
+  if (p.size() == 1) return {{p[0], -1, f.z_pu + f.z_ground_pu}};
+  const bool point = std::abs(f.z_ground_pu) > 0.0;
+  std::vector<FaultLeg> legs;
+  for (int k : p) legs.push_back({k, point ? 3 : -1, f.z_pu});
+  return legs;
+}
+// Whether a fault's point is a node of its own (several grounded legs through z_g).
+bool has_fault_point(const FaultParams& f) {
+  const auto ph = f.phases();
+  return f.grounded() && std::count(ph.begin(), ph.end(), true) > 1 &&
+         std::abs(f.z_ground_pu) > 0.0;
+}
+// The nodes a fault adds: one between the switch and the R-L of each reactive leg, and its point.
+int fault_nodes(const FaultParams& f) {
+  int n = has_fault_point(f) ? 1 : 0;
+  for (const FaultLeg& leg : fault_legs(f))
+    if (std::fabs(leg.z.imag()) > 0.0) ++n;
+  return n;
+}
+
+// Faults: a switch per leg (on-resistance R, or a small one with a series R-L for X), and the
+// fault point's z_g to ground. The extra nodes follow the buses' in the faults' order.
+void add_faults(const Scenario& s, double w0, EmtCircuit& circuit, EmtNetwork& en) {
+  int extra = static_cast<int>(3 * s.network.buses.size());
+  for (const auto& f : s.faults) {
+    const std::vector<FaultLeg> legs = fault_legs(f);
+    int reactive = 0;
+    for (const FaultLeg& leg : legs) reactive += std::fabs(leg.z.imag()) > 0.0 ? 1 : 0;
+    const int point = has_fault_point(f) ? extra + reactive : -1;
+    std::vector<int> sw;
+    int next = extra;
+    std::vector<std::tuple<int, int, Complex>> rl;  // the reactive legs' R-L, after the switches
+    for (const FaultLeg& leg : legs) {
+      const int a = bus_node(f.bus, leg.phase);
+      const int to = leg.to < 0 ? -1 : leg.to == 3 ? point : bus_node(f.bus, leg.to);
+      if (std::fabs(leg.z.imag()) > 0.0) {
+        sw.push_back(circuit.add_switch(a, next, kSmallR, false));
+        rl.emplace_back(next++, to, leg.z);
+      } else {
+        sw.push_back(circuit.add_switch(a, to, std::max(leg.z.real(), kSmallR), false));
+      }
+    }
+    for (const auto& [from, to, z] : rl) circuit.add_series_rl(from, to, z.real(), z.imag() / w0);
+    if (point >= 0) {
+      const Complex zg = f.z_ground_pu;
+      if (zg.imag() > 0.0)
+        circuit.add_series_rl(point, -1, zg.real(), zg.imag() / w0);
+      else
+        circuit.add_resistor(point, -1, std::max(zg.real(), kSmallR));
+    }
+    extra += fault_nodes(f);
+    en.fault_switch.push_back(sw);
+  }
 }
 
 // Builds the network's elements into `circuit` (sized by network_nodes) and sets their initial
@@ -113,8 +186,7 @@ EmtNetwork build_network(const Scenario& s, const Eigen::VectorXcd& v0, double w
     for (std::size_t b : f.trip_branches) breakered[b] = true;
   en.breaker_switch.resize(net.branches.size());
   int next_node = static_cast<int>(3 * net.buses.size());
-  for (const auto& f : s.faults)
-    if (std::fabs(f.z_pu.imag()) > 0.0) next_node += 3;
+  for (const auto& f : s.faults) next_node += fault_nodes(f);
   for (std::size_t bi = 0; bi < net.branches.size(); ++bi) {
     const auto& br = net.branches[bi];
     // MATPOWER's model (Branch): the ideal tap τ:1 at the from end, the pi section on its
@@ -177,30 +249,13 @@ EmtNetwork build_network(const Scenario& s, const Eigen::VectorXcd& v0, double w
     init(g.el, (src.u_pu - vbus(src.bus)) / z);
     en.grid_sources.push_back(g);
   }
-  // Faults: a switch per phase (on-resistance R_f, or a small one with a series R-L for X_f).
-  int extra = static_cast<int>(3 * net.buses.size());
-  for (const auto& f : s.faults) {
-    std::array<int, 3> sw{};
-    const bool reactive = std::fabs(f.z_pu.imag()) > 0.0;
-    for (int k = 0; k < 3; ++k) {
-      const int a = bus_node(f.bus, k);
-      sw[k] = reactive ? circuit.add_switch(a, extra + k, kSmallR, false)
-                       : circuit.add_switch(a, -1, std::max(f.z_pu.real(), kSmallR), false);
-    }
-    if (reactive) {
-      for (int k = 0; k < 3; ++k)
-        circuit.add_series_rl(extra + k, -1, f.z_pu.real(), f.z_pu.imag() / w0);
-      extra += 3;
-    }
-    en.fault_switch.push_back(sw);
-  }
+  add_faults(s, w0, circuit, en);
   return en;
 }
 
 int network_nodes(const Scenario& s) {
   int nodes = static_cast<int>(3 * s.network.buses.size());
-  for (const auto& f : s.faults)
-    if (std::fabs(f.z_pu.imag()) > 0.0) nodes += 3;
+  for (const auto& f : s.faults) nodes += fault_nodes(f);
   std::vector<bool> breakered(s.network.branches.size(), false);
   for (const auto& f : s.faults)
     for (std::size_t b : f.trip_branches) breakered[b] = true;
@@ -219,7 +274,10 @@ std::vector<TopologyView> topology_views(const Scenario& s, std::size_t bus) {
   };
   add(s.network, {}, false);
   for (const auto& f : s.faults) {
-    add(s.network, {f.as_shunt()}, true);
+    // An unbalanced fault's positive-sequence shunt needs the sequence networks (issue #26): its
+    // faulted view is the pre-fault network, whose Thevenin impedance bounds the faulted one from
+    // above (a shunt only lowers it), with the faulted topology's slope of the converter's law.
+    add(s.network, f.balanced() ? std::vector<Shunt>{f.as_shunt()} : std::vector<Shunt>{}, true);
     if (!f.trip_branches.empty()) add(s.network_after(f), {}, false);
   }
   return out;

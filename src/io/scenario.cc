@@ -1029,12 +1029,20 @@ class ScenarioReader {
       FaultParams f;
       f.name = name;
       f.bus = lookup_bus(s, t, "bus");
+      read_fault_type(t, f);
       // Without z_pu / z_ohm: a bolted fault.
       f.z_pu = read_impedance(t, s.base, "z", /*allow_zero=*/true, Complex{0.0, 0.0});
       if (f.z_pu.imag() < 0.0)
         t.fail(t.has("z_pu") ? "z_pu" : "z_ohm",
                "expected a non-negative reactance: a fault is resistive or inductive");
-      if (std::abs(f.z_pu) <= kZeroImpedancePu)
+      read_fault_ground(t, s, f);
+      // The current is limited only by the impedance in its path: a line-to-ground fault's
+      // z + z_g, every other type's z between two phases (or, three-phase, to the common point).
+      const Complex z_path =
+          f.type == FaultType::kAg || f.type == FaultType::kBg || f.type == FaultType::kCg
+              ? f.z_pu + f.z_ground_pu
+              : f.z_pu;
+      if (std::abs(z_path) <= kZeroImpedancePu)
         for (const auto& src : s.network.sources)
           if (src.bus == f.bus && std::abs(src.z_pu) <= kZeroImpedancePu)
             t.fail(t.has("z_pu")    ? "z_pu"
@@ -1066,6 +1074,29 @@ class ScenarioReader {
       t.finish();
       s.faults.push_back(f);
     }
+  }
+
+  // `type`: "abc" (the three-phase fault, default) or an unbalanced type (SPEC.md §2b).
+  static void read_fault_type(TableReader& t, FaultParams& f) {
+    f.type_where = t.location_of("type");
+    const std::vector<std::string> names(kFaultTypeNames.begin(), kFaultTypeNames.end());
+    const std::string type = t.choice("type", names, "abc");
+    for (std::size_t k = 0; k < names.size(); ++k)
+      if (names[k] == type) f.type = static_cast<FaultType>(k);
+  }
+  // `z_ground_pu` / `z_ground_ohm` (0): from the fault point to ground; a line-to-line fault's
+  // point floats, so it has none.
+  static void read_fault_ground(TableReader& t, const Scenario& s, FaultParams& f) {
+    const bool given = t.has("z_ground_pu") || t.has("z_ground_ohm");
+    const std::string key = t.has("z_ground_pu") ? "z_ground_pu" : "z_ground_ohm";
+    f.z_ground_pu = read_impedance(t, s.base, "z_ground", /*allow_zero=*/true, Complex{0.0, 0.0});
+    if (!given) return;
+    if (f.z_ground_pu.imag() < 0.0)
+      t.fail(key, "expected a non-negative reactance: a fault is resistive or inductive");
+    if (!f.grounded() && std::abs(f.z_ground_pu) > 0.0)
+      t.fail(key, fmt::format("a line-to-line fault (type = \"{}\") does not touch ground: leave "
+                              "{} out, or use the two-lines-to-ground type",
+                              f.type_name(), key));
   }
 
   std::size_t lookup_branch(const Scenario& s, TableReader& t, const std::string& key,

@@ -462,6 +462,7 @@ void RmsRun::fail(double at, const std::string& why, NumericalError::Kind kind) 
 // applied, cleared) and the guards' roots restart it from consistent values; the output rows
 // come from its interpolant within each step.
 SimulationResult simulate_rms(const Scenario& scenario, const RmsOptions& options) {
+  require_balanced(scenario.faults, "the RMS engine solves");
   const auto wall_start = std::chrono::steady_clock::now();
   std::optional<Scenario> initialized;
   RmsRun run(dynamic_scenario(scenario, initialized, "simulate"), options);

@@ -121,6 +121,7 @@ AnalysisResult analyze(const Scenario& scenario, const AnalyzeOptions& opt) {
                      "increasing ranges with u >= 0");
   const GflConverterParams& conv = s.select_converter(opt.converter);
   const FaultParams* fault = pick_fault(s, opt.fault);
+  if (fault) require_balanced(*fault, "analyze classifies");
   AnalysisResult result;
   json& out = result.report;
   json notes = json::array();

@@ -12,6 +12,7 @@ namespace ibrsim {
 DomainResult domain_study(const Scenario& scenario, const DomainOptions& o) {
   std::optional<Scenario> initialized;
   const Scenario& s = dynamic_scenario(scenario, initialized, "domain");
+  require_balanced(s.faults, "domain takes");
   if (!s.power_system && s.machines.empty()) return stability_domain(s, o);
   Scenario reduced = s;
   reduced.power_system.reset();  // initialised: the network holds the loads as impedances

@@ -162,6 +162,7 @@ void check_expressible(const Scenario& s) {
       refuse(s, "branch." + br.name + ".shift_deg", "a phase shifter (shift_deg = 0 only)");
   }
   for (const FaultParams& f : s.faults) {
+    require_balanced(f, "the ngspice export writes");
     if (!f.trip_branches.empty())
       refuse(s, "fault." + f.name + ".trip_branches", "breakers (trip_branches)");
   }
