@@ -113,6 +113,24 @@ Complex read_impedance(TableReader& t, const SystemBase& base, const std::string
   return z;
 }
 
+// An optional sequence impedance `<stem>_pu` / `<stem>_ohm` (z0, z2: SPEC.md §2b): resistive or
+// inductive, as the positive-sequence one.
+std::optional<Complex> read_sequence_impedance(TableReader& t, const SystemBase& base,
+                                               const std::string& stem, bool allow_zero) {
+  const std::string pu = stem + "_pu", ohm = stem + "_ohm";
+  if (!t.has(pu) && !t.has(ohm)) {
+    t.accept(pu);
+    t.accept(ohm);
+    return std::nullopt;
+  }
+  const Complex z = read_impedance(t, base, stem, allow_zero);
+  if (z.imag() < 0.0)
+    t.fail(t.has(pu) ? pu : ohm,
+           "expected a non-negative reactance (second element): a sequence impedance here is "
+           "resistive or inductive");
+  return z;
+}
+
 // A value read from `t` outside [lo, hi] is refused, naming the key and the range (unit: "s",
 // "pu", "" for a gain).
 void check_range(TableReader& t, const char* key, double v, double lo, double hi,
@@ -540,6 +558,8 @@ class ScenarioReader {
         t.fail(t.has("z_pu") ? "z_pu" : "z_ohm",
                "expected a non-negative reactance: a source's internal impedance is resistive or "
                "inductive");
+      src.z0_pu = read_sequence_impedance(t, s.base, "z0", /*allow_zero=*/true);
+      src.z2_pu = read_sequence_impedance(t, s.base, "z2", /*allow_zero=*/true);
       // Two ideal sources at one bus fix it to two voltages (or short-circuit each other).
       if (std::abs(src.z_pu) <= kZeroImpedancePu)
         for (const auto& other : s.network.sources)
@@ -564,6 +584,8 @@ class ScenarioReader {
       if (br.from == br.to) t.fail("to", "expected a bus different from 'from'");
       br.z_pu = read_impedance(t, s.base, "z", /*allow_zero=*/false);
       br.b_pu = t.non_negative_or("b_pu", 0.0);
+      br.z0_pu = read_sequence_impedance(t, s.base, "z0", /*allow_zero=*/false);
+      if (t.has("b0_pu")) br.b0_pu = t.non_negative_or("b0_pu", 0.0);
       // MATPOWER's tap at the from end (network.h Branch).
       br.tap_ratio = t.positive_or("tap_ratio", 1.0);
       br.shift_deg = t.number_or("shift_deg", 0.0);

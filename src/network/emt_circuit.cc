@@ -1,8 +1,10 @@
 #include "network/emt_circuit.h"
 
+#include <algorithm>
 #include <bit>
 #include <cmath>
 #include <cstdint>
+#include <optional>
 #include <span>
 #include <tuple>
 
@@ -24,6 +26,7 @@ struct EmtCircuit::Factor {
   Eigen::MatrixXd inverse;
   // Each element's companion coefficients for this step and rule (coefficients()).
   std::vector<Coefficients> coef;
+  std::vector<CoupledCoefficients> coupled;  // each coupled R-L's
 };
 
 namespace {
@@ -96,6 +99,95 @@ int EmtCircuit::add_controlled_source(int a, double r, double l, double e0) {
 int EmtCircuit::add_switch(int a, int b, double r_on, bool closed) {
   IBRSIM_CHECK(r_on > 0.0, "switch on-resistance must be positive");
   return push({Kind::kSwitch, a, b, r_on, 0.0, 0.0, {}, closed});
+}
+
+int EmtCircuit::add_coupled_rl(const std::array<int, 3>& a, const std::array<int, 3>& b,
+                               const Matrix3& r, const Matrix3& l) {
+  for (int k = 0; k < 3; ++k)
+    IBRSIM_CHECK(a[k] >= -1 && a[k] < n_ && b[k] >= -1 && b[k] < n_ && a[k] != b[k],
+                 "a coupled R-L's phases join two different nodes");
+  Coupled c;
+  c.a = a;
+  c.b = b;
+  c.r = r;
+  c.l = l;
+  coupled_.push_back(c);
+  last_ = nullptr;
+  lu_.clear();
+  return static_cast<int>(coupled_.size()) - 1;
+}
+int EmtCircuit::add_coupled_source(const std::array<int, 3>& node, const Matrix3& r,
+                                   const Matrix3& l, const std::array<double, 3>& e0) {
+  const int k = add_coupled_rl({-1, -1, -1}, node, r, l);
+  coupled_[k].source = true;
+  coupled_[k].e_prev = coupled_[k].e_next = e0;
+  return k;
+}
+void EmtCircuit::set_coupled_source_voltages(int group, const std::array<double, 3>& e_next) {
+  coupled_[group].e_next = e_next;
+}
+void EmtCircuit::set_coupled_initial_currents(int group, const std::array<double, 3>& i) {
+  coupled_[group].i = i;
+}
+
+namespace {
+using Matrix3 = EmtCircuit::Matrix3;
+// The inverse of a regular 3×3 matrix (by its adjugate); nullopt when singular.
+std::optional<Matrix3> inverse3(const Matrix3& m) {
+  Matrix3 adj{};
+  for (int i = 0; i < 3; ++i)
+    for (int j = 0; j < 3; ++j) {
+      const int i1 = (j + 1) % 3, i2 = (j + 2) % 3, j1 = (i + 1) % 3, j2 = (i + 2) % 3;
+      adj[i][j] = m[i1][j1] * m[i2][j2] - m[i1][j2] * m[i2][j1];
+    }
+  const double det = m[0][0] * adj[0][0] + m[0][1] * adj[1][0] + m[0][2] * adj[2][0];
+  double scale = 0.0;
+  for (const auto& row : m)
+    for (double x : row) scale = std::max(scale, std::fabs(x));
+  if (!(std::fabs(det) > 1e-14 * scale * scale * scale)) return std::nullopt;
+  for (auto& row : adj)
+    for (double& x : row) x /= det;
+  return adj;
+}
+Matrix3 product3(const Matrix3& x, const Matrix3& y) {
+  Matrix3 p{};
+  for (int i = 0; i < 3; ++i)
+    for (int j = 0; j < 3; ++j)
+      for (int k = 0; k < 3; ++k) p[i][j] += x[i][k] * y[k][j];
+  return p;
+}
+}  // namespace
+
+EmtCircuit::CoupledCoefficients EmtCircuit::coupled_coefficients(const Coupled& c, double h,
+                                                                 Integration rule) const {
+  // Trapezoidal: G = (R + 2L/h)⁻¹, C = 2L/h − R; backward Euler: G = (R + L/h)⁻¹, C = L/h.
+  const bool trap = rule == Integration::kTrapezoidal;
+  const double k = trap ? 2.0 / h : 1.0 / h;
+  Matrix3 m{}, cm{};
+  for (int i = 0; i < 3; ++i)
+    for (int j = 0; j < 3; ++j) {
+      m[i][j] = c.r[i][j] + k * c.l[i][j];
+      cm[i][j] = trap ? k * c.l[i][j] - c.r[i][j] : k * c.l[i][j];
+    }
+  const std::optional<Matrix3> g = inverse3(m);
+  if (!g)
+    throw NumericalError(t_, fmt::format("coupled R-L, step {} s", h),
+                         "a coupled R-L's companion matrix R + L·k/h is singular");
+  return {*g, product3(*g, cm)};
+}
+
+// hist = G·e_next + G·u_{n−1} + G·C·i_{n−1} (trapezoidal; backward Euler without G·u_{n−1}),
+// u_{n−1} with the source's e at the last step.
+void EmtCircuit::coupled_history(const CoupledCoefficients& co, Coupled& c, bool trap) {
+  std::array<double, 3> u{};
+  for (int k = 0; k < 3; ++k)
+    u[k] = trap ? coupled_voltage(c, k) + (c.source ? c.e_prev[k] : 0.0) : 0.0;
+  for (int k = 0; k < 3; ++k) {
+    double hk = 0.0;
+    for (int j = 0; j < 3; ++j)
+      hk += co.g[k][j] * (u[j] + (c.source ? c.e_next[j] : 0.0)) + co.gc[k][j] * c.i[j];
+    c.hist[k] = hk;
+  }
 }
 
 void EmtCircuit::set_switch(int k, bool closed) {
@@ -220,6 +312,18 @@ const EmtCircuit::Factor& EmtCircuit::factor(double h, Integration rule) {
       trip.emplace_back(e.b, e.a, -g / e.ratio);
     }
   }
+  for (const Coupled& c : coupled_) {
+    f->coupled.push_back(coupled_coefficients(c, h, rule));
+    const Matrix3& g = f->coupled.back().g;
+    // i_k = Σ_j G_kj·(v_a,j − v_b,j) + hist_k flows out of a_k into b_k.
+    for (int m = 0; m < 3; ++m)
+      for (int j = 0; j < 3; ++j) {
+        if (c.a[m] >= 0 && c.a[j] >= 0) trip.emplace_back(c.a[m], c.a[j], g[m][j]);
+        if (c.b[m] >= 0 && c.b[j] >= 0) trip.emplace_back(c.b[m], c.b[j], g[m][j]);
+        if (c.a[m] >= 0 && c.b[j] >= 0) trip.emplace_back(c.a[m], c.b[j], -g[m][j]);
+        if (c.b[m] >= 0 && c.a[j] >= 0) trip.emplace_back(c.b[m], c.a[j], -g[m][j]);
+      }
+  }
   f->g.resize(n_, n_);
   f->g.setFromTriplets(trip.begin(), trip.end());
   f->lu.compute(f->g);
@@ -308,6 +412,14 @@ void EmtCircuit::step_to(double t_next, double h, Integration rule) {
     // dependent additions of every element to ground (a third of the step).
     if (e.b >= 0) rhs[e.b] += hk;
   }
+  for (std::size_t k = 0; k < coupled_.size(); ++k) {
+    Coupled& c = coupled_[k];
+    coupled_history(f.coupled[k], c, trap);
+    for (int m = 0; m < 3; ++m) {
+      if (c.a[m] >= 0) rhs[c.a[m]] -= c.hist[m];
+      if (c.b[m] >= 0) rhs[c.b[m]] += c.hist[m];
+    }
+  }
   if (f.dense)
     solution_.noalias() = f.inverse * rhs_;
   else
@@ -328,6 +440,15 @@ void EmtCircuit::step_to(double t_next, double h, Integration rule) {
     const double i_prev = e.i;
     e.i = co[k].g * vab + hist[k];
     e.vc += (trap ? 0.5 * h * (e.i + i_prev) : h * e.i) / e.c;
+  }
+  for (std::size_t k = 0; k < coupled_.size(); ++k) {
+    Coupled& c = coupled_[k];
+    const Matrix3& g = f.coupled[k].g;
+    std::array<double, 3> u{};
+    for (int m = 0; m < 3; ++m) u[m] = coupled_voltage(c, m);
+    for (int m = 0; m < 3; ++m)
+      c.i[m] = g[m][0] * u[0] + g[m][1] * u[1] + g[m][2] * u[2] + c.hist[m];
+    c.e_prev = c.e_next;
   }
   std::fill(injection_.begin(), injection_.end(), 0.0);
   t_ = t_next;

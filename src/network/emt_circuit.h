@@ -51,6 +51,25 @@ class EmtCircuit {
   // A resistor that exists only while closed.
   int add_switch(int a, int b, double r_on, bool closed);
 
+  // A three-phase coupled R-L (a line or a source with its zero-sequence impedance, SPEC.md §2b):
+  // phase k from node a[k] to b[k] (−1: ground) with u = R·i + L·di/dt, R and L symmetric 3×3
+  // (self and mutual terms) and R + L·2/h regular. Companion (trapezoidal): i_n = G·u_n +
+  // G·(u_{n−1}
+  // + (2L/h − R)·i_{n−1}), G = (R + 2L/h)⁻¹; backward Euler: i_n = G·u_n + G·(L/h)·i_{n−1},
+  // G = (R + L/h)⁻¹. Its own index space (coupled_current): it is not an element.
+  using Matrix3 = std::array<std::array<double, 3>, 3>;
+  int add_coupled_rl(const std::array<int, 3>& a, const std::array<int, 3>& b, const Matrix3& r,
+                     const Matrix3& l);
+  // The same from ground to node[k] with a voltage e_k in series on the ground side (a source
+  // behind a coupled impedance), set for the coming step by set_coupled_source_voltages; the
+  // current flows into node[k].
+  int add_coupled_source(const std::array<int, 3>& node, const Matrix3& r, const Matrix3& l,
+                         const std::array<double, 3>& e0);
+  void set_coupled_source_voltages(int group, const std::array<double, 3>& e_next);
+  double coupled_current(int group, int phase) const { return coupled_[group].i[phase]; }
+  void set_coupled_initial_currents(int group, const std::array<double, 3>& i);
+  int num_coupled() const { return static_cast<int>(coupled_.size()); }
+
   void set_switch(int element, bool closed);
   bool switch_closed(int element) const;
   // Current injected into a node this step (controlled current sources); cleared by step().
@@ -127,6 +146,24 @@ class EmtCircuit {
     double g, c;
   };
   Coefficients coefficients(const Element& el, double h, Integration rule) const;
+  struct Coupled {
+    std::array<int, 3> a, b;  // −1: ground
+    Matrix3 r, l;
+    bool source = false;
+    std::array<double, 3> i{}, e_prev{}, e_next{};
+    std::array<double, 3> hist{};  // this step's G·e_next + history
+  };
+  // G and G·C (C = 2L/h − R, or L/h) of a coupled element for a step and rule.
+  struct CoupledCoefficients {
+    Matrix3 g, gc;
+  };
+  CoupledCoefficients coupled_coefficients(const Coupled& c, double h, Integration rule) const;
+  // Its branch voltage v_a − v_b (without the source).
+  double coupled_voltage(const Coupled& c, int k) const {
+    return v_[c.a[k] < 0 ? n_ : c.a[k]] - v_[c.b[k] < 0 ? n_ : c.b[k]];
+  }
+  void coupled_history(const CoupledCoefficients& co, Coupled& c, bool trap);
+  std::vector<Coupled> coupled_;
   struct Factor;
   const Factor& factor(double h, Integration rule);
 

@@ -33,6 +33,10 @@ struct Branch {
   double b_pu = 0.0;
   double tap_ratio = 1.0;  // off-nominal ratio t at the from end, > 0
   double shift_deg = 0.0;  // phase shift θ of the from-end tap (V_from leads the secondary by θ)
+  // Zero-sequence data (SPEC.md §2b), when given: the series z0 and the total charging b0. The
+  // EMT engine's defaults for a line are 3·z and 0.6·b (docs/MODEL.md §16).
+  std::optional<Complex> z0_pu{};
+  std::optional<double> b0_pu{};
 };
 
 // The four entries of a branch's admittance block (see Branch).
@@ -59,6 +63,8 @@ struct Source {
   std::size_t bus = 0;
   Complex u_pu;
   Complex z_pu;
+  // Zero- and negative-sequence impedances, when given (default: z_pu).
+  std::optional<Complex> z0_pu{}, z2_pu{};
 };
 
 // Impedances with a magnitude below this are treated as zero (bolted faults, ideal sources).
