@@ -16,6 +16,7 @@ add_executable(ibrsim_unit_tests
   unit/test_powerflow.cc
   unit/test_sync_machine.cc
   unit/test_compliance.cc
+  unit/test_emt_unbalanced.cc
 )
 target_link_libraries(ibrsim_unit_tests PRIVATE ibrsim_lib GTest::gtest_main)
 target_compile_definitions(ibrsim_unit_tests PRIVATE

@@ -30,8 +30,13 @@ constexpr double kSmallR = kIdealSourceR_pu;  // an ideal source or a bolted swi
 // trip them), shunts, sources, faults. Devices attach themselves to it (Device::emt_attach).
 struct EmtNetwork {
   int nodes = 0;
-  std::vector<double> v_init;                    // initial node voltages
-  std::vector<std::vector<int>> fault_switch;    // per fault: one switch per leg (fault_legs)
+  std::vector<double> v_init;                  // initial node voltages
+  std::vector<std::vector<int>> fault_switch;  // per fault: one switch per leg (fault_legs)
+  // Per fault and phase, the switch whose current (a -> b) is that phase's current into the
+  // fault, and its sign (−1 for a line-to-line fault's second phase); −1: the phase is not
+  // faulted.
+  std::vector<std::array<int, 3>> phase_switch;
+  std::vector<std::array<double, 3>> phase_sign;
   std::vector<std::vector<int>> breaker_switch;  // per branch: 6 switches (both ends) or none
   struct GridSource {
     Complex u;
@@ -108,11 +113,18 @@ void add_faults(const Scenario& s, double w0, EmtCircuit& circuit, EmtNetwork& e
     for (const FaultLeg& leg : legs) reactive += std::fabs(leg.z.imag()) > 0.0 ? 1 : 0;
     const int point = has_fault_point(f) ? extra + reactive : -1;
     std::vector<int> sw;
+    std::array<int, 3> phase_sw{-1, -1, -1};
+    std::array<double, 3> sign{1.0, 1.0, 1.0};
     int next = extra;
     std::vector<std::tuple<int, int, Complex>> rl;  // the reactive legs' R-L, after the switches
     for (const FaultLeg& leg : legs) {
       const int a = bus_node(f.bus, leg.phase);
       const int to = leg.to < 0 ? -1 : leg.to == 3 ? point : bus_node(f.bus, leg.to);
+      phase_sw[leg.phase] = static_cast<int>(sw.size());
+      if (leg.to >= 0 && leg.to < 3) {
+        phase_sw[leg.to] = static_cast<int>(sw.size());
+        sign[leg.to] = -1.0;
+      }
       if (std::fabs(leg.z.imag()) > 0.0) {
         sw.push_back(circuit.add_switch(a, next, kSmallR, false));
         rl.emplace_back(next++, to, leg.z);
@@ -129,7 +141,11 @@ void add_faults(const Scenario& s, double w0, EmtCircuit& circuit, EmtNetwork& e
         circuit.add_resistor(point, -1, std::max(zg.real(), kSmallR));
     }
     extra += fault_nodes(f);
+    for (int& k : phase_sw)
+      if (k >= 0) k = sw[k];
     en.fault_switch.push_back(sw);
+    en.phase_switch.push_back(phase_sw);
+    en.phase_sign.push_back(sign);
   }
 }
 
@@ -670,7 +686,8 @@ class EmtRun {
   };
   std::vector<Opening> opening_;
   std::vector<double> interrupted_;
-  std::vector<int> watched_;  // every fault switch and breaker
+  std::vector<std::array<double, 3>> fault_i_;  // for on_step
+  std::vector<int> watched_;                    // every fault switch and breaker
   // The switch currents of the last two steps (by element).
   std::vector<double> i_last_, i_before_;
   double t_last_ = 0.0, t_before_ = -1.0;
@@ -698,6 +715,7 @@ EmtRun::EmtRun(const Scenario& s, const EmtOptions& options)
       circuit_(network_nodes(s)),
       period_(1.0 / s.base.f_hz),
       interrupted_(s.faults.size(), std::numeric_limits<double>::quiet_NaN()),
+      fault_i_(s.faults.size(), std::array<double, 3>{}),
       max_wait_s_(10.0 / s.base.f_hz) {
   solve_steady_state(devices_, ports_);  // fixes every device's operating point
   const Eigen::VectorXcd v0 = network_phasors(s_, devices_);
@@ -914,6 +932,14 @@ void EmtRun::advance(double t_next, double dt, Integration rule) {
   control(dt);
   emit();
   remember_currents();
+  if (options_.on_step) {
+    for (std::size_t f = 0; f < fault_i_.size(); ++f)
+      for (int k = 0; k < 3; ++k) {
+        const int el = net_.phase_switch[f][k];
+        fault_i_[f][k] = el < 0 ? 0.0 : net_.phase_sign[f][k] * circuit_.current(el);
+      }
+    options_.on_step(circuit_.t(), fault_i_);
+  }
 }
 
 void EmtRun::emit() {

@@ -8,6 +8,7 @@
 // averages of PLL-frame dq quantities).
 #pragma once
 
+#include <array>
 #include <functional>
 #include <string>
 #include <vector>
@@ -26,6 +27,11 @@ struct EmtOptions {
   // As RmsOptions::stop_when: called with every output row; true ends the run there and
   // summary["stopped_early_s"] holds the time.
   std::function<bool(const std::vector<double>& row)> stop_when;
+  // Called after every step (also the shortened and the damping ones) with its time and, per
+  // fault in the scenario's order, the instantaneous current from the network into the fault in
+  // phases a, b, c (pu of the peak phase base: a 1 pu rms phasor is a sinusoid of amplitude 1;
+  // 0 in a phase the fault does not touch or while it is open).
+  std::function<void(double t, const std::vector<std::array<double, 3>>& fault_currents)> on_step;
 };
 
 // Throws InputError for an unusable scenario or a setting the EMT faces cannot represent (a step

@@ -93,7 +93,7 @@ PortEquivalent reduce_to_ports(const Network& net, const std::vector<std::size_t
     const double scale = std::max(1.0, rhs.cwiseAbs().maxCoeff());
     if (!v_free.allFinite() || !z_cols.allFinite() ||
         (y_ff * v_free - rhs).cwiseAbs().maxCoeff() > 1e-8 * scale ||
-        (y_ff * z_cols - e).cwiseAbs().maxCoeff() > 1e-8)
+        (np > 0 && (y_ff * z_cols - e).cwiseAbs().maxCoeff() > 1e-8))  // no ports: no columns
       throw singular();
     for (Eigen::Index p = 0; p < np; ++p) {
       const Eigen::Index fi = free_index[ports[static_cast<std::size_t>(p)]];
