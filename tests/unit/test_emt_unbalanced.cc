@@ -81,14 +81,22 @@ std::array<Complex, 3> fundamental(const std::vector<Sample>& s) {
   return x;
 }
 
-// The sequence networks at the fault bus: the load in parallel with source and line.
+// The sequence networks at the fault bus: the source, the line as a pi section (b_k/2 at each
+// end: b1 = b, b0 its zero-sequence charging), the load at the fault bus. In admittances:
+// the source end Z_s,k ∥ 2/(j·b_k); Z_k = (that + Z_l,k) ∥ 2/(j·b_k) ∥ Z_load; the open-circuit
+// voltage by the positive-sequence dividers.
 struct Thevenin3 {
   Complex e, z1, z2, z0;
 };
-Thevenin3 thevenin() {
-  auto par = [](Complex a, Complex b) { return a * b / (a + b); };
-  const Complex e = 1.0 * kZload / (kZload + kZs + kZl);
-  return {e, par(kZs + kZl, kZload), par(kZs + kZl, kZload), par(kZs0 + kZl0, kZload)};
+Thevenin3 thevenin(double b1 = 0.0, double b0 = 0.0) {
+  const Complex y1(0.0, b1 / 2.0), y0(0.0, b0 / 2.0);
+  auto seq = [&](Complex zs, Complex zl, Complex y) {
+    const Complex z_src = 1.0 / (1.0 / zs + y);
+    return 1.0 / (1.0 / (z_src + zl) + y + 1.0 / kZload);
+  };
+  const Complex z_src1 = 1.0 / (1.0 / kZs + y1), zp = 1.0 / (y1 + 1.0 / kZload);
+  const Complex e = 1.0 * z_src1 / kZs * zp / (z_src1 + kZl + zp);
+  return {e, seq(kZs, kZl, y1), seq(kZs, kZl, y1), seq(kZs0, kZl0, y0)};
 }
 
 // The closed forms (SPEC.md §2b; symmetrical components, amplitude-invariant), for the types
@@ -101,8 +109,8 @@ Thevenin3 thevenin() {
 //    I1 = E/(Z1 + z_f + Zp∥Zq), Zp = Z2 + z_f, Zq = Z0 + z_f + 3z_g, I2 = −I1·Zq/(Zp + Zq),
 //    I0 = −I1·Zp/(Zp + Zq); I_b = I0 + a²·I1 + a·I2, I_c = I0 + a·I1 + a²·I2.
 //  - abc: a balanced set I_a = E/(Z1 + z_f) (z_g carries no current).
-std::array<Complex, 3> closed_form(const std::string& type, Complex zf, Complex zg) {
-  const Thevenin3 th = thevenin();
+std::array<Complex, 3> closed_form(const std::string& type, Complex zf, Complex zg,
+                                   const Thevenin3& th = thevenin()) {
   const Complex a = kA, a2 = kA * kA;
   if (type == "ag") return {3.0 * th.e / (th.z1 + th.z2 + th.z0 + 3.0 * (zf + zg)), 0.0, 0.0};
   if (type == "bc") {
@@ -166,6 +174,31 @@ INSTANTIATE_TEST_SUITE_P(EveryType, UnbalancedFaultCurrent,
                                            TypeCase{"bcg", "bcg", 0}, TypeCase{"cag", "bcg", 1},
                                            TypeCase{"abg", "bcg", 2}, TypeCase{"abc", "abc", 0}),
                          [](const auto& p) { return p.param.type; });
+
+// A line with charging, its zero-sequence charging given or by default (0.6·b): the phases'
+// capacitors to ground (b0/2) and between each other ((b − b0)/6) at each end.
+TEST(UnbalancedFault, ALineWithItsZeroSequenceChargingMatchesTheSequenceNetworks) {
+  for (const auto& [b0_set, b0] :
+       {std::pair{std::string("branch.l.b0_pu=0.1"), 0.1}, std::pair{std::string(), 0.6 * 0.4}}) {
+    std::vector<std::string> set{"branch.l.b_pu=0.4"};
+    if (!b0_set.empty()) set.push_back(b0_set);
+    const Thevenin3 th = thevenin(0.4, b0);
+    for (const std::string type : {"ag", "bc", "bcg", "abc"}) {
+      const std::array<Complex, 3> expected = closed_form(type, 0.0, 0.0, th);
+      const std::array<Complex, 3> got = fundamental(run(type, 0.0, 0.0, 10.0, 0.3, set));
+      double peak = 0.0;
+      for (const Complex& x : expected) peak = std::max(peak, std::abs(x));
+      for (int k = 0; k < 3; ++k)
+        EXPECT_LT(std::abs(got[k] - expected[k]), 1e-3 * peak)
+            << type << " b0 " << b0 << " phase "
+            << "abc"[k] << ": EMT " << got[k] << " closed form " << expected[k];
+    }
+  }
+  // The charging is seen: without it the line-to-ground current differs by more than 1e-2.
+  const Complex without = closed_form("ag", 0.0, 0.0)[0];
+  EXPECT_GT(std::abs(closed_form("ag", 0.0, 0.0, thevenin(0.4, 0.1))[0] - without),
+            1e-2 * std::abs(without));
+}
 
 // The sequence data matter: the same line-to-ground fault without the zero-sequence data (z0 =
 // z everywhere: the source's z0 left out, the line's given as z) is another current, which the
