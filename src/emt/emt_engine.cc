@@ -626,6 +626,11 @@ class EmtRun {
   // A diverged or non-finite state ends the run: the EMT engine never reports garbage.
   void check_state();
 
+  // Fault f's instantaneous current from the network into the fault in phase k.
+  double fault_current(std::size_t f, int k) const {
+    const int el = net_.phase_switch[f][k];
+    return el < 0 ? 0.0 : net_.phase_sign[f][k] * circuit_.current(el);
+  }
   void remember_currents();
   // The predicted instant of the next zero of a switch's current, or +inf.
   double predicted_zero(int el) const;
@@ -785,9 +790,9 @@ void EmtRun::set_up_outputs() {
     g_now_[i].resize(devices_.all[i]->guards().size());
   }
   row_now_.resize(layout_.size());
-  if (!devices_.all.empty())
-    for (std::size_t c = layout_.device_column(0); c < layout_.size(); ++c)
-      if (layout_.metered(c)) metered_.push_back(c);
+  // Without devices there is no unprefixed block, and the fault channels may still be metered.
+  for (std::size_t c = devices_.all.empty() ? 1 : layout_.device_column(0); c < layout_.size(); ++c)
+    if (layout_.metered(c)) metered_.push_back(c);
   meters_.emplace(metered_.size());
 }
 
@@ -872,7 +877,21 @@ void EmtRun::fill_row(double dt) {
     row_now_[layout_.bus_column(k)] = std::abs(v);
     row_now_[layout_.bus_column(k) + 1] = rad_to_deg(std::arg(v));
   }
+  // The fault channels: one-cycle rms of each phase current, √(2·mean(i²)) (a sinusoid of
+  // amplitude I is the rms phasor I here), on the system base.
+  if (layout_.has_fault_channels())
+    for (std::size_t f = 0; f < s_.faults.size(); ++f)
+      for (int k = 0; k < 3; ++k) {
+        const double i = fault_current(f, k);
+        row_now_[layout_.fault_column(f) + k] = 2.0 * i * i;
+      }
   meters_->add(dt, row_now_, metered_, period_);
+  if (layout_.has_fault_channels())
+    for (std::size_t f = 0; f < s_.faults.size(); ++f)
+      for (int k = 0; k < 3; ++k) {
+        double& x = row_now_[layout_.fault_column(f) + k];
+        x = std::sqrt(std::max(x, 0.0));
+      }
   if (full) layout_.fill_unprefixed(row_now_);
   if (options_.waveforms) try {
       std::vector<double> w(7, 0.0);
@@ -934,10 +953,7 @@ void EmtRun::advance(double t_next, double dt, Integration rule) {
   remember_currents();
   if (options_.on_step) {
     for (std::size_t f = 0; f < fault_i_.size(); ++f)
-      for (int k = 0; k < 3; ++k) {
-        const int el = net_.phase_switch[f][k];
-        fault_i_[f][k] = el < 0 ? 0.0 : net_.phase_sign[f][k] * circuit_.current(el);
-      }
+      for (int k = 0; k < 3; ++k) fault_i_[f][k] = fault_current(f, k);
     options_.on_step(circuit_.t(), fault_i_);
   }
 }

@@ -42,6 +42,22 @@ OutputLayout::OutputLayout(const Scenario& s, const DeviceSet& d, const std::str
       met.push_back(ch.metered);
     }
   }
+  if (std::any_of(s.faults.begin(), s.faults.end(), [](const auto& f) { return !f.balanced(); })) {
+    fault_col_ = columns_.size();
+    for (const FaultParams& f : s.faults) {
+      for (const auto& dev : d.all)
+        if (dev->name() == f.name)
+          throw InputError(s.where("fault." + f.name), "fault." + f.name,
+                           fmt::format("the fault '{}' has the name of a device: its channels "
+                                       "({}.i_a_pu, ...) would be the device's; rename one",
+                                       f.name, f.name));
+      for (const char* ch : {".i_a_pu", ".i_b_pu", ".i_c_pu"}) {
+        columns_.push_back(f.name + ch);
+        disc.push_back(false);
+        met.push_back(true);
+      }
+    }
+  }
   for (std::size_t b = 0; b < block.size(); ++b) {
     const auto it = std::find(columns_.begin(), columns_.end(), block[b].second);
     IBRSIM_CHECK(it != columns_.end(), "unprefixed column without a source");
@@ -118,6 +134,8 @@ void OutputLayout::choose(const Scenario& s, const DeviceSet& d) {
       written[static_cast<std::size_t>(it - columns_.begin())] = false;
     }
     for (const auto& [col, src] : unprefixed_) written[col] = columns_[col].rfind("motor_", 0) != 0;
+    if (fault_col_ != 0)
+      for (std::size_t c = fault_col_; c < fault_col_ + 3 * s.faults.size(); ++c) written[c] = true;
   } else {
     written.assign(n_base, true);
   }

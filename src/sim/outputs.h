@@ -39,6 +39,11 @@ class OutputLayout {
   void fill_unprefixed(std::vector<double>& row) const;
   bool discrete(std::size_t column) const { return discrete_[column]; }
   bool metered(std::size_t column) const { return metered_[column]; }
+  // In a scenario with an unbalanced fault (EMT only: the RMS engine refuses one), every
+  // fault's phase currents FAULT.i_a_pu, i_b_pu, i_c_pu (one-cycle rms, system base), after the
+  // devices' channels; fault f's three start at fault_column(f). None otherwise.
+  bool has_fault_channels() const { return fault_col_ != 0; }
+  std::size_t fault_column(std::size_t f) const { return fault_col_ + 3 * f; }
   // The buses whose voltage channels are computed, and where bus k's (u_pu, angle_deg) are.
   const std::vector<std::size_t>& buses() const { return buses_; }
   std::size_t bus_column(std::size_t k) const { return bus_col_ + 2 * k; }
@@ -75,6 +80,7 @@ class OutputLayout {
   std::vector<bool> discrete_, metered_;
   std::vector<std::size_t> buses_;
   std::size_t bus_col_ = 0;
+  std::size_t fault_col_ = 0;  // 0: no fault channels
   std::vector<std::size_t> recorded_, written_;
   std::size_t selected_ = kNone;
   std::string selected_name_;

@@ -1,7 +1,9 @@
 // Issue #26 (unbalanced faults), its first part: `[fault.NAME] type` and `z_ground_pu` read and
 // validated, run by the EMT engine, and refused with the reason (exit 2) by the RMS engine and
 // every phasor analysis that sees a fault as a balanced shunt.
+#include <algorithm>
 #include <string>
+#include <vector>
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
@@ -91,6 +93,52 @@ TEST(UnbalancedFaultsCli, TheDefaultTypeIsTheThreePhaseFault) {
   ASSERT_EQ(b.code, 0) << b.err;
   EXPECT_EQ(slurp(temp_dir() / "def" / "timeseries.csv"),
             slurp(temp_dir() / "abc" / "timeseries.csv"));
+}
+
+// cases/examples/case1_slg.toml: the Case 1 circuit with an a-g fault at the load bus runs in
+// EMT with the fault's phase-current channels (phase a only on the fault, none after it), and
+// `--channels` chooses them.
+TEST(UnbalancedFaultsCli, TheCase1LineToGroundExampleRunsInEmtWithItsFaultChannels) {
+  const std::string example =
+      std::string("'") + IBRSIM_SOURCE_DIR + "/cases/examples/case1_slg.toml'";
+  const CliRun r = ibrsim("simulate " + example + " --engine emt --out " + out_dir("slg"));
+  ASSERT_EQ(r.code, 0) << r.err;
+  const std::string csv = slurp(temp_dir() / "slg" / "timeseries.csv");
+  const std::string header = csv.substr(0, csv.find('\n'));
+  EXPECT_NE(header.find(",f1.i_a_pu,f1.i_b_pu,f1.i_c_pu"), std::string::npos) << header;
+  // Rows: t_s first; find the three columns and check 0.2 s (on the fault) and 0.9 s (after).
+  std::vector<std::string> cols;
+  for (std::size_t a = 0, b; a <= header.size(); a = b + 1) {
+    b = header.find(',', a);
+    if (b == std::string::npos) b = header.size();
+    cols.push_back(header.substr(a, b - a));
+  }
+  const auto col = [&](const std::string& name) {
+    return static_cast<std::size_t>(std::find(cols.begin(), cols.end(), name) - cols.begin());
+  };
+  auto row_at = [&](const std::string& t) {
+    const auto at = csv.find("\n" + t + ",");
+    EXPECT_NE(at, std::string::npos) << t;
+    std::vector<double> v;
+    std::size_t p = at + 1;
+    for (std::size_t k = 0; k < cols.size(); ++k) {
+      v.push_back(std::stod(csv.substr(p)));
+      p = csv.find_first_of(",\n", p) + 1;
+    }
+    return v;
+  };
+  const std::vector<double> on = row_at("0.2"), after = row_at("0.9");
+  EXPECT_GT(on[col("f1.i_a_pu")], 1.0);
+  EXPECT_EQ(on[col("f1.i_b_pu")], 0.0);
+  EXPECT_EQ(on[col("f1.i_c_pu")], 0.0);
+  EXPECT_LT(after[col("f1.i_a_pu")], 1e-6);
+  const CliRun c = ibrsim("simulate " + example + " --engine emt --channels 'f1.*' --out " +
+                          out_dir("slg_channels"));
+  ASSERT_EQ(c.code, 0) << c.err;
+  const std::string only = slurp(temp_dir() / "slg_channels" / "timeseries.csv");
+  EXPECT_EQ(only.substr(0, only.find('\n')), "t_s,f1.i_a_pu,f1.i_b_pu,f1.i_c_pu");
+  // The RMS engine refuses it, as every unbalanced fault.
+  EXPECT_EQ(ibrsim("simulate " + example + " --out " + out_dir("slg_rms")).code, 2);
 }
 
 }  // namespace

@@ -13,6 +13,7 @@
 
 #include "core/complex.h"
 #include "core/error.h"
+#include "core/simulation_result.h"
 #include "emt/emt_engine.h"
 #include "io/scenario.h"
 #include "network/emt_circuit.h"
@@ -198,6 +199,34 @@ TEST(UnbalancedFault, ALineWithItsZeroSequenceChargingMatchesTheSequenceNetworks
   const Complex without = closed_form("ag", 0.0, 0.0)[0];
   EXPECT_GT(std::abs(closed_form("ag", 0.0, 0.0, thevenin(0.4, 0.1))[0] - without),
             1e-2 * std::abs(without));
+}
+
+// The fault channels FAULT.i_a_pu, i_b_pu, i_c_pu: the one-cycle rms of each phase current on
+// the system base, the magnitude of the closed form's phasor once the DC offset has decayed, 0
+// in a healthy phase and after the interruption.
+TEST(UnbalancedFault, TheFaultChannelsAreTheOneCycleRmsPhaseCurrents) {
+  const Scenario s =
+      parse_scenario(scenario_text("bcg", Complex(0.01, 0.02), Complex(0.05, 0.01), 0.25, 0.35),
+                     "unbalanced.toml");
+  const SimulationResult r = simulate_emt(s);
+  const TimeSeries& ts = r.series;
+  const std::array<Complex, 3> expected =
+      closed_form("bcg", Complex(0.01, 0.02), Complex(0.05, 0.01));
+  auto at = [&](double t, const char* col) {
+    for (const auto& row : ts.rows)
+      if (std::fabs(row[0] - t) < 1e-9) return row[ts.col(col)];
+    ADD_FAILURE() << "no row at " << t;
+    return 0.0;
+  };
+  const char* cols[3] = {"f1.i_a_pu", "f1.i_b_pu", "f1.i_c_pu"};
+  for (int k = 0; k < 3; ++k) {
+    // On the fault (applied at 0.02 s) after the DC offset: 0.26 s.
+    EXPECT_NEAR(at(0.26, cols[k]), std::abs(expected[k]), 1e-3 * std::abs(expected[1])) << cols[k];
+    // Before it and a cycle after its last phase opened (cleared at 0.27 s, within a cycle); the
+    // meter's running sums leave a square root of their rounding (1e-7).
+    EXPECT_EQ(at(0.01, cols[k]), 0.0) << cols[k];
+    EXPECT_NEAR(at(0.34, cols[k]), 0.0, 1e-6) << cols[k];
+  }
 }
 
 // The sequence data matter: the same line-to-ground fault without the zero-sequence data (z0 =
