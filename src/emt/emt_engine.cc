@@ -1132,6 +1132,10 @@ SimulationResult EmtRun::finish(std::chrono::steady_clock::time_point wall_start
       "columns: instantaneous PLL-frame values";
   res_.summary["steps"] = res_.steps;
   if (!net_.notes.empty()) res_.summary["notes"] = net_.notes;
+  // An unbalanced fault says its type (a balanced one's entry is as it always was).
+  for (const FaultParams& f : s_.faults)
+    if (!f.balanced() && res_.summary.contains("faults") && res_.summary["faults"].contains(f.name))
+      res_.summary["faults"][f.name]["type"] = std::string(f.type_name());
   return std::move(res_);
 }
 
