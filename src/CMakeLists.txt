@@ -80,6 +80,7 @@ add_library(ibrsim_engines STATIC
   rms/grouped_jacobian.cc
   rms/serial_ops.cc
   emt/emt_engine.cc
+  emt/emt_network.cc
 )
 # SUNDIALS's arithmetic, operation for operation: no fused multiply-add (rms/serial_ops.h).
 set_source_files_properties(rms/serial_ops.cc PROPERTIES COMPILE_OPTIONS -ffp-contract=off)
