@@ -3,6 +3,7 @@
 // every phasor analysis that sees a fault as a balanced shunt.
 #include <algorithm>
 #include <string>
+#include <tuple>
 #include <vector>
 
 #include <gtest/gtest.h>
@@ -37,6 +38,24 @@ TEST(UnbalancedFaultsCli, ANegativeGroundResistanceIsRefused) {
   EXPECT_EQ(r.code, 2) << r.err;
   EXPECT_NE(r.err.find("fault.f1.z_ground_pu"), std::string::npos) << r.err;
   EXPECT_NE(r.err.find("non-negative resistance"), std::string::npos) << r.err;
+}
+
+TEST(UnbalancedFaultsCli, SequenceImpedancesAreResistiveOrInductive) {
+  for (const auto& [set, key, what] :
+       {std::tuple{std::string("'source.grid.z0_pu=[-0.1, 0.3]'"), std::string("source.grid.z0_pu"),
+                   std::string("non-negative resistance")},
+        std::tuple{std::string("'branch.zc.z0_pu=[0.3, -0.3]'"), std::string("branch.zc.z0_pu"),
+                   std::string("non-negative reactance")},
+        std::tuple{std::string("'branch.zc.z0_pu=[0.0, 0.0]'"), std::string("branch.zc.z0_pu"),
+                   std::string("non-zero")},
+        std::tuple{std::string("branch.zc.b0_pu=-0.1"), std::string("branch.zc.b0_pu"),
+                   std::string("")}}) {
+    const CliRun r = ibrsim("simulate " + paper("case1") + " --engine emt --set " + set +
+                            " --out " + out_dir("seq"));
+    EXPECT_EQ(r.code, 2) << set << "\n" << r.err;
+    EXPECT_NE(r.err.find(key), std::string::npos) << r.err;
+    EXPECT_NE(r.err.find(what), std::string::npos) << r.err;
+  }
 }
 
 TEST(UnbalancedFaultsCli, ALineToLineFaultHasNoGroundImpedance) {
