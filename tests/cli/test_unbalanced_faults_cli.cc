@@ -104,6 +104,26 @@ TEST(UnbalancedFaultsCli, TheEmtEngineRunsEveryTypeAndInterruptsIt) {
   }
 }
 
+// A line without zero-sequence data takes 3·z and 0.6·b in a scenario with an unbalanced fault,
+// and the summary says so; with its data given, or with a balanced fault, nothing is said.
+TEST(UnbalancedFaultsCli, TheDefaultZeroSequenceDataIsNoted) {
+  auto notes = [&](const std::string& sets, const std::string& name) {
+    const CliRun r =
+        ibrsim("simulate " + paper("case1") + " --engine emt " + sets + " --out " + out_dir(name));
+    EXPECT_EQ(r.code, 0) << r.err;
+    const auto summary = nlohmann::json::parse(slurp(temp_dir() / name / "summary.json"));
+    return summary.contains("notes") ? summary["notes"].dump() : std::string();
+  };
+  const std::string defaulted = notes("--set fault.f1.type=ag", "note_default");
+  EXPECT_NE(defaulted.find("z0 = 3·z, b0 = 0.6·b"), std::string::npos) << defaulted;
+  EXPECT_NE(defaulted.find("zc"), std::string::npos) << defaulted;
+  EXPECT_EQ(notes("--set fault.f1.type=ag --set 'branch.zc.z0_pu=[0.3, 0.3]' --set "
+                  "branch.zc.b0_pu=0",
+                  "note_given"),
+            "");
+  EXPECT_EQ(notes("", "note_balanced"), "");
+}
+
 TEST(UnbalancedFaultsCli, TheDefaultTypeIsTheThreePhaseFault) {
   const CliRun a = ibrsim("simulate " + paper("case1") + " --engine emt --out " + out_dir("def"));
   const CliRun b = ibrsim("simulate " + paper("case1") +
