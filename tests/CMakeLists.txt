@@ -17,6 +17,7 @@ add_executable(ibrsim_unit_tests
   unit/test_powerflow.cc
   unit/test_sync_machine.cc
   unit/test_compliance.cc
+  unit/test_emt_unbalanced.cc
 )
 target_link_libraries(ibrsim_unit_tests PRIVATE ibrsim_lib GTest::gtest_main)
 target_compile_definitions(ibrsim_unit_tests PRIVATE
@@ -53,7 +54,8 @@ add_executable(ibrsim_cli_tests cli/test_cli.cc cli/test_hostile_input.cc cli/te
                                cli/test_issue24_export_matpower.cc
                                cli/test_issue24_sweep.cc
                                cli/test_issue24_engines.cc
-                               cli/test_comply_cli.cc)
+                               cli/test_comply_cli.cc
+                               cli/test_unbalanced_faults_cli.cc)
 target_link_libraries(ibrsim_cli_tests PRIVATE GTest::gtest_main nlohmann_json::nlohmann_json)
 target_compile_definitions(ibrsim_cli_tests PRIVATE
   IBRSIM_BINARY="$<TARGET_FILE:ibrsim>"

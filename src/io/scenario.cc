@@ -113,6 +113,24 @@ Complex read_impedance(TableReader& t, const SystemBase& base, const std::string
   return z;
 }
 
+// An optional sequence impedance `<stem>_pu` / `<stem>_ohm` (z0, z2: SPEC.md §2b): resistive or
+// inductive, as the positive-sequence one.
+std::optional<Complex> read_sequence_impedance(TableReader& t, const SystemBase& base,
+                                               const std::string& stem, bool allow_zero) {
+  const std::string pu = stem + "_pu", ohm = stem + "_ohm";
+  if (!t.has(pu) && !t.has(ohm)) {
+    t.accept(pu);
+    t.accept(ohm);
+    return std::nullopt;
+  }
+  const Complex z = read_impedance(t, base, stem, allow_zero);
+  if (z.imag() < 0.0)
+    t.fail(t.has(pu) ? pu : ohm,
+           "expected a non-negative reactance (second element): a sequence impedance here is "
+           "resistive or inductive");
+  return z;
+}
+
 // A value read from `t` outside [lo, hi] is refused, naming the key and the range (unit: "s",
 // "pu", "" for a gain).
 void check_range(TableReader& t, const char* key, double v, double lo, double hi,
@@ -541,6 +559,8 @@ class ScenarioReader {
         t.fail(t.has("z_pu") ? "z_pu" : "z_ohm",
                "expected a non-negative reactance: a source's internal impedance is resistive or "
                "inductive");
+      src.z0_pu = read_sequence_impedance(t, s.base, "z0", /*allow_zero=*/true);
+      src.z2_pu = read_sequence_impedance(t, s.base, "z2", /*allow_zero=*/true);
       // Two ideal sources at one bus fix it to two voltages (or short-circuit each other).
       if (std::abs(src.z_pu) <= kZeroImpedancePu)
         for (const auto& other : s.network.sources)
@@ -565,6 +585,8 @@ class ScenarioReader {
       if (br.from == br.to) t.fail("to", "expected a bus different from 'from'");
       br.z_pu = read_impedance(t, s.base, "z", /*allow_zero=*/false);
       br.b_pu = t.non_negative_or("b_pu", 0.0);
+      br.z0_pu = read_sequence_impedance(t, s.base, "z0", /*allow_zero=*/false);
+      if (t.has("b0_pu")) br.b0_pu = t.non_negative_or("b0_pu", 0.0);
       // MATPOWER's tap at the from end (network.h Branch).
       br.tap_ratio = t.positive_or("tap_ratio", 1.0);
       br.shift_deg = t.number_or("shift_deg", 0.0);
@@ -1030,12 +1052,20 @@ class ScenarioReader {
       FaultParams f;
       f.name = name;
       f.bus = lookup_bus(s, t, "bus");
+      read_fault_type(t, f);
       // Without z_pu / z_ohm: a bolted fault.
       f.z_pu = read_impedance(t, s.base, "z", /*allow_zero=*/true, Complex{0.0, 0.0});
       if (f.z_pu.imag() < 0.0)
         t.fail(t.has("z_pu") ? "z_pu" : "z_ohm",
                "expected a non-negative reactance: a fault is resistive or inductive");
-      if (std::abs(f.z_pu) <= kZeroImpedancePu)
+      read_fault_ground(t, s, f);
+      // The current is limited only by the impedance in its path: a line-to-ground fault's
+      // z + z_g, every other type's z between two phases (or, three-phase, to the common point).
+      const Complex z_path =
+          f.type == FaultType::kAg || f.type == FaultType::kBg || f.type == FaultType::kCg
+              ? f.z_pu + f.z_ground_pu
+              : f.z_pu;
+      if (std::abs(z_path) <= kZeroImpedancePu)
         for (const auto& src : s.network.sources)
           if (src.bus == f.bus && std::abs(src.z_pu) <= kZeroImpedancePu)
             t.fail(t.has("z_pu")    ? "z_pu"
@@ -1067,6 +1097,29 @@ class ScenarioReader {
       t.finish();
       s.faults.push_back(f);
     }
+  }
+
+  // `type`: "abc" (the three-phase fault, default) or an unbalanced type (SPEC.md §2b).
+  static void read_fault_type(TableReader& t, FaultParams& f) {
+    f.type_where = t.location_of("type");
+    const std::vector<std::string> names(kFaultTypeNames.begin(), kFaultTypeNames.end());
+    const std::string type = t.choice("type", names, "abc");
+    for (std::size_t k = 0; k < names.size(); ++k)
+      if (names[k] == type) f.type = static_cast<FaultType>(k);
+  }
+  // `z_ground_pu` / `z_ground_ohm` (0): from the fault point to ground; a line-to-line fault's
+  // point floats, so it has none.
+  static void read_fault_ground(TableReader& t, const Scenario& s, FaultParams& f) {
+    const bool given = t.has("z_ground_pu") || t.has("z_ground_ohm");
+    const std::string key = t.has("z_ground_pu") ? "z_ground_pu" : "z_ground_ohm";
+    f.z_ground_pu = read_impedance(t, s.base, "z_ground", /*allow_zero=*/true, Complex{0.0, 0.0});
+    if (!given) return;
+    if (f.z_ground_pu.imag() < 0.0)
+      t.fail(key, "expected a non-negative reactance: a fault is resistive or inductive");
+    if (!f.grounded() && std::abs(f.z_ground_pu) > 0.0)
+      t.fail(key, fmt::format("a line-to-line fault (type = \"{}\") does not touch ground: leave "
+                              "{} out, or use the two-lines-to-ground type",
+                              f.type_name(), key));
   }
 
   std::size_t lookup_branch(const Scenario& s, TableReader& t, const std::string& key,

@@ -1,0 +1,183 @@
+// Issue #26 (unbalanced faults), its first part: `[fault.NAME] type` and `z_ground_pu` read and
+// validated, run by the EMT engine, and refused with the reason (exit 2) by the RMS engine and
+// every phasor analysis that sees a fault as a balanced shunt.
+#include <algorithm>
+#include <string>
+#include <tuple>
+#include <vector>
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include "cli/cli_run.h"
+
+namespace {
+
+using namespace cli;
+
+std::string out_dir(const std::string& name) {
+  std::string quoted = "'";
+  quoted += (temp_dir() / name).string();
+  quoted += '\'';
+  return quoted;
+}
+
+TEST(UnbalancedFaultsCli, AnUnknownTypeIsRefusedWithTheKeyAndTheAllowedValues) {
+  const CliRun r = ibrsim("simulate " + paper("case1") +
+                          " --engine emt --set fault.f1.type=lg --out " + out_dir("unknown"));
+  EXPECT_EQ(r.code, 2) << r.err;
+  EXPECT_NE(r.err.find("fault.f1.type"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("abc, ag, bg, cg, ab, bc, ca, abg, bcg, cag"), std::string::npos) << r.err;
+}
+
+TEST(UnbalancedFaultsCli, ANegativeGroundResistanceIsRefused) {
+  const CliRun r = ibrsim("simulate " + paper("case1") +
+                          " --engine emt --set fault.f1.type=ag --set 'fault.f1.z_ground_pu=[-0.1, "
+                          "0.0]' --out " +
+                          out_dir("negative"));
+  EXPECT_EQ(r.code, 2) << r.err;
+  EXPECT_NE(r.err.find("fault.f1.z_ground_pu"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("non-negative resistance"), std::string::npos) << r.err;
+}
+
+TEST(UnbalancedFaultsCli, SequenceImpedancesAreResistiveOrInductive) {
+  for (const auto& [set, key, what] :
+       {std::tuple{std::string("'source.grid.z0_pu=[-0.1, 0.3]'"), std::string("source.grid.z0_pu"),
+                   std::string("non-negative resistance")},
+        std::tuple{std::string("'branch.zc.z0_pu=[0.3, -0.3]'"), std::string("branch.zc.z0_pu"),
+                   std::string("non-negative reactance")},
+        std::tuple{std::string("'branch.zc.z0_pu=[0.0, 0.0]'"), std::string("branch.zc.z0_pu"),
+                   std::string("non-zero")},
+        std::tuple{std::string("branch.zc.b0_pu=-0.1"), std::string("branch.zc.b0_pu"),
+                   std::string("")}}) {
+    const CliRun r = ibrsim("simulate " + paper("case1") + " --engine emt --set " + set +
+                            " --out " + out_dir("seq"));
+    EXPECT_EQ(r.code, 2) << set << "\n" << r.err;
+    EXPECT_NE(r.err.find(key), std::string::npos) << r.err;
+    EXPECT_NE(r.err.find(what), std::string::npos) << r.err;
+  }
+}
+
+TEST(UnbalancedFaultsCli, ALineToLineFaultHasNoGroundImpedance) {
+  const CliRun r = ibrsim("simulate " + paper("case1") +
+                          " --engine emt --set fault.f1.type=bc --set 'fault.f1.z_ground_ohm=[5, "
+                          "0]' --out " +
+                          out_dir("ll_ground"));
+  EXPECT_EQ(r.code, 2) << r.err;
+  EXPECT_NE(r.err.find("fault.f1.z_ground_ohm"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("does not touch ground"), std::string::npos) << r.err;
+}
+
+TEST(UnbalancedFaultsCli, TheRmsEngineAndThePhasorAnalysesRefuseAnUnbalancedFault) {
+  const std::string set = " --set fault.f1.type=bcg";
+  const std::string why = "balanced faults only until the sequence networks land (issue #26)";
+  for (const std::string& cmd :
+       {"simulate " + paper("case1") + set + " --out " + out_dir("rms"),
+        "analyze " + paper("case1") + set, "domain " + paper("case1") + set,
+        "cct " + paper("case1") + set,
+        "export " + paper("case1") + set +
+            " --set converter.gfl.emt_model=ideal_current_source -o " + out_dir("x.cir")}) {
+    const CliRun r = ibrsim(cmd);
+    EXPECT_EQ(r.code, 2) << cmd << "\n" << r.err;
+    EXPECT_NE(r.err.find("fault.f1.type"), std::string::npos) << r.err;
+    EXPECT_NE(r.err.find(why), std::string::npos) << r.err;
+    EXPECT_NE(r.err.find("two-lines-to-ground"), std::string::npos) << r.err;
+  }
+}
+
+TEST(UnbalancedFaultsCli, TheEmtEngineRunsEveryTypeAndInterruptsIt) {
+  for (const std::string type : {"ag", "bc", "ca", "bcg", "cag"}) {
+    const std::string name = "emt_" + type, dir = out_dir(name);
+    const CliRun r =
+        ibrsim("simulate " + paper("case1") + " --engine emt --set fault.f1.type=" + type +
+               " --set 'fault.f1.z_ground_pu=[0.0, 0.0]' --out " + dir);
+    ASSERT_EQ(r.code, 0) << type << "\n" << r.err;
+    const auto summary =
+        nlohmann::json::parse(slurp(temp_dir() / (std::string("emt_") + type) / "summary.json"));
+    // Interrupted at current zeros after the clearing command (0.25 s): within a cycle (a
+    // phase's current shifts when another phase has opened before it), not the ten cycles after
+    // which a current without a zero is forced open.
+    const double t = summary["faults"]["f1"]["interrupted_s"].get<double>();
+    EXPECT_GT(t, 0.25) << type;
+    EXPECT_LT(t, 0.25 + 1.0 / 60.0) << type;
+    EXPECT_TRUE(summary["warnings"].empty()) << summary["warnings"];
+  }
+}
+
+// A line without zero-sequence data takes 3·z and 0.6·b in a scenario with an unbalanced fault,
+// and the summary says so; with its data given, or with a balanced fault, nothing is said.
+TEST(UnbalancedFaultsCli, TheDefaultZeroSequenceDataIsNoted) {
+  auto notes = [&](const std::string& sets, const std::string& name) {
+    const CliRun r =
+        ibrsim("simulate " + paper("case1") + " --engine emt " + sets + " --out " + out_dir(name));
+    EXPECT_EQ(r.code, 0) << r.err;
+    const auto summary = nlohmann::json::parse(slurp(temp_dir() / name / "summary.json"));
+    return summary.contains("notes") ? summary["notes"].dump() : std::string();
+  };
+  const std::string defaulted = notes("--set fault.f1.type=ag", "note_default");
+  EXPECT_NE(defaulted.find("z0 = 3·z, b0 = 0.6·b"), std::string::npos) << defaulted;
+  EXPECT_NE(defaulted.find("zc"), std::string::npos) << defaulted;
+  EXPECT_EQ(notes("--set fault.f1.type=ag --set 'branch.zc.z0_pu=[0.3, 0.3]' --set "
+                  "branch.zc.b0_pu=0",
+                  "note_given"),
+            "");
+  EXPECT_EQ(notes("", "note_balanced"), "");
+}
+
+TEST(UnbalancedFaultsCli, TheDefaultTypeIsTheThreePhaseFault) {
+  const CliRun a = ibrsim("simulate " + paper("case1") + " --engine emt --out " + out_dir("def"));
+  const CliRun b = ibrsim("simulate " + paper("case1") +
+                          " --engine emt --set fault.f1.type=abc --out " + out_dir("abc"));
+  ASSERT_EQ(a.code, 0) << a.err;
+  ASSERT_EQ(b.code, 0) << b.err;
+  EXPECT_EQ(slurp(temp_dir() / "def" / "timeseries.csv"),
+            slurp(temp_dir() / "abc" / "timeseries.csv"));
+}
+
+// cases/examples/case1_slg.toml: the Case 1 circuit with an a-g fault at the load bus runs in
+// EMT with the fault's phase-current channels (phase a only on the fault, none after it), and
+// `--channels` chooses them.
+TEST(UnbalancedFaultsCli, TheCase1LineToGroundExampleRunsInEmtWithItsFaultChannels) {
+  const std::string example =
+      std::string("'") + IBRSIM_SOURCE_DIR + "/cases/examples/case1_slg.toml'";
+  const CliRun r = ibrsim("simulate " + example + " --engine emt --out " + out_dir("slg"));
+  ASSERT_EQ(r.code, 0) << r.err;
+  const std::string csv = slurp(temp_dir() / "slg" / "timeseries.csv");
+  const std::string header = csv.substr(0, csv.find('\n'));
+  EXPECT_NE(header.find(",f1.i_a_pu,f1.i_b_pu,f1.i_c_pu"), std::string::npos) << header;
+  // Rows: t_s first; find the three columns and check 0.2 s (on the fault) and 0.9 s (after).
+  std::vector<std::string> cols;
+  for (std::size_t a = 0, b; a <= header.size(); a = b + 1) {
+    b = header.find(',', a);
+    if (b == std::string::npos) b = header.size();
+    cols.push_back(header.substr(a, b - a));
+  }
+  const auto col = [&](const std::string& name) {
+    return static_cast<std::size_t>(std::find(cols.begin(), cols.end(), name) - cols.begin());
+  };
+  auto row_at = [&](const std::string& t) {
+    const auto at = csv.find("\n" + t + ",");
+    EXPECT_NE(at, std::string::npos) << t;
+    std::vector<double> v;
+    std::size_t p = at + 1;
+    for (std::size_t k = 0; k < cols.size(); ++k) {
+      v.push_back(std::stod(csv.substr(p)));
+      p = csv.find_first_of(",\n", p) + 1;
+    }
+    return v;
+  };
+  const std::vector<double> on = row_at("0.2"), after = row_at("0.9");
+  EXPECT_GT(on[col("f1.i_a_pu")], 1.0);
+  EXPECT_EQ(on[col("f1.i_b_pu")], 0.0);
+  EXPECT_EQ(on[col("f1.i_c_pu")], 0.0);
+  EXPECT_LT(after[col("f1.i_a_pu")], 1e-6);
+  const CliRun c = ibrsim("simulate " + example + " --engine emt --channels 'f1.*' --out " +
+                          out_dir("slg_channels"));
+  ASSERT_EQ(c.code, 0) << c.err;
+  const std::string only = slurp(temp_dir() / "slg_channels" / "timeseries.csv");
+  EXPECT_EQ(only.substr(0, only.find('\n')), "t_s,f1.i_a_pu,f1.i_b_pu,f1.i_c_pu");
+  // The RMS engine refuses it, as every unbalanced fault.
+  EXPECT_EQ(ibrsim("simulate " + example + " --out " + out_dir("slg_rms")).code, 2);
+}
+
+}  // namespace
