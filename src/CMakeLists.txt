@@ -65,6 +65,7 @@ add_library(ibrsim_model STATIC
   analysis/grid_codes.cc
   analysis/compliance.cc
   analysis/compliance_code.cc
+  analysis/smallsignal.cc
   ${CMAKE_CURRENT_BINARY_DIR}/compliance_codes_data.cc
 )
 add_library(ibrsim_engines STATIC
@@ -92,6 +93,7 @@ add_library(ibrsim_studies STATIC
   studies/powerflow.cc
   studies/spice_export.cc
   studies/comply.cc
+  studies/smallsignal.cc
   api/reports.cc
 )
 foreach(t ibrsim_core ibrsim_model ibrsim_engines ibrsim_studies)

@@ -37,6 +37,7 @@
 #include "studies/domain_study.h"
 #include "studies/powerflow.h"
 #include "studies/simulate.h"
+#include "studies/smallsignal.h"
 #include "studies/spice_export.h"
 #include "studies/sweep.h"
 #ifdef IBRSIM_HAVE_MPI
@@ -354,6 +355,20 @@ int run_comply(const CommonArgs& common, ComplyArgs& a) {
   return kExitOk;
 }
 
+struct SmallSignalArgs {
+  SmallSignalOptions opt;
+  bool json = false;
+};
+
+// The linearisation's eigenvalues at the operating point: the table, or the JSON document. No
+// equilibrium at the point asked for is a result (exit code 0), stated in the output.
+int run_smallsignal(const CommonArgs& common, const SmallSignalArgs& a) {
+  const Scenario s = load_scenario(common.scenario, common.overrides);
+  const SmallSignalResult r = small_signal(s, a.opt);
+  print(a.json ? smallsignal_json(r).dump(2) + "\n" : smallsignal_table(r));
+  return kExitOk;
+}
+
 struct PowerFlowArgs {
   CommonArgs common;  // a case file or a scenario with [network] matpower
   bool json = false, flat_start = false, q_limits = false;
@@ -478,8 +493,8 @@ int main(int argc, char** argv) {
   // Only the subcommand named first is built when one is: CLI11 constructs every option of
   // every subcommand it is given, 0.55 M instructions, most of a `--version` process's
   // (docs/PERFORMANCE.md). All of them for the program's own help, a misspelt name or none.
-  const char* const kSubcommands[] = {"analyze", "simulate",  "domain", "cct",
-                                      "comply",  "powerflow", "export", "sweep"};
+  const char* const kSubcommands[] = {"analyze",   "simulate", "domain", "cct",        "comply",
+                                      "powerflow", "export",   "sweep",  "smallsignal"};
   const std::string first = argc > 1 ? argv[1] : "";
   const bool build_all = std::none_of(std::begin(kSubcommands), std::end(kSubcommands),
                                       [&](const char* name) { return first == name; });
@@ -635,6 +650,30 @@ int main(int argc, char** argv) {
         ->capture_default_str();
   }
 
+  CommonArgs ss_args;
+  SmallSignalArgs ss_opt;
+  CLI::App* ss_cmd = nullptr;
+  if (wanted("smallsignal")) {
+    ss_cmd = app.add_subcommand(
+        "smallsignal",
+        "Small-signal analysis: the RMS model linearised at an operating point; eigenvalues, "
+        "damping, frequencies, participation factors and mode shapes (table or --json)");
+    add_common(ss_cmd, ss_args);
+    ss_cmd
+        ->add_option("--at", ss_opt.opt.at,
+                     "Operating point: pre_fault (the steady state), on_fault, post_fault (the "
+                     "RMS steady state with the fault applied / cleared), or t=SECONDS (the "
+                     "frozen state of a simulation)")
+        ->capture_default_str();
+    ss_cmd->add_option("--fault", ss_opt.opt.fault,
+                       "The fault of on_fault / post_fault (default: the first)");
+    ss_cmd
+        ->add_option("--modes", ss_opt.opt.modes,
+                     "Least-damped modes listed with their dominant states and shapes (0 to 1000)")
+        ->capture_default_str();
+    ss_cmd->add_flag("--json", ss_opt.json, "Print a JSON document instead of the table");
+  }
+
   PowerFlowArgs pf_args;
   CLI::App* pf_cmd = nullptr;
   if (wanted("powerflow")) {
@@ -740,6 +779,7 @@ int main(int argc, char** argv) {
       return run_comply(comply_args, comply_opt);
     }
     if (parsed(pf_cmd)) return run_powerflow(pf_args);
+    if (parsed(ss_cmd)) return run_smallsignal(ss_args, ss_opt);
     if (parsed(export_cmd)) return run_export(export_args, export_opt);
 #ifdef IBRSIM_HAVE_MPI
     // Under mpirun: rank 0 runs the sweep, the others compute its points (mpi_sweep.h). Each
