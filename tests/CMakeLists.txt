@@ -16,6 +16,7 @@ add_executable(ibrsim_unit_tests
   unit/test_powerflow.cc
   unit/test_sync_machine.cc
   unit/test_compliance.cc
+  unit/test_smallsignal.cc
 )
 target_link_libraries(ibrsim_unit_tests PRIVATE ibrsim_lib GTest::gtest_main)
 target_compile_definitions(ibrsim_unit_tests PRIVATE
@@ -32,7 +33,8 @@ gtest_discover_tests(ibrsim_unit_tests NO_PRETTY_VALUES TEST_PREFIX "unit." PROP
 # Analytic reference problems and the paper's cases (RMS engine).
 add_executable(ibrsim_reference_tests reference/test_rms_reference.cc reference/test_domain_cct.cc
                                       reference/test_emt_reference.cc reference/test_line_trip.cc
-                                      reference/test_taps.cc)
+                                      reference/test_taps.cc
+                                      reference/test_smallsignal_reference.cc)
 target_link_libraries(ibrsim_reference_tests PRIVATE ibrsim_lib GTest::gtest_main)
 target_compile_definitions(ibrsim_reference_tests PRIVATE IBRSIM_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 ibrsim_set_warnings(ibrsim_reference_tests)
@@ -52,7 +54,8 @@ add_executable(ibrsim_cli_tests cli/test_cli.cc cli/test_hostile_input.cc cli/te
                                cli/test_issue24_export_matpower.cc
                                cli/test_issue24_sweep.cc
                                cli/test_issue24_engines.cc
-                               cli/test_comply_cli.cc)
+                               cli/test_comply_cli.cc
+                               cli/test_smallsignal_cli.cc)
 target_link_libraries(ibrsim_cli_tests PRIVATE GTest::gtest_main nlohmann_json::nlohmann_json)
 target_compile_definitions(ibrsim_cli_tests PRIVATE
   IBRSIM_BINARY="$<TARGET_FILE:ibrsim>"

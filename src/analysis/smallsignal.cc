@@ -39,6 +39,13 @@ std::string null_space_text(const DaeView& dae, const std::vector<int>& vars,
   return out;
 }
 
+// The right singular vector of the smallest singular value: the direction a singular block
+// does not see (the error path only, so the SVD's cost does not matter).
+Eigen::VectorXd smallest_singular_vector(const Eigen::MatrixXd& m) {
+  const Eigen::JacobiSVD<Eigen::MatrixXd> svd(m, Eigen::ComputeFullV);
+  return svd.matrixV().col(m.cols() - 1);
+}
+
 }  // namespace
 
 Linearisation linearise(const DaeView& dae, const std::vector<double>& y0,
@@ -103,11 +110,16 @@ Linearisation linearise(const DaeView& dae, const std::vector<double>& y0,
   lin.gy_rcond = 1.0;
   if (nz > 0 && nx > 0) {
     const Eigen::MatrixXd jzz = block(jac, lin.algebraic, lin.algebraic);
+    // Singular: a pivot below 1e-12 of the whole Jacobian's largest entry (an absolute scale:
+    // a relative threshold would call a 1×1 block of 1e-20 regular).
     Eigen::FullPivLU<Eigen::MatrixXd> lu(jzz);
-    lu.setThreshold(1e-12);
+    const double scale = std::max(1.0, jac.cwiseAbs().maxCoeff());
+    const double max_pivot = lu.maxPivot();
+    if (max_pivot > 1e-12 * scale) lu.setThreshold(1e-12 * scale / max_pivot);
+    const Eigen::Index rank = max_pivot > 1e-12 * scale ? lu.rank() : 0;
     const Eigen::PartialPivLU<Eigen::MatrixXd> plu(jzz);
-    lin.gy_rcond = lu.rank() == nz ? plu.rcond() : 0.0;
-    if (lu.rank() < nz || !(lin.gy_rcond > 1e-14))
+    lin.gy_rcond = rank == nz ? plu.rcond() : 0.0;
+    if (rank < nz || !(lin.gy_rcond > 1e-14))
       throw NumericalError(
           dae.time_s, state_text(dae, y0),
           fmt::format("small-signal analysis: the Jacobian g_y of the {} algebraic equations "
@@ -115,10 +127,8 @@ Linearisation linearise(const DaeView& dae, const std::vector<double>& y0,
                       "variables are not determined by the states at this point (an impasse "
                       "point, e.g. an ideal converter at the nose of its voltage curve), so "
                       "the linearisation does not exist; the degenerate direction is in {}",
-                      nz, lu.rank(), lin.gy_rcond,
-                      null_space_text(dae, lin.algebraic,
-                                      lu.rank() < nz ? Eigen::VectorXd(lu.kernel().col(0))
-                                                     : Eigen::VectorXd(Eigen::VectorXd::Zero(nz)))),
+                      nz, rank, lin.gy_rcond,
+                      null_space_text(dae, lin.algebraic, smallest_singular_vector(jzz))),
           NumericalError::Kind::kNoSolution);
     const Eigen::MatrixXd jxz = block(jac, lin.states, lin.algebraic);
     const Eigen::MatrixXd jzx = block(jac, lin.algebraic, lin.states);

@@ -1,0 +1,306 @@
+// Issue #27 (small-signal analysis): the eigenvalues of the RMS model's linearisation against
+// closed forms (the ideal converter's PLL on a Thevenin source, a classical machine on an
+// infinite bus) and against the time domain (the dominant mode fitted by a matrix pencil from a
+// small disturbance simulated by the RMS engine); the frozen state of `--at t=` against the RMS
+// engine's run; the on-fault equilibria of the paper's nearby fault (none: δ_c moves) and of a
+// remote one.
+#include <algorithm>
+#include <cmath>
+#include <complex>
+#include <string>
+#include <vector>
+
+#include <fmt/format.h>
+#include <gtest/gtest.h>
+#include <Eigen/Dense>
+
+#include "common.h"
+#include "core/complex.h"
+#include "core/error.h"
+#include "io/scenario.h"
+#include "rms/rms_engine.h"
+#include "studies/analyze.h"
+#include "studies/smallsignal.h"
+
+namespace ibrsim {
+namespace {
+
+using namespace test_support;
+using Cx = std::complex<double>;
+
+// The roots of s² + b·s + c = 0, the one with Im ≥ 0 first.
+std::pair<Cx, Cx> quadratic_roots(double b, double c) {
+  const Cx d = std::sqrt(Cx(b * b - 4.0 * c, 0.0));
+  Cx s1 = (-b + d) / 2.0, s2 = (-b - d) / 2.0;
+  if (s1.imag() < s2.imag()) std::swap(s1, s2);
+  return {s1, s2};
+}
+
+// ---- Closed forms ---------------------------------------------------------------------------
+
+// The ideal converter (no inner dynamics, eq. 13) at a bus with a Thevenin source U_g∠0 behind
+// Z, its current the references (LVRT off), in the PLL frame I = k·(i_d + j·i_q) (system pu,
+// k = S_c/S_b). In the PLL frame the PCC voltage is
+//   U_c·e^{−jδ} = U_g·e^{−jδ} + Z·k·(i_d + j·i_q),
+// so U_cq = −U_g·sin δ + Im(Z·k·I_dq) and ∂U_cq/∂δ = −U_g·cos δ = −u_gd, with u_gd the Thevenin
+// voltage's component along the PLL's d axis. The PLL (eq. 1, K_p in rad/s per pu, K_i in
+// rad/s² per pu, SPEC.md §3: no further scaling) δ' = K_p·U_cq + x_i, x_i' = K_i·U_cq gives,
+// linearised, Δδ' = −K_p·u_gd·Δδ + Δx_i, Δx_i' = −K_i·u_gd·Δδ: s² + K_p·u_gd·s + K_i·u_gd = 0.
+// The steady state has θ_v = 0: U_cq = 0, sin δ0 = Im(Z·k·I_dq)/U_g.
+TEST(SmallSignalReference, IdealConverterPllOnATheveninSource) {
+  const double ug = 1.05, kp = 30.0, ki = 900.0, k = 120.0 / 100.0;
+  const Cx z(0.02, 0.25), idq(0.8, -0.1);
+  const Scenario s = parse_scenario(R"(
+[system]
+s_base_mva = 100
+u_base_kv = 230
+f_hz = 60
+[source.grid]
+bus = "pcc"
+u_pu = 1.05
+z_pu = [0.02, 0.25]
+[converter.gfl]
+bus = "pcc"
+s_mva = 120
+i_max_pu = 1.0
+i_d_ref_pu = 0.8
+i_q_ref_pu = -0.1
+pll = { kp = 30.0, ki = 900.0 }
+lvrt = { strategy = "traditional", u_low_pu = 0.9, k_q = 1.5 }
+dynamics = { measurement_tau_s = 0.0, current_tau_s = 0.0, delay_s = 0.0 }
+[simulation]
+t_end_s = 1.0
+)",
+                                    "ideal_pll.toml");
+  const SmallSignalResult r = small_signal(s, {});
+  ASSERT_TRUE(r.equilibrium);
+  ASSERT_EQ(r.states.size(), 2u);  // δ_c and the PLL integrator: the rest is algebraic
+  const double delta0 = std::asin((z * k * idq).imag() / ug);
+  const double ugd = ug * std::cos(delta0);
+  EXPECT_NEAR(r.states[0].value, delta0, 1e-9);
+  const auto [s1, s2] = quadratic_roots(kp * ugd, ki * ugd);
+  ASSERT_EQ(r.eigen.modes.size(), 2u);
+  EXPECT_LT(std::abs(r.eigen.modes[0].lambda - s1), 1e-6 * std::abs(s1))
+      << r.eigen.modes[0].lambda << " vs " << s1;
+  EXPECT_LT(std::abs(r.eigen.modes[1].lambda - s2), 1e-6 * std::abs(s2));
+  EXPECT_NEAR(r.eigen.modes[0].damping_ratio, kp * ugd / (2.0 * std::sqrt(ki * ugd)), 1e-6);
+  // Both states take part in the PLL mode.
+  EXPECT_GT(r.eigen.modes[0].participation[0], 0.2);
+  EXPECT_GT(r.eigen.modes[0].participation[1], 0.2);
+}
+
+// A classical machine (H = 4 s, x'_d = 0.2, D = 1.5) delivering P = 0.8 at |V| = 1 through
+// X = 0.4 to an infinite bus 1∠0 (all on the machine's 100 MVA base, the system's). With
+// E′∠δ behind x′_d, T_e = E′·V∞·sin δ / (x′_d + X) and the swing equations
+// δ' = ω0·(ω − 1), 2H·ω' = T_m − T_e − D·(ω − 1), linearised at δ0:
+//   s² + (D/2H)·s + ω0·K_s/(2H) = 0,   K_s = ∂T_e/∂δ = E′·V∞·cos δ0 / (x′_d + X);
+// with D = 0 the pair ±jω_n, ω_n = √(ω0·K_s/(2H)). E′ from the terminal: θ = asin(P·X/(V·V∞)),
+// I = (V∠θ − 1)/(jX), E′ = V∠θ + j·x′_d·I.
+std::string smib(double d_pu) {
+  return fmt::format(R"(
+[system]
+s_base_mva = 100
+u_base_kv = 230
+f_hz = 60
+[source.inf]
+bus = "inf"
+u_pu = 1.0
+z_pu = [0.0, 0.0]
+[branch.l1]
+from = "g"
+to = "inf"
+z_pu = [0.0, 0.4]
+[machine.g1]
+bus = "g"
+model = "classical"
+s_mva = 100
+h_s = 4.0
+d_pu = {}
+xd1_pu = 0.2
+p_mw = 80
+v_pu = 1.0
+[simulation]
+t_end_s = 1.0
+)",
+                     d_pu);
+}
+
+TEST(SmallSignalReference, ClassicalMachineOnAnInfiniteBus) {
+  const double x = 0.4, xd1 = 0.2, h = 4.0, p = 0.8, w0 = 2.0 * kPi * 60.0;
+  const double theta = std::asin(p * x);
+  const Cx vt = std::polar(1.0, theta), i = (vt - 1.0) / Cx(0.0, x);
+  const Cx e = vt + Cx(0.0, xd1) * i;
+  const double ks = std::abs(e) * std::cos(std::arg(e)) / (xd1 + x);
+  for (const double d : {0.0, 1.5}) {
+    const SmallSignalResult r = small_signal(parse_scenario(smib(d), "smib.toml"), {});
+    ASSERT_TRUE(r.equilibrium);
+    ASSERT_EQ(r.eigen.modes.size(), 2u) << d;
+    const auto [s1, s2] = quadratic_roots(d / (2.0 * h), w0 * ks / (2.0 * h));
+    if (d == 0.0) {
+      EXPECT_NEAR(s1.imag(), std::sqrt(w0 * ks / (2.0 * h)), 1e-12);
+    }
+    EXPECT_LT(std::abs(r.eigen.modes[0].lambda - s1), 1e-6 * std::abs(s1))
+        << "D = " << d << ": " << r.eigen.modes[0].lambda << " vs " << s1;
+    EXPECT_LT(std::abs(r.eigen.modes[1].lambda - s2), 1e-6 * std::abs(s2));
+    EXPECT_EQ(r.states[0].name, "g1.delta");
+  }
+}
+
+// ---- Against the time domain ------------------------------------------------------------------
+
+// The matrix pencil method (Hua & Sarkar 1990) on uniform samples y_k = Σ_i a_i·z_i^k: the
+// Hankel matrix of the samples, its M dominant right singular vectors V, and the eigenvalues of
+// pinv(V₁)·V₂ (V without its last / first row) are the z_i; s_i = ln(z_i)/Δt. Returns the poles
+// with their amplitudes (least squares on the samples).
+struct Pole {
+  Cx s, amplitude;
+};
+std::vector<Pole> matrix_pencil(const std::vector<double>& y, double dt, int order) {
+  const int n = static_cast<int>(y.size()), l = n / 2;
+  Eigen::MatrixXd hank(n - l, l + 1);
+  for (int i = 0; i < n - l; ++i)
+    for (int j = 0; j <= l; ++j) hank(i, j) = y[static_cast<std::size_t>(i + j)];
+  const Eigen::BDCSVD<Eigen::MatrixXd> svd(hank, Eigen::ComputeThinV);
+  const Eigen::MatrixXd v = svd.matrixV().leftCols(order);  // (l+1) × M
+  const Eigen::MatrixXd v1 = v.topRows(l), v2 = v.bottomRows(l);
+  const Eigen::MatrixXd pencil = v1.completeOrthogonalDecomposition().pseudoInverse() * v2;
+  // V = Z·C with Z the Vandermonde columns (z_i^j), so V₂ = V₁·C⁻¹·diag(z)·C.
+  const Eigen::ComplexEigenSolver<Eigen::MatrixXcd> es(pencil.cast<Cx>());
+  const Eigen::VectorXcd zs = es.eigenvalues();
+  // Amplitudes: y_k ≈ Σ a_i·z_i^k.
+  Eigen::MatrixXcd vander(n, order);
+  for (int k = 0; k < n; ++k)
+    for (int i = 0; i < order; ++i) vander(k, i) = std::pow(zs(i), k);
+  Eigen::VectorXcd rhs(n);
+  for (int k = 0; k < n; ++k) rhs(k) = y[static_cast<std::size_t>(k)];
+  const Eigen::VectorXcd amp = vander.colPivHouseholderQr().solve(rhs);
+  std::vector<Pole> out;
+  for (int i = 0; i < order; ++i) out.push_back({std::log(zs(i)) / dt, amp(i)});
+  return out;
+}
+
+// A small disturbance of Case 1: a high-impedance fault (j10 pu at the load bus, a dip of
+// about 1 %, far from LVRT) for 5 ms; after it clears, the free response of the pre-fault
+// equilibrium, whose dominant oscillation in ω_c is fitted and compared with the least-damped
+// eigenvalue: frequency and damping ratio within 1 %.
+struct Fitted {
+  double frequency_hz, damping_ratio;
+};
+Fitted fit_dominant(const SimulationResult& r, const std::string& column, double from_s,
+                    double to_s, int order) {
+  const auto t = r.series.column("t_s"), x = r.series.column(column);
+  std::vector<double> y;
+  double dt = 0.0, t_prev = -1.0;
+  for (std::size_t k = 0; k < t.size(); ++k)
+    if (t[k] >= from_s - 1e-12 && t[k] <= to_s + 1e-12) {
+      y.push_back(x[k]);
+      if (t_prev >= 0.0) dt = t[k] - t_prev;
+      t_prev = t[k];
+    }
+  const std::vector<Pole> poles = matrix_pencil(y, dt, order);
+  const Pole* best = nullptr;
+  for (const Pole& p : poles)
+    if (p.s.imag() > 0.5 && (!best || std::abs(p.amplitude) > std::abs(best->amplitude))) best = &p;
+  if (!best) return {0.0, 0.0};
+  return {best->s.imag() / (2.0 * kPi), -best->s.real() / std::abs(best->s)};
+}
+
+TEST(SmallSignalReference, Case1DominantModeMatchesTheTimeDomain) {
+  const std::vector<std::string> sets = {
+      "fault.f1.z_ohm=[0.0, 5290.0]", "fault.f1.start_s=0.1",          "fault.f1.duration_s=0.005",
+      "simulation.t_end_s=0.8",       "simulation.rtol=1e-9",          "simulation.atol=1e-11",
+      "simulation.max_step_s=0.0005", "simulation.output_step_s=0.001"};
+  const Scenario s = paper("case1", sets);
+  const SmallSignalResult lin = small_signal(s, {});
+  ASSERT_TRUE(lin.equilibrium);
+  ASSERT_FALSE(lin.least.empty());
+  const Mode& m = lin.eigen.modes[static_cast<std::size_t>(lin.least.front())];
+  const SimulationResult run = simulate_rms(s, {});
+  // Stays far from LVRT: a small-signal disturbance.
+  EXPECT_GT(min_between(run, "u_pu", 0.0, 0.8), 1.0);
+  EXPECT_EQ(run.summary["synchronism"], "kept");
+  const Fitted f = fit_dominant(run, "gfl.omega_rad_s", 0.13, 0.7, 6);
+  EXPECT_NEAR(f.frequency_hz, m.frequency_hz, 0.01 * m.frequency_hz)
+      << "eigenvalue " << m.lambda << ", fitted " << f.frequency_hz << " Hz zeta "
+      << f.damping_ratio;
+  EXPECT_NEAR(f.damping_ratio, m.damping_ratio, 0.01 * m.damping_ratio);
+}
+
+// ---- Operating points ---------------------------------------------------------------------
+
+// `--at t=`: the frozen state of the study's own integration equals the RMS engine's run to the
+// same instant (the study compares them itself; here the numbers are checked), during the
+// fault, with the LVRT mode of that instant in force, and it is not called an equilibrium.
+TEST(SmallSignalReference, FrozenStateMatchesTheRmsEngine) {
+  const Scenario s = paper("case1");
+  SmallSignalOptions o;
+  o.at = "t=0.2";
+  const SmallSignalResult r = small_signal(s, o);
+  EXPECT_FALSE(r.equilibrium);
+  EXPECT_NE(r.equilibrium_note.find("not an equilibrium"), std::string::npos);
+  ASSERT_GE(r.engine_check_difference, 0.0);
+  EXPECT_LT(r.engine_check_difference, 1e-3) << r.engine_check_channel;
+  ASSERT_FALSE(r.devices.empty());
+  bool lvrt = false;
+  for (const auto& [name, on] : r.devices.at(0).modes)
+    if (name == "lvrt_active") lvrt = on;
+  EXPECT_TRUE(lvrt);  // 0.1 s into the bolted fault
+  // The state's own rate is reported: δ_c moves on this fault.
+  EXPECT_GT(r.max_state_derivative, 1.0);
+}
+
+// The paper's Case 1 fault (bolted, at the load bus: a nearby fault) leaves the converter a
+// Thevenin voltage of zero, so U_cq = Im(Z·k·I_dq) does not depend on δ_c and cannot vanish:
+// no on-fault equilibrium, δ_c moves for ever, as `analyze` predicts (a non-zero on-fault U_cq
+// and a δ_c trend), for both laws. A remote fault (j0.19 pu, 100 Ω, at the load bus) leaves an
+// equilibrium in LVRT, for both laws (the decoupled rotation is the identity at θ_v = 0).
+bool mode_on(const SmallSignalResult& r, const std::string& mode) {
+  for (const auto& [name, on] : r.devices.at(0).modes)
+    if (name == mode) return on;
+  return false;
+}
+
+TEST(SmallSignalReference, OnFaultEquilibriaOfANearbyAndARemoteFault) {
+  SmallSignalOptions o;
+  o.at = "on_fault";
+  for (const char* law : {"traditional", "decoupled"}) {
+    const std::string strategy = std::string("converter.gfl.lvrt.strategy=") + law;
+    {
+      const Scenario s = paper("case1", {strategy});
+      const SmallSignalResult r = small_signal(s, o);
+      EXPECT_FALSE(r.equilibrium) << law;
+      EXPECT_TRUE(r.eigen.modes.empty());
+      EXPECT_NE(r.equilibrium_note.find("gfl.pll_integrator"), std::string::npos)
+          << r.equilibrium_note;
+      const AnalysisResult a = analyze(s, AnalyzeOptions{});
+      EXPECT_GT(std::fabs(a.report["fault"]["u_cq_on_fault_pu"].get<double>()), 0.01);
+    }
+    {
+      const Scenario s = paper("case1", {strategy, "fault.f1.z_ohm=[0.0, 100.0]"});
+      const SmallSignalResult r = small_signal(s, o);
+      ASSERT_TRUE(r.equilibrium) << law << ": " << r.equilibrium_note;
+      EXPECT_LT(r.max_state_derivative, 1e-6);
+      EXPECT_TRUE(mode_on(r, "lvrt_active")) << law;
+      EXPECT_EQ(mode_on(r, "decoupled_active"), std::string(law) == "decoupled");
+      ASSERT_FALSE(r.least.empty());
+      EXPECT_LT(r.eigen.modes[static_cast<std::size_t>(r.least.front())].lambda.real(), 0.0);
+    }
+  }
+}
+
+// The ideal converter with the decoupled law on the bolted fault: the algebraic equations have
+// no solution (eq. 11), which is the answer, not a failure.
+TEST(SmallSignalReference, IdealDecoupledConverterHasNoOnFaultEquilibrium) {
+  SmallSignalOptions o;
+  o.at = "on_fault";
+  const SmallSignalResult r = small_signal(
+      paper("case1",
+            {"converter.gfl.lvrt.strategy=decoupled", "converter.gfl.dynamics.measurement_tau_s=0",
+             "converter.gfl.dynamics.current_tau_s=0", "converter.gfl.dynamics.delay_s=0"}),
+      o);
+  EXPECT_FALSE(r.equilibrium);
+  EXPECT_NE(r.equilibrium_note.find("eq. 11"), std::string::npos) << r.equilibrium_note;
+}
+
+}  // namespace
+}  // namespace ibrsim
