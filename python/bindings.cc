@@ -24,6 +24,7 @@
 #include "studies/domain_study.h"
 #include "studies/powerflow.h"
 #include "studies/simulate.h"
+#include "studies/smallsignal.h"
 #include "studies/sweep.h"
 
 namespace py = pybind11;
@@ -473,6 +474,25 @@ PYBIND11_MODULE(_ibrsim, m) {
           py::arg("scr") = py::none(), py::arg("xr") = py::none(), py::arg("threads") = 0,
           "The grid-code battery (as `ibrsim comply --json`): a dict; Scenario.comply() returns "
           "its table as a DataFrame.")
+      .def(
+          "smallsignal",
+          [](const PyScenario& ps, const std::string& at, const std::string& fault, int modes) {
+            SmallSignalOptions o;
+            o.at = at;
+            o.fault = fault;
+            o.modes = modes;
+            o.naming = OptionNaming::kPython;
+            const ScenarioSource src = ps.source();
+            const nlohmann::json report =
+                without_gil([&] { return smallsignal_json(small_signal(src.load(), o)); });
+            return to_python(report);
+          },
+          py::arg("at") = "pre_fault", py::arg("fault") = "", py::arg("modes") = 5,
+          "Small-signal analysis (as `ibrsim smallsignal --json`): a dict with operating_point, "
+          "equilibrium, equilibrium_note, states, eigenvalues [{re, im, frequency_hz, "
+          "damping_ratio, ...}], participation (per eigenvalue, per state), least_damped (with "
+          "dominant_states and mode_shape) and notes. at: 'pre_fault', 'on_fault', "
+          "'post_fault' or 't=SECONDS'.")
       .def(
           "domain",
           [](const PyScenario& ps, const std::string& method, double delta_half_width_deg,

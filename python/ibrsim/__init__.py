@@ -12,6 +12,7 @@ times of Sun et al., "A Novel Decoupled LVRT Control Strategy ...".
     s.cct(criterion="synchronism")    # as `ibrsim cct`
     s.domain(method="both")           # as `ibrsim domain`
     s.comply(code="vde4120")          # as `ibrsim comply`: the table as a DataFrame
+    s.smallsignal(at="pre_fault")     # as `ibrsim smallsignal --json`: eigenvalues, a dict
     t = ibrsim.sweep("cases/studies/case2_cct_pll.toml")   # as `ibrsim sweep`: a table
     pf = ibrsim.powerflow("cases/matpower/case118.m")       # as `ibrsim powerflow --json`
 
