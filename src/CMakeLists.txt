@@ -65,6 +65,7 @@ add_library(ibrsim_model STATIC
   analysis/grid_codes.cc
   analysis/compliance.cc
   analysis/compliance_code.cc
+  analysis/smallsignal.cc
   ${CMAKE_CURRENT_BINARY_DIR}/compliance_codes_data.cc
 )
 add_library(ibrsim_engines STATIC
@@ -80,6 +81,7 @@ add_library(ibrsim_engines STATIC
   rms/rms_engine.cc
   rms/grouped_jacobian.cc
   rms/network_rows.cc
+  rms/rms_setup.cc
   rms/sparse_jacobian.cc
   rms/klu_solver.cc
   rms/serial_ops.cc
@@ -97,6 +99,7 @@ add_library(ibrsim_studies STATIC
   studies/powerflow.cc
   studies/spice_export.cc
   studies/comply.cc
+  studies/smallsignal.cc
   api/reports.cc
 )
 foreach(t ibrsim_core ibrsim_model ibrsim_engines ibrsim_studies)

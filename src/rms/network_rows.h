@@ -36,6 +36,7 @@ class NetworkRows {
   virtual std::size_t node_of_device(std::size_t device) const = 0;
   // The node that is this bus, if the formulation keeps it.
   virtual std::optional<std::size_t> node_of_bus(std::size_t bus) const = 0;
+  virtual std::size_t bus_of_node(std::size_t node) const = 0;
   // The faults applied (and the ones whose trip_branches have opened): the topology in force.
   virtual void set_topology(const std::vector<bool>& active, const std::vector<bool>& tripped) = 0;
   // Rows 0 … 2·nodes() − 1 of F from the node voltages (the start of y) and the current the
@@ -53,6 +54,7 @@ class PortRows final : public NetworkRows {
   std::size_t nodes() const override { return ports_->size(); }
   std::size_t node_of_device(std::size_t i) const override { return ports_->port_of_device(i); }
   std::optional<std::size_t> node_of_bus(std::size_t bus) const override;
+  std::size_t bus_of_node(std::size_t node) const override { return ports_->bus_of_port(node); }
   void set_topology(const std::vector<bool>& active, const std::vector<bool>& tripped) override {
     eq_ = &ports_->equivalent(active, tripped);
   }
@@ -72,6 +74,7 @@ class BusRows final : public NetworkRows {
   std::size_t nodes() const override { return net_->size(); }
   std::size_t node_of_device(std::size_t i) const override { return device_bus_[i]; }
   std::optional<std::size_t> node_of_bus(std::size_t bus) const override { return bus; }
+  std::size_t bus_of_node(std::size_t node) const override { return node; }
   void set_topology(const std::vector<bool>& active, const std::vector<bool>& tripped) override {
     top_ = &net_->topology(active, tripped);
   }

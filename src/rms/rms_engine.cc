@@ -14,12 +14,10 @@
 
 #include "core/error.h"
 #include "rms/bus_channels.h"
-#include "rms/grouped_jacobian.h"
 #include "rms/ida_handle.h"
-#include "rms/network_rows.h"
 #include "rms/rms_model.h"
+#include "rms/rms_setup.h"
 #include "rms/serial_ops.h"
-#include "rms/sparse_jacobian.h"
 #include "sim/outputs.h"
 #include "sim/power_flow_init.h"
 #include "sim/steady_state.h"
@@ -182,40 +180,6 @@ nlohmann::json summarize_with_event_rows(const Scenario& s, const DeviceSet& dev
   return summary;
 }
 
-// The network of a run in the formulation the scenario asks for (SimulationParams::rms_network),
-// and the steady state of its devices on it.
-struct RmsNetwork {
-  std::unique_ptr<PortNetwork> ports;
-  std::unique_ptr<BusNetwork> buses;
-  std::unique_ptr<NetworkRows> rows;
-  SteadyState ss;
-};
-
-RmsNetwork set_up_network(const Scenario& s, DeviceSet& devices) {
-  RmsNetwork net;
-  if (uses_bus_formulation(s)) {
-    net.buses = std::make_unique<BusNetwork>(s);
-    net.ss = solve_steady_state(devices, *net.buses);
-    net.rows = std::make_unique<BusRows>(*net.buses, devices.buses());
-  } else {
-    net.ports = std::make_unique<PortNetwork>(s, devices.buses());
-    net.ss = solve_steady_state(devices, *net.ports);
-    net.rows = std::make_unique<PortRows>(*net.ports);
-  }
-  return net;
-}
-
-std::unique_ptr<JacobianPiece> make_jacobian(RmsModel& model, const RmsNetwork& net,
-                                             const SimulationParams& sim) {
-  if (!net.buses) return std::make_unique<GroupedDenseJacobian>(model, sim.rtol, sim.atol);
-  auto sparse = std::make_unique<SparseBusJacobian>(model, static_cast<const BusRows&>(*net.rows),
-                                                    sim.rtol, sim.atol);
-  SparseBusJacobian* j = sparse.get();
-  model.set_newton_step([j](double t, const std::vector<double>& y, const std::vector<int>& alg,
-                            const Eigen::VectorXd& fa) { return j->newton_step(t, y, alg, fa); });
-  return sparse;
-}
-
 // One run of the RMS engine: the model of the scenario, IDA's state on it (with the linear-solver
 // piece), and the series. simulate_rms is its loop. Not copyable: the model points into it.
 class RmsRun {
@@ -305,7 +269,7 @@ RmsRun::RmsRun(const Scenario& s, const RmsOptions& options)
       options_(options),
       devices_(make_devices(s)),
       layout_(s, devices_, options.converter),
-      net_(set_up_network(s, devices_)),
+      net_(set_up_rms_network(s, devices_)),
       model_(s, devices_, *net_.rows, net_.ss.v_node),
       n_(model_.size()),
       tev_(time_events(s)),
@@ -316,7 +280,7 @@ RmsRun::RmsRun(const Scenario& s, const RmsOptions& options)
       t_end_(sim_.t_end_s),
       eps_(1e-12 * std::max(1.0, t_end_)),
       found_(std::max(1, model_.num_roots())) {
-  jacobian_ = make_jacobian(model_, net_, sim_);
+  jacobian_ = make_jacobian_piece(model_, net_, sim_.rtol, sim_.atol);
   res_.engine = "rms";
   res_.converter = layout_.selected_name();
   res_.series.columns = layout_.recorded_names();
