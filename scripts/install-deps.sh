@@ -5,7 +5,7 @@ set -euo pipefail
 packages=(
   build-essential cmake ninja-build pkg-config
   libeigen3-dev libtomlplusplus-dev libcli11-dev libfmt-dev nlohmann-json3-dev
-  libsundials-dev libsuitesparse-dev
+  libsundials-dev libsuitesparse-dev libspectra-dev
   libgtest-dev libgmock-dev libbenchmark-dev
   pybind11-dev python3-dev python3-numpy python3-matplotlib python3-pytest python3-pandas python3-scipy python3-h5py
   libopenmpi-dev openmpi-bin libhdf5-dev
