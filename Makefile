@@ -19,7 +19,7 @@ FUZZ_TIMEOUT_S ?= 30
 FUZZ_RSS_MB ?= 2048
 FUZZ_ENV = FUZZ_JOBS=$(JOBS) FUZZ_TIMEOUT_S=$(FUZZ_TIMEOUT_S) FUZZ_RSS_MB=$(FUZZ_RSS_MB)
 
-.PHONY: all deps configure build run validate figures test test-sanitize bench format clean bench-peers \
+.PHONY: all deps configure build run validate figures test test-sanitize bench format clean bench-peers bench-scaling \
         fuzz-build fuzz fuzz-ci
 
 all: build
@@ -76,6 +76,11 @@ bench: deps
 PEER_REPS ?= 5
 bench-peers: build
 	@$(PYTHON) bench/peers.py $(IBRSIM) --reps $(PEER_REPS)
+
+# The RMS engine's cost per step from case9 to case13659pegase (docs/PERFORMANCE.md): a table,
+# and the log-log plot with its fitted slope in docs/figures/rms_scaling.png.
+bench-scaling: build
+	@$(PYTHON) bench/rms_scaling.py $(IBRSIM) docs/figures/rms_scaling.png
 
 # The fuzz programs (tests/fuzz/fuzz_*.cc), Debug (asserts on) at -O1.
 fuzz-build: deps

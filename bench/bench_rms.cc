@@ -99,6 +99,23 @@ BENCHMARK_CAPTURE(BM_Example, case39_converters_10s, "case39_converters")
 BENCHMARK_CAPTURE(BM_Example, case118_3s, "case118_dynamic")->Apply(bench::in_ms_with_min);
 BENCHMARK_CAPTURE(BM_Example, case300_3s, "case300_dynamic")->Apply(bench::in_ms_with_min);
 
+// Large systems (issue #25): the buses' (sparse) formulation. case2383wp (327 classical
+// machines) for 3 s, goal ≤ 0.5 s; case_ACTIVSg10k (1 455 machines) for 20 s, goal ≤ 10 s; both
+// from the power flow (included) with a fault of 0.05 s. peak_rss_mb: the whole `ibrsim
+// simulate` process's. The per-step cost against the size: make bench-scaling.
+void BM_Large(benchmark::State& state, const char* name) {
+  const std::string file = std::string(IBRSIM_SOURCE_DIR) + "/cases/examples/" + name + ".toml";
+  run_rms(state, load_scenario(file));
+  state.counters["peak_rss_mb"] =
+      bench::cli_peak_rss_mb({"simulate", file, "--out", "/tmp/ibrsim_bench_large"});
+}
+BENCHMARK_CAPTURE(BM_Large, case2383wp_3s, "case2383wp_dynamic")
+    ->Apply(bench::in_ms_with_min)
+    ->Iterations(1);
+BENCHMARK_CAPTURE(BM_Large, case_ACTIVSg10k_20s, "case_ACTIVSg10k_dynamic")
+    ->Apply(bench::in_ms_with_min)
+    ->Iterations(1);
+
 BENCHMARK_CAPTURE(BM_SimulateEmt, case1_traditional, "traditional")->Apply(bench::in_ms_with_min);
 BENCHMARK_CAPTURE(BM_SimulateEmt, case1_decoupled, "decoupled")->Apply(bench::in_ms_with_min);
 

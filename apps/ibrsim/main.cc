@@ -123,6 +123,11 @@ std::string fmt_metric(const nlohmann::json& v, const char* spec) {
   return fmt::format(fmt::runtime(spec), v.get<double>());
 }
 
+// " (0.052 s set-up)" where the engine measured the time before its first step.
+std::string setup_text(const SimulationResult& r) {
+  return r.setup_s > 0.0 ? fmt::format(" ({:.6f} s set-up)", r.setup_s) : "";
+}
+
 int run_simulate(const CommonArgs& common, const SimulateArgs& a) {
   prefault_heap(std::size_t{1} << 20);
   Scenario s = load_scenario(common.scenario, common.overrides);
@@ -225,8 +230,8 @@ int run_simulate(const CommonArgs& common, const SimulateArgs& a) {
                       g["max_speed_deviation_pu"].get<double>(),
                       g["pole_slip"].get<bool>() ? ", pole slip" : "");
   if (r.converter.empty()) {  // no converter: the devices' own summaries
-    std::string text = fmt::format("{} ({} engine): {} steps, {:.3f} s wall\n", s.name, r.engine,
-                                   r.steps, r.wall_time_s);
+    std::string text = fmt::format("{} ({} engine): {} steps, {:.6f} s wall{}\n", s.name, r.engine,
+                                   r.steps, r.wall_time_s, setup_text(r));
     for (const auto& [name, motor] : m["motors"].items())
       text +=
           fmt::format("  motor {:<16} max slip {:.4f}{}\n", name, motor["max_slip"].get<double>(),
@@ -239,7 +244,7 @@ int run_simulate(const CommonArgs& common, const SimulateArgs& a) {
     return kExitOk;
   }
   print(fmt::format(
-      "{} ({} engine, {} LVRT): {} steps, {:.3f} s wall\n"
+      "{} ({} engine, {} LVRT): {} steps, {:.6f} s wall{}\n"
       "  delta change on fault   {} deg\n"
       "  max / min U_c post      {} / {} pu\n"
       "  max / min Q_c post      {} / {} MVAr\n"
@@ -250,7 +255,7 @@ int run_simulate(const CommonArgs& common, const SimulateArgs& a) {
       "  synchronism             {}\n"
       "{}"
       "  written to {}/{}, summary.json\n",
-      s.name, r.engine, summary["strategy"].get<std::string>(), r.steps, r.wall_time_s,
+      s.name, r.engine, summary["strategy"].get<std::string>(), r.steps, r.wall_time_s, setup_text(r),
       fmt_metric(m["delta_change_on_fault_deg"], "{:.2f}"),
       fmt_metric(m["max_voltage_pu_post"], "{:.4f}"),
       fmt_metric(m["min_voltage_pu_post"], "{:.4f}"), fmt_metric(m["max_q_mvar_post"], "{:.2f}"),

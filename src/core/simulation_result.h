@@ -25,6 +25,9 @@ struct SimulationResult {
                          // injected i_a..i_c (instantaneous pu)
   long steps = 0;
   double wall_time_s = 0.0;  // not in `summary`: the same input gives byte-identical files
+  // Of wall_time_s, the time before the first step (RMS engine: the power flow, the steady
+  // state, the set-up of the solver); 0 where the engine does not measure it.
+  double setup_s = 0.0;
 };
 
 }  // namespace ibrsim

@@ -206,6 +206,9 @@ class RmsRun {
   // The guards that crossed at t acted on, and IDA restarted.
   void handle_roots(double t);
   SimulationResult finish(std::chrono::steady_clock::time_point wall_start);
+  void set_up_took(std::chrono::steady_clock::duration d) {
+    res_.setup_s = std::chrono::duration<double>(d).count();
+  }
 
  private:
   // Re-initialises IDA at t from the present state made consistent: after a time event (the
@@ -467,6 +470,7 @@ SimulationResult simulate_rms(const Scenario& scenario, const RmsOptions& option
   std::optional<Scenario> initialized;
   RmsRun run(dynamic_scenario(scenario, initialized, "simulate"), options);
   run.start();
+  run.set_up_took(std::chrono::steady_clock::now() - wall_start);
   while (run.before_end()) {
     run.apply_time_events();
     const auto [t, at_root] = run.step();

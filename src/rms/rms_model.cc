@@ -274,8 +274,10 @@ std::string RmsModel::check_states(const double* y) const {
 std::string RmsModel::describe(const double* y) const {
   std::string out;
   const auto& all = devices_->all;
-  for (std::size_t i = 0; i < all.size(); ++i)
+  const std::size_t shown = std::min(all.size(), kDescribedDevices);
+  for (std::size_t i = 0; i < shown; ++i)
     out += (out.empty() ? "" : "; ") + all[i]->rms_describe(device_voltage(i, y), y + dev_off_[i]);
+  if (shown < all.size()) out += fmt::format("; and {} more devices", all.size() - shown);
   return out;
 }
 

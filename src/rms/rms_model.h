@@ -86,7 +86,10 @@ class RmsModel {
   Complex device_voltage(std::size_t i, const double* y) const;
   const NetworkRows& network() const { return *net_; }
 
-  // A readable account of the state for error messages.
+  // A readable account of the state for error messages: the first kDescribedDevices devices
+  // (an error names its offending quantity first; a system of thousands of machines would make a
+  // message of hundreds of kB).
+  static constexpr std::size_t kDescribedDevices = 12;
   std::string describe(const double* y) const;
   // "" when every device's state is within its bounds (Device::rms_check), else the first
   // offending quantity.
