@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "core/complex.h"
+#include "core/error.h"
 #include "io/scenario.h"
 #include "sim/bus_network.h"
 #include "sim/ports.h"
@@ -21,12 +22,20 @@
 namespace ibrsim {
 
 // Above this many buses, simulation.rms_network = "auto" takes the buses' formulation
-// (docs/PERFORMANCE.md, "The RMS engine's two formulations": where the two cost the same).
+// (docs/ARCHITECTURE.md, "Two network formulations": measured, where the two cost the same).
+// A network without devices has no ports: "auto" takes the buses there too (its bus voltages are
+// then the DAE, all algebraic), and "ports" is refused.
 inline constexpr std::size_t kAutoBusesThreshold = 20;
 
 inline bool uses_bus_formulation(const Scenario& s) {
   const std::string& f = s.simulation.rms_network;
-  return f == "buses" || (f == "auto" && s.network.buses.size() > kAutoBusesThreshold);
+  const bool devices = !s.converters.empty() || !s.motors.empty() || !s.machines.empty();
+  if (f == "ports" && !devices)
+    throw InputError({s.file, 0, {}}, "simulation.rms_network",
+                     "\"ports\" needs a device (converter, motor or machine): a network without "
+                     "devices has no ports (use \"buses\" or \"auto\")");
+  return f == "buses" ||
+         (f == "auto" && (s.network.buses.size() > kAutoBusesThreshold || !devices));
 }
 
 class NetworkRows {

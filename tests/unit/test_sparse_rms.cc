@@ -131,10 +131,11 @@ TEST(BusNetwork, TheFormulationIsAKeyOfTheSimulation) {
     EXPECT_NE(m.find("rms_network"), std::string::npos) << m;
     EXPECT_NE(m.find("buses"), std::string::npos) << m;
   }
-  Scenario s = parse_scenario(kTwoBuses, "two.toml");
+  Scenario s = case_file("paper/case1.toml");
   EXPECT_FALSE(uses_bus_formulation(s));  // 2 buses: the ports
   s.simulation.rms_network = "buses";
   EXPECT_TRUE(uses_bus_formulation(s));
+  EXPECT_TRUE(uses_bus_formulation(case_file("examples/case39_converters.toml")));  // 39 buses
 }
 
 // The steady state on every bus equals the one on the ports: every device's static unknowns and
@@ -241,6 +242,32 @@ TEST(SparseRms, Case300AnglesAgreeWithThePortsFormulation) {
   EXPECT_EQ(angles, 69);
   EXPECT_LT(worst, 0.01);
   EXPECT_EQ(dense.summary["synchronism"], sparse.summary["synchronism"]);
+}
+
+// A network without devices has no ports: the RMS engine solves it on its buses (all algebraic:
+// the fault's instants and the network's voltages), and refuses "ports" with the key. (It exited
+// 3 with "out of memory (SUNDenseMatrix)".)
+TEST(SparseRms, ANetworkWithoutDevicesRunsOnItsBuses) {
+  Scenario s = parse_scenario(std::string(kTwoBuses) + R"(
+[fault.f]
+bus = "b"
+z_pu = [0.0, 0.05]
+start_s = 0.03
+duration_s = 0.03
+)",
+                              "passive.toml");
+  s.simulation.t_end_s = 0.1;
+  EXPECT_TRUE(uses_bus_formulation(s));
+  const SimulationResult r = simulate_rms(s);
+  EXPECT_GT(r.steps, 0);
+  EXPECT_EQ(r.series.rows.size(), 101u);
+  s.simulation.rms_network = "ports";
+  try {
+    simulate_rms(s);
+    ADD_FAILURE() << "ports accepted without devices";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("simulation.rms_network"), std::string::npos) << e.what();
+  }
 }
 
 }  // namespace
