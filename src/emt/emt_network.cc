@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <map>
 #include <optional>
 #include <tuple>
 
@@ -204,6 +205,10 @@ class NetworkBuilder {
   // b0/2 when coupled (b0 not null): C0 = b0/2 from each phase to ground and (b − b0)/6 between
   // the phases.
   void add_charging(int node, std::size_t bus, double b, const double* b0, double scale);
+  // The chargings gathered at one three-phase node: every line's there in parallel, one
+  // capacitor per phase to ground and one between each pair of phases (case118: 1 062 line-end
+  // capacitors become 354, a third of the circuit's elements; the same circuit).
+  void stamp_charging();
   void add_sources();
   void check_passive() const;
 
@@ -215,6 +220,13 @@ class NetworkBuilder {
   EmtNetwork en_;
   bool unbalanced_ = false;
   std::vector<std::string> defaulted_;  // lines on the default zero-sequence data
+  struct Charging {
+    int node;
+    std::size_t bus;
+    double to_ground = 0.0, between = 0.0;  // pu susceptance per phase, per pair of phases
+  };
+  std::vector<Charging> charging_;          // in the order the nodes first appear
+  std::map<int, std::size_t> charging_at_;  // node -> index in charging_
 };
 
 std::array<int, 3> NetworkBuilder::add_impedance(int a_base, int b_base, Complex z, Complex i0,
@@ -285,6 +297,7 @@ void NetworkBuilder::add_branches() {
   int next_node = static_cast<int>(3 * net_.buses.size());
   for (const auto& f : s_.faults) next_node += fault_nodes(f);
   for (std::size_t bi = 0; bi < net_.branches.size(); ++bi) add_branch(bi, breakered, next_node);
+  stamp_charging();
 }
 
 void NetworkBuilder::add_branch(std::size_t bi, const std::vector<bool>& breakered,
@@ -345,26 +358,39 @@ void NetworkBuilder::add_charging(int node, std::size_t bus, double b, const dou
   // Line charging: capacitors; a negative charging (some MATPOWER cases carry it, e.g. six
   // branches of case300) is inductive, an inductor X = 1/|B| to ground at each end.
   const double b_end = b / 2.0 * scale;
-  if (!b0 || b_end < 0.0) {
+  if (b_end < 0.0) {
     int el[3];
     for (int k = 0; k < 3; ++k)
-      el[k] = b_end > 0.0 ? circuit_.add_capacitor(node + k, -1, b_end / w0_)
-                          : circuit_.add_series_rl(node + k, -1, 0.0, 1.0 / (w0_ * -b_end));
+      el[k] = circuit_.add_series_rl(node + k, -1, 0.0, 1.0 / (w0_ * -b_end));
     init(el, Complex(0.0, b_end) * vbus(bus));
     return;
   }
-  const double b0_end = *b0 / 2.0 * scale, bpp = (b_end - b0_end) / 3.0;
-  if (b0_end > 0.0) {
-    int el[3];
-    for (int k = 0; k < 3; ++k) el[k] = circuit_.add_capacitor(node + k, -1, b0_end / w0_);
-    init(el, Complex(0.0, b0_end) * vbus(bus));
+  auto [it, fresh] = charging_at_.emplace(node, charging_.size());
+  if (fresh) charging_.push_back({node, bus});
+  Charging& c = charging_[it->second];
+  if (!b0) {
+    c.to_ground += b_end;
+    return;
   }
-  if (bpp > 0.0) {
-    // Between phase k and phase k + 1: j·b_pp·(V_k − V_k+1), a balanced set.
-    int el[3];
-    for (int k = 0; k < 3; ++k)
-      el[k] = circuit_.add_capacitor(node + k, node + (k + 1) % 3, bpp / w0_);
-    init(el, Complex(0.0, bpp) * vbus(bus) * (1.0 - kPhaseShift[1]));
+  const double b0_end = *b0 / 2.0 * scale;
+  c.to_ground += b0_end;
+  c.between += (b_end - b0_end) / 3.0;
+}
+
+void NetworkBuilder::stamp_charging() {
+  for (const Charging& c : charging_) {
+    if (c.to_ground > 0.0) {
+      int el[3];
+      for (int k = 0; k < 3; ++k) el[k] = circuit_.add_capacitor(c.node + k, -1, c.to_ground / w0_);
+      init(el, Complex(0.0, c.to_ground) * vbus(c.bus));
+    }
+    if (c.between > 0.0) {
+      // Between phase k and phase k + 1: j·b_pp·(V_k − V_k+1), a balanced set.
+      int el[3];
+      for (int k = 0; k < 3; ++k)
+        el[k] = circuit_.add_capacitor(c.node + k, c.node + (k + 1) % 3, c.between / w0_);
+      init(el, Complex(0.0, c.between) * vbus(c.bus) * (1.0 - kPhaseShift[1]));
+    }
   }
 }
 
