@@ -37,6 +37,7 @@ add_library(ibrsim_model STATIC
   network/network.cc
   network/case_network.cc
   network/thevenin.cc
+  network/sequence_network.cc
   network/powerflow.cc
   network/emt_circuit.cc
   control/lvrt.cc

@@ -18,6 +18,7 @@ add_executable(ibrsim_unit_tests
   unit/test_sync_machine.cc
   unit/test_compliance.cc
   unit/test_emt_unbalanced.cc
+  unit/test_sequence_network.cc
   unit/test_smallsignal.cc
 )
 target_link_libraries(ibrsim_unit_tests PRIVATE ibrsim_lib GTest::gtest_main)

@@ -1,0 +1,130 @@
+// The negative- and zero-sequence networks of the phasor model and an unbalanced fault reduced
+// to its positive-sequence shunt (SPEC.md §2b; docs/MODEL.md §16; Anderson, "Analysis of Faulted
+// Power Systems", IEEE Press 1995, ch. 3 and 10: the sequence networks interconnected at the
+// fault by its boundary conditions; Kundur, "Power System Stability and Control", §12.4 for the
+// interconnections of the three fault types).
+//
+// While every device injects positive-sequence current only (a converter with balanced currents)
+// or is passive in the other sequences (a machine behind x2, a motor at slip 2 − s), the
+// negative- and zero-sequence networks are linear, passive and source-free. Seen from the fault
+// bus each is its Thevenin impedance (Z2, Z0), and the fault is, in the positive-sequence
+// network, a shunt of impedance (z in each faulted phase, z_g from the fault point to ground)
+//   line to ground        Z_f1 = Z2 + Z0 + 3z + 3z_g
+//   line to line          Z_f1 = Z2 + 2z
+//   two lines to ground   Z_f1 = z + (Z2 + z) ∥ (Z0 + z + 3z_g)
+// exactly: the positive-sequence solution with that shunt is the true one. The fault's sequence
+// currents then follow from the positive-sequence voltage at its bus, and every bus's negative-
+// and zero-sequence voltage from the transfer impedances, V2(b) = −Z2(b, f)·I2 (one column of
+// Z2 = Y2⁻¹ and one of Z0 per topology).
+#pragma once
+
+#include <array>
+#include <cstddef>
+#include <optional>
+#include <vector>
+
+#include "core/complex.h"
+#include "network/network.h"
+
+namespace ibrsim {
+
+enum class Sequence { kNegative, kZero };
+
+// A branch's zero-sequence series impedance and total charging in the phasor model: the given
+// z0_pu / b0_pu, else for a line (no tap, no phase shift, X ≥ 0) 3·z and 0.6·b (b ≥ 0; an
+// inductive b keeps b), the EMT engine's defaults (docs/MODEL.md §16); a transformer (a tap or a
+// shift) and a series capacitor keep z0 = z and b0 = b (YNyn0: windings not modelled).
+struct BranchZeroSequence {
+  Complex z0;
+  double b0 = 0.0;
+  bool defaulted = false;  // a line that took a default
+};
+BranchZeroSequence branch_zero_sequence_data(const Branch& br);
+
+// The admittances to ground that the devices add to a sequence network, per bus (system pu; 0:
+// open). A converter injecting positive-sequence current only adds nothing.
+struct DeviceSequenceShunts {
+  std::vector<Complex> y2, y0;  // by bus; empty: none
+};
+
+// Column `bus` of the sequence network's impedance matrix Z = Y⁻¹: the driving-point impedance
+// z[bus] and the transfer impedances z[b] = Z(b, bus) (the voltage at b per unit current injected
+// at `bus`). A bus with no path to ground in that sequence (a floating island: an ungrounded
+// island in the zero sequence) has an infinite Z(bus, bus): `open` is set and z is the island's
+// common-mode shape instead (the null vector of its Y with z[bus] = 1; 0 elsewhere), which the
+// voltages of a floating island follow.
+struct SequenceColumn {
+  bool open = false;
+  std::vector<Complex> z;
+  Complex driving_point() const;  // z[bus]; infinity when open
+  std::size_t bus = 0;
+};
+
+// Builds the sequence network of `net` (its branches, shunts as grounded-wye loads, the sources'
+// z2_pu / z0_pu with z_pu as the default, the devices' shunts and `extra` shunts in this
+// sequence, e.g. applied three-phase faults) and returns the column of `bus`. A zero impedance
+// grounds its bus in that sequence. Throws InputError (no location) when the matrix cannot be
+// solved although every island has a ground path.
+SequenceColumn sequence_column(const Network& net, Sequence seq, std::size_t bus,
+                               const DeviceSequenceShunts& devices,
+                               const std::vector<Shunt>& extra = {});
+
+// An unbalanced fault's connection (SPEC.md §2b): line to ground, line to line or two lines to
+// ground, about its symmetric phase (0, 1, 2: a, b, c: the faulted phase of a line-to-ground
+// fault, the healthy one of the others), with z in each faulted phase and z_g from the fault
+// point to ground (not used by line to line).
+struct UnbalancedFaultShape {
+  enum class Kind { kLineToGround, kLineToLine, kTwoLinesToGround };
+  Kind kind = Kind::kLineToGround;
+  int phase = 0;
+  Complex z, z_g;
+};
+
+// An unbalanced fault in one topology: its sequence networks seen from its bus and the shunt it
+// is in the positive sequence.
+struct FaultSequenceEquivalent {
+  std::size_t bus = 0;
+  UnbalancedFaultShape shape;
+  SequenceColumn neg, zero;
+  // The positive-sequence shunt Z_f1 (nullopt: infinite, e.g. a line-to-ground fault on an
+  // island without a zero-sequence path, which draws no current).
+  std::optional<Complex> z_f1;
+  Complex z2() const { return neg.driving_point(); }
+  Complex z0() const { return zero.driving_point(); }
+};
+
+// The positive-sequence shunt of a fault with sequence impedances z2, z0 at its bus (either may
+// be infinite: std::isinf): the formulas above; nullopt when it is infinite. For line to line
+// z0 does not enter.
+std::optional<Complex> positive_sequence_shunt(const UnbalancedFaultShape& f, Complex z2,
+                                               Complex z0);
+
+// `extra_neg`, `extra_zero`: other shunts applied in that topology (three-phase faults: z in the
+// negative sequence, z + 3·z_g in the zero sequence).
+FaultSequenceEquivalent fault_sequence_equivalent(const Network& net, std::size_t bus,
+                                                  const UnbalancedFaultShape& shape,
+                                                  const DeviceSequenceShunts& devices,
+                                                  const std::vector<Shunt>& extra_neg = {},
+                                                  const std::vector<Shunt>& extra_zero = {});
+
+// The fault's solution from the positive-sequence voltage v1 at its bus (phase a reference):
+// the sequence currents into the fault (I1 = v1/Z_f1), its phase currents (SPEC.md §2b's
+// inverse transform), and the negative- and zero-sequence voltages at its bus.
+struct FaultSequenceSolution {
+  Complex i1, i2, i0;
+  std::array<Complex, 3> i_abc{};
+  Complex v2, v0;
+};
+FaultSequenceSolution solve_fault_sequences(const FaultSequenceEquivalent& eq, Complex v1);
+// The negative- and zero-sequence voltages at bus b (the faulted network's: −Z(b, f)·I, or the
+// common mode of a floating island).
+Complex negative_sequence_voltage(const FaultSequenceEquivalent& eq,
+                                  const FaultSequenceSolution& sol, std::size_t b);
+Complex zero_sequence_voltage(const FaultSequenceEquivalent& eq, const FaultSequenceSolution& sol,
+                              std::size_t b);
+
+// The phase a b c of the symmetrical components (x0, x1, x2), SPEC.md §2b:
+// X_a = X0 + X1 + X2, X_b = X0 + a²X1 + aX2, X_c = X0 + aX1 + a²X2, a = e^{j2π/3}.
+std::array<Complex, 3> phases_of_sequences(Complex x0, Complex x1, Complex x2);
+
+}  // namespace ibrsim
