@@ -79,6 +79,7 @@ add_library(ibrsim_engines STATIC
   rms/dense_lu.cc
   rms/rms_model.cc
   rms/bus_channels.cc
+  rms/sequence_channels.cc
   rms/rms_engine.cc
   rms/grouped_jacobian.cc
   rms/network_rows.cc

@@ -59,6 +59,7 @@ add_executable(ibrsim_cli_tests cli/test_cli.cc cli/test_hostile_input.cc cli/te
                                cli/test_issue24_engines.cc
                                cli/test_comply_cli.cc
                                cli/test_unbalanced_faults_cli.cc
+                               cli/test_unbalanced_rms_cli.cc
                                cli/test_smallsignal_cli.cc)
 target_link_libraries(ibrsim_cli_tests PRIVATE GTest::gtest_main nlohmann_json::nlohmann_json)
 target_compile_definitions(ibrsim_cli_tests PRIVATE

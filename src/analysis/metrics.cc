@@ -155,6 +155,16 @@ nlohmann::json compute_metrics(const TimeSeries& ts, const MetricContext& ctx,
   } else {
     m["max_udc_pu"] = nullptr;
   }
+  // The sequence voltages at the end of the fault (an unbalanced fault in the RMS engine): the
+  // last sample inside (fault start, clearing).
+  if (ts.has(prefix + "u1_pu") && ts.has(prefix + "u2_pu")) {
+    const std::size_t c1 = ts.col(prefix + "u1_pu"), c2 = ts.col(prefix + "u2_pu");
+    const std::vector<double>* on = nullptr;
+    for (const auto& r : ts.rows)
+      if (r[t] > ctx.fault_start_s && r[t] < ctx.clearing_s) on = &r;
+    m["u1_on_fault_pu"] = on ? json((*on)[c1]) : json(nullptr);
+    m["u2_on_fault_pu"] = on ? json((*on)[c2]) : json(nullptr);
+  }
   return m;
 }
 

@@ -142,6 +142,13 @@ class Device {
   // numerical failure). By default no bounds beyond the solver's own.
   virtual std::string rms_check(Complex /*v*/, const double* /*y*/) const { return ""; }
 
+  // The device in the RMS engine's negative- and zero-sequence networks (an unbalanced fault,
+  // network/sequence_network.h): its admittance to ground at the operating point (system pu), 0
+  // for open. By default open in both: a converter injecting balanced (positive-sequence)
+  // currents, an ungrounded winding.
+  virtual Complex rms_negative_sequence_admittance() const { return 0.0; }
+  virtual Complex rms_zero_sequence_admittance() const { return 0.0; }
+
   // ---- EMT face -----------------------------------------------------------------------------
   // Refuses (InputError naming the key) a setting this face cannot represent.
   virtual void emt_validate(const EmtAttachment& /*a*/) const {}

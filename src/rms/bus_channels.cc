@@ -21,6 +21,7 @@ RmsBusChannels::RmsBusChannels(const Scenario& s, const DeviceSet& d, const Outp
     for (std::size_t bus : layout.buses()) node_.push_back(*rows.node_of_bus(bus));
   } else {
     net_ = std::make_unique<PortNetwork>(s, device_and_recorded_buses(d, layout));
+    net_->set_device_sequence(device_sequence_shunts(d, s.network.buses.size()));
   }
 }
 

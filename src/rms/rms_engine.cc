@@ -17,6 +17,7 @@
 #include "rms/ida_handle.h"
 #include "rms/rms_model.h"
 #include "rms/rms_setup.h"
+#include "rms/sequence_channels.h"
 #include "rms/serial_ops.h"
 #include "sim/outputs.h"
 #include "sim/power_flow_init.h"
@@ -237,6 +238,7 @@ class RmsRun {
   const std::vector<TimeEvent> tev_;
   SimulationResult res_;
   std::optional<RmsBusChannels> bus_channels_;
+  std::optional<RmsSequenceChannels> sequence_channels_;  // a scenario with an unbalanced fault
   // States right after each event: not part of the uniform output, but the metrics see them.
   std::vector<std::vector<double>> event_rows_;
   // The last row computed, every column (what stop_when reads), when the series keeps only
@@ -268,7 +270,7 @@ RmsRun::RmsRun(const Scenario& s, const RmsOptions& options)
       sim_(s.simulation),
       options_(options),
       devices_(make_devices(s)),
-      layout_(s, devices_, options.converter),
+      layout_(s, devices_, options.converter, /*sequence_channels=*/true),
       net_(set_up_rms_network(s, devices_)),
       model_(s, devices_, *net_.rows, net_.ss.v_node),
       n_(model_.size()),
@@ -287,6 +289,7 @@ RmsRun::RmsRun(const Scenario& s, const RmsOptions& options)
   res_.written_columns = layout_.written();
   reserve_series(s_, res_.series);
   if (!layout_.buses().empty()) bus_channels_.emplace(s_, devices_, layout_, *net_.rows);
+  if (layout_.has_sequence_channels()) sequence_channels_.emplace(s_, devices_, layout_);
 }
 
 void RmsRun::start() {
@@ -399,6 +402,9 @@ SimulationResult RmsRun::finish(std::chrono::steady_clock::time_point wall_start
       std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
   res_.summary["engine"] = "rms";
   if (stopped_at_) res_.summary["stopped_early_s"] = *stopped_at_;
+  if (sequence_channels_)
+    if (const auto notes = sequence_channels_->notes(); !notes.empty())
+      res_.summary["notes"] = notes;
   res_.summary["steps"] = res_.steps;
   return std::move(res_);
 }
@@ -437,6 +443,7 @@ void RmsRun::record(double t, const double* y) {
                                    row.data() + layout_.device_column(i));
     layout_.fill_unprefixed(row);
     if (bus_channels_) bus_channels_->fill(model_, t, y, row);
+    if (sequence_channels_) sequence_channels_->fill(model_, t, y, row);
     ts.rows.push_back(layout_.records_all() ? std::move(kept) : layout_.gather(full_row_));
   } catch (const std::bad_alloc&) {
     throw_out_of_memory(t, ts, "the time series");
@@ -462,7 +469,7 @@ void RmsRun::fail(double at, const std::string& why, NumericalError::Kind kind) 
 // applied, cleared) and the guards' roots restart it from consistent values; the output rows
 // come from its interpolant within each step.
 SimulationResult simulate_rms(const Scenario& scenario, const RmsOptions& options) {
-  require_balanced(scenario.faults, "the RMS engine solves");
+  require_one_unbalanced_fault_at_a_time(scenario);
   const auto wall_start = std::chrono::steady_clock::now();
   std::optional<Scenario> initialized;
   RmsRun run(dynamic_scenario(scenario, initialized, "simulate"), options);

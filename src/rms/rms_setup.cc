@@ -10,10 +10,12 @@ RmsNetwork set_up_rms_network(const Scenario& s, DeviceSet& devices) {
   if (uses_bus_formulation(s)) {
     net.buses = std::make_unique<BusNetwork>(s);
     net.ss = solve_steady_state(devices, *net.buses);
+    net.buses->set_device_sequence(device_sequence_shunts(devices, s.network.buses.size()));
     net.rows = std::make_unique<BusRows>(*net.buses, devices.buses());
   } else {
     net.ports = std::make_unique<PortNetwork>(s, devices.buses());
     net.ss = solve_steady_state(devices, *net.ports);
+    net.ports->set_device_sequence(device_sequence_shunts(devices, s.network.buses.size()));
     net.rows = std::make_unique<PortRows>(*net.ports);
   }
   return net;

@@ -108,9 +108,11 @@ const BusTopology& BusNetwork::topology(const std::vector<bool>& active,
   const auto key = std::pair{active, trip};
   auto it = cache_.find(key);
   if (it != cache_.end()) return it->second;
-  return cache_
-      .emplace(key, build_topology(*scenario_, faulted_topology(*scenario_, active, trip), build))
-      .first->second;
+  FaultedTopology t = faulted_topology(*scenario_, active, trip, seq_ ? &*seq_ : nullptr);
+  BusTopology top = build_topology(*scenario_, t, build);
+  top.unbalanced = std::move(t.unbalanced);
+  top.unbalanced_fault = t.unbalanced_fault;
+  return cache_.emplace(key, std::move(top)).first->second;
 }
 
 }  // namespace ibrsim

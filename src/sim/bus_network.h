@@ -14,6 +14,7 @@
 #pragma once
 
 #include <map>
+#include <optional>
 #include <utility>
 #include <vector>
 
@@ -21,6 +22,7 @@
 
 #include "core/complex.h"
 #include "io/scenario.h"
+#include "network/sequence_network.h"
 
 namespace ibrsim {
 
@@ -33,6 +35,10 @@ struct BusTopology {
   std::vector<double> row_scale;  // 1 / max(1, |Y_bb|) (1 for a fixed bus)
   // The bus voltages with every device open: a guess for the steady state's Newton.
   std::vector<Complex> v_open;
+  // The applied unbalanced fault, in the faults' order (its positive-sequence shunt is among the
+  // shunts of y), with its sequence equivalent (sim/ports.h FaultedTopology).
+  std::optional<FaultSequenceEquivalent> unbalanced;
+  std::size_t unbalanced_fault = 0;
 };
 
 class BusNetwork {
@@ -52,10 +58,13 @@ class BusNetwork {
   const BusTopology& topology(const std::vector<bool>& active,
                               const std::vector<bool>& tripped = {});
   const BusTopology& pre_fault() { return topology(std::vector<bool>(fault_count_, false)); }
+  // As PortNetwork::set_device_sequence.
+  void set_device_sequence(DeviceSequenceShunts seq) { seq_ = std::move(seq); }
 
  private:
   const Scenario* scenario_;
   std::size_t fault_count_;
+  std::optional<DeviceSequenceShunts> seq_;
   std::vector<std::vector<std::size_t>> neighbours_;
   std::map<std::pair<std::vector<bool>, std::vector<bool>>, BusTopology> cache_;
 };

@@ -13,7 +13,8 @@
 
 namespace ibrsim {
 
-OutputLayout::OutputLayout(const Scenario& s, const DeviceSet& d, const std::string& converter) {
+OutputLayout::OutputLayout(const Scenario& s, const DeviceSet& d, const std::string& converter,
+                           bool sequence_channels) {
   // A scenario without converters (motors and sources alone) has no top-level metrics.
   if (!s.converters.empty() || !converter.empty()) {
     const GflConverterParams& sel = s.select_converter(converter);
@@ -57,6 +58,15 @@ OutputLayout::OutputLayout(const Scenario& s, const DeviceSet& d, const std::str
         met.push_back(true);
       }
     }
+    if (sequence_channels) {
+      seq_col_ = columns_.size();
+      for (const auto& dev : d.all)
+        for (const char* ch : {".u1_pu", ".u2_pu", ".u0_pu"}) {
+          columns_.push_back(dev->name() + ch);
+          disc.push_back(false);
+          met.push_back(true);
+        }
+    }
   }
   for (std::size_t b = 0; b < block.size(); ++b) {
     const auto it = std::find(columns_.begin(), columns_.end(), block[b].second);
@@ -82,8 +92,11 @@ void OutputLayout::choose(const Scenario& s, const DeviceSet& d) {
   // machines' channels named here, the motors' slips.
   required[0] = true;
   for (const auto& [col, src] : unprefixed_) required[col] = true;
-  for (const GflConverter* c : d.converters)
+  for (const GflConverter* c : d.converters) {
     for (const auto& ch : c->channels()) mark(required, c->name() + "." + ch.name);
+    if (seq_col_ != 0)  // the summary's on-fault U1 and U2
+      for (const char* ch : {".u1_pu", ".u2_pu"}) mark(required, c->name() + ch);
+  }
   for (const InductionMotor* m : d.motors) mark(required, m->name() + ".slip");
   for (const SyncMachine* m : d.machines)
     for (const char* ch : {".delta_deg", ".speed_pu"}) mark(required, m->name() + ch);

@@ -26,7 +26,10 @@ class OutputLayout {
   // `converter`: the chosen converter's name, or "" for the default (the first; its unprefixed
   // columns only when it is the only converter). Throws InputError for an unknown name, and for
   // a channel pattern (Scenario::output) that matches no column.
-  OutputLayout(const Scenario& s, const DeviceSet& d, const std::string& converter);
+  // `sequence_channels` (the RMS engine): in a scenario with an unbalanced fault, every device's
+  // sequence voltages DEVICE.u1_pu, u2_pu, u0_pu too, after the faults' channels.
+  OutputLayout(const Scenario& s, const DeviceSet& d, const std::string& converter,
+               bool sequence_channels = false);
 
   // Every column an engine computes at an output instant, in this order: t_s, the unprefixed
   // block, each device's channels, then the bus channels asked for (bus.NAME.u_pu,
@@ -39,11 +42,15 @@ class OutputLayout {
   void fill_unprefixed(std::vector<double>& row) const;
   bool discrete(std::size_t column) const { return discrete_[column]; }
   bool metered(std::size_t column) const { return metered_[column]; }
-  // In a scenario with an unbalanced fault (EMT only: the RMS engine refuses one), every
-  // fault's phase currents FAULT.i_a_pu, i_b_pu, i_c_pu (one-cycle rms, system base), after the
-  // devices' channels; fault f's three start at fault_column(f). None otherwise.
+  // In a scenario with an unbalanced fault, every fault's phase currents FAULT.i_a_pu, i_b_pu,
+  // i_c_pu (system base: one-cycle rms in EMT, the phasor magnitude in RMS), after the devices'
+  // channels; fault f's three start at fault_column(f). None otherwise.
   bool has_fault_channels() const { return fault_col_ != 0; }
   std::size_t fault_column(std::size_t f) const { return fault_col_ + 3 * f; }
+  // With sequence_channels and an unbalanced fault: device i's |V1|, |V2|, |V0| at its bus (pu)
+  // start at sequence_column(i), after the faults' channels.
+  bool has_sequence_channels() const { return seq_col_ != 0; }
+  std::size_t sequence_column(std::size_t i) const { return seq_col_ + 3 * i; }
   // The buses whose voltage channels are computed, and where bus k's (u_pu, angle_deg) are.
   const std::vector<std::size_t>& buses() const { return buses_; }
   std::size_t bus_column(std::size_t k) const { return bus_col_ + 2 * k; }
@@ -81,6 +88,7 @@ class OutputLayout {
   std::vector<std::size_t> buses_;
   std::size_t bus_col_ = 0;
   std::size_t fault_col_ = 0;  // 0: no fault channels
+  std::size_t seq_col_ = 0;    // 0: no sequence channels
   std::vector<std::size_t> recorded_, written_;
   std::size_t selected_ = kNone;
   std::string selected_name_;

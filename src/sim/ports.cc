@@ -5,6 +5,7 @@
 #include <fmt/format.h>
 
 #include "core/error.h"
+#include "sim/device_set.h"
 
 namespace ibrsim {
 
@@ -21,35 +22,141 @@ PortNetwork::PortNetwork(const Scenario& s, const std::vector<std::size_t>& devi
   }
 }
 
+DeviceSequenceShunts device_sequence_shunts(const DeviceSet& d, std::size_t buses) {
+  DeviceSequenceShunts out;
+  out.y2.assign(buses, 0.0);
+  out.y0.assign(buses, 0.0);
+  for (const auto& dev : d.all) {
+    out.y2[dev->bus()] += dev->rms_negative_sequence_admittance();
+    out.y0[dev->bus()] += dev->rms_zero_sequence_admittance();
+  }
+  return out;
+}
+
+UnbalancedFaultShape fault_shape(const FaultParams& f) {
+  using Kind = UnbalancedFaultShape::Kind;
+  UnbalancedFaultShape shape;
+  shape.z = f.z_pu;
+  shape.z_g = f.grounded() ? f.z_ground_pu : Complex(0.0);
+  switch (f.type) {
+    case FaultType::kAg:
+    case FaultType::kBg:
+    case FaultType::kCg:
+      shape.kind = Kind::kLineToGround;
+      break;
+    case FaultType::kAb:
+    case FaultType::kBc:
+    case FaultType::kCa:
+      shape.kind = Kind::kLineToLine;
+      break;
+    default:
+      shape.kind = Kind::kTwoLinesToGround;
+  }
+  // The symmetric phase: the faulted one of a line-to-ground fault, the healthy one else.
+  switch (f.type) {
+    case FaultType::kBg:
+    case FaultType::kCa:
+    case FaultType::kCag:
+      shape.phase = 1;
+      break;
+    case FaultType::kCg:
+    case FaultType::kAb:
+    case FaultType::kAbg:
+      shape.phase = 2;
+      break;
+    default:
+      shape.phase = 0;
+  }
+  return shape;
+}
+
+namespace {
+InputError two_unbalanced(const FaultParams& f, const FaultParams& g) {
+  return InputError(g.type_where, "fault." + g.name + ".type",
+                    fmt::format("the unbalanced faults '{}' ({}) and '{}' ({}) are applied at the "
+                                "same time: the RMS engine reduces one unbalanced fault at a time "
+                                "to its positive-sequence shunt, and two couple the sequence "
+                                "networks at two buses (not represented); separate them in time, "
+                                "or simulate them with --engine emt",
+                                f.name, f.type_name(), g.name, g.type_name()));
+}
+}  // namespace
+
+void require_one_unbalanced_fault_at_a_time(const Scenario& s) {
+  for (std::size_t i = 0; i < s.faults.size(); ++i)
+    for (std::size_t j = i + 1; j < s.faults.size(); ++j) {
+      const FaultParams &f = s.faults[i], &g = s.faults[j];
+      if (f.balanced() || g.balanced()) continue;
+      if (f.start_s < g.clearing_s() && g.start_s < f.clearing_s()) throw two_unbalanced(f, g);
+    }
+}
+
 FaultedTopology faulted_topology(const Scenario& s, const std::vector<bool>& active,
-                                 const std::vector<bool>& tripped) {
+                                 const std::vector<bool>& tripped,
+                                 const DeviceSequenceShunts* seq) {
   FaultedTopology t;
+  std::optional<std::size_t> unbalanced;
+  std::vector<Shunt> neg, zero;  // the applied three-phase faults in the other sequences
   for (std::size_t f = 0; f < active.size(); ++f) {
     const FaultParams& fp = s.faults[f];
     if (active[f]) {
-      t.extra.push_back(fp.as_shunt());
+      if (fp.balanced()) {
+        t.extra.push_back(fp.as_shunt());
+        neg.push_back(fp.as_shunt());
+        zero.push_back({fp.as_shunt().name, fp.bus, fp.z_pu + 3.0 * fp.z_ground_pu});
+      } else {
+        if (unbalanced) throw two_unbalanced(s.faults[*unbalanced], fp);
+        unbalanced = f;
+      }
       t.names += (t.names.empty() ? "" : ", ") + fp.name;
     }
     if (f < tripped.size() && tripped[f])
       t.open.insert(t.open.end(), fp.trip_branches.begin(), fp.trip_branches.end());
   }
+  if (!unbalanced) return t;
+  IBRSIM_CHECK(seq != nullptr, "an unbalanced topology without the devices' sequence shunts");
+  const FaultParams& fp = s.faults[*unbalanced];
+  try {
+    const Network net = t.open.empty() ? s.network : without_branches(s.network, t.open);
+    t.unbalanced = fault_sequence_equivalent(net, fp.bus, fault_shape(fp), *seq, neg, zero);
+  } catch (const InputError& e) {
+    throw InputError({s.file, 0, {}}, "",
+                     fmt::format("network with fault(s) [{}] applied{}: {}", t.names,
+                                 t.open.empty() ? "" : " and tripped branches open", e.message()));
+  }
+  t.unbalanced_fault = *unbalanced;
+  // Its positive-sequence shunt, in the faults' order; none when it draws no current.
+  if (t.unbalanced->z_f1)
+    t.extra.push_back(
+        {"fault " + fp.name + " (positive-sequence shunt)", fp.bus, *t.unbalanced->z_f1});
   return t;
 }
 
-const PortEquivalent& PortNetwork::equivalent(const std::vector<bool>& active,
-                                              const std::vector<bool>& tripped) {
+const PortNetwork::Entry& PortNetwork::entry(const std::vector<bool>& active,
+                                             const std::vector<bool>& tripped) {
   std::vector<bool> trip = tripped;
   trip.resize(scenario_->faults.size(), false);
   const auto key = std::pair{active, trip};
   auto it = cache_.find(key);
   if (it != cache_.end()) return it->second;
-  const FaultedTopology t = faulted_topology(*scenario_, active, trip);
-  return cache_
-      .emplace(key, build_topology(*scenario_, t,
-                                   [&](const Network& net, const std::vector<Shunt>& extra) {
-                                     return reduce_to_ports(net, buses_, extra);
-                                   }))
-      .first->second;
+  FaultedTopology t = faulted_topology(*scenario_, active, trip, seq_ ? &*seq_ : nullptr);
+  Entry e{build_topology(*scenario_, t,
+                         [&](const Network& net, const std::vector<Shunt>& extra) {
+                           return reduce_to_ports(net, buses_, extra);
+                         }),
+          std::move(t.unbalanced)};
+  return cache_.emplace(key, std::move(e)).first->second;
+}
+
+const PortEquivalent& PortNetwork::equivalent(const std::vector<bool>& active,
+                                              const std::vector<bool>& tripped) {
+  return entry(active, tripped).eq;
+}
+
+const FaultSequenceEquivalent* PortNetwork::unbalanced(const std::vector<bool>& active,
+                                                       const std::vector<bool>& tripped) {
+  const Entry& e = entry(active, tripped);
+  return e.unbalanced ? &*e.unbalanced : nullptr;
 }
 
 }  // namespace ibrsim

@@ -4,6 +4,7 @@
 #pragma once
 
 #include <map>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -11,19 +12,41 @@
 
 #include "core/error.h"
 #include "io/scenario.h"
+#include "network/sequence_network.h"
 #include "network/thevenin.h"
 
 namespace ibrsim {
 
+class DeviceSet;
+
+// The devices' admittances in the negative- and zero-sequence networks, by bus
+// (Device::rms_negative_sequence_admittance, at their operating points).
+DeviceSequenceShunts device_sequence_shunts(const DeviceSet& d, std::size_t buses);
+
+// An unbalanced fault's connection in the sequence networks (SPEC.md §2b).
+UnbalancedFaultShape fault_shape(const FaultParams& f);
+
+// Refuses (InputError on the later fault's type, exit 2) two unbalanced faults applied at the
+// same time: their sequence networks couple at two buses and cannot be reduced one at a time.
+void require_one_unbalanced_fault_at_a_time(const Scenario& s);
+
 // A topology of the run: the applied faults as shunts, the branches opened by the tripped
-// faults' protection, and the applied faults' names (for messages).
+// faults' protection, and the applied faults' names (for messages). An applied unbalanced fault
+// is its positive-sequence shunt Z_f1 (network/sequence_network.h), from the sequence networks
+// of the same topology with the devices' shunts `seq`; `unbalanced` keeps its equivalent (the
+// transfer impedances of its bus). A balanced fault is today's shunt, byte for byte.
 struct FaultedTopology {
   std::vector<Shunt> extra;
   std::vector<std::size_t> open;
   std::string names;
+  std::optional<FaultSequenceEquivalent> unbalanced;
+  std::size_t unbalanced_fault = 0;  // its index in Scenario::faults
 };
+// Throws InputError when two unbalanced faults are applied, or when the sequence networks of
+// the topology cannot be solved. `seq` may be null only when no unbalanced fault is applied.
 FaultedTopology faulted_topology(const Scenario& s, const std::vector<bool>& active,
-                                 const std::vector<bool>& tripped);
+                                 const std::vector<bool>& tripped,
+                                 const DeviceSequenceShunts* seq = nullptr);
 // Builds a topology's network form with `build(network, extra shunts)`; an InputError from it is
 // rethrown naming the scenario file and the faults.
 template <class Build>
@@ -54,13 +77,27 @@ class PortNetwork {
   const PortEquivalent& equivalent(const std::vector<bool>& active,
                                    const std::vector<bool>& tripped = {});
   const PortEquivalent& pre_fault() { return equivalent(std::vector<bool>(fault_count_, false)); }
+  // The applied unbalanced fault's sequence equivalent in that topology (nullptr: none).
+  const FaultSequenceEquivalent* unbalanced(const std::vector<bool>& active,
+                                            const std::vector<bool>& tripped = {});
+
+  // The devices' sequence shunts at their operating points: needed before any topology with an
+  // unbalanced fault (after the steady state, which is pre-fault).
+  void set_device_sequence(DeviceSequenceShunts seq) { seq_ = std::move(seq); }
 
  private:
+  struct Entry {
+    PortEquivalent eq;
+    std::optional<FaultSequenceEquivalent> unbalanced;
+  };
+  const Entry& entry(const std::vector<bool>& active, const std::vector<bool>& tripped);
+
   const Scenario* scenario_;
   std::size_t fault_count_;
   std::vector<std::size_t> buses_;
   std::vector<std::size_t> device_port_;
-  std::map<std::pair<std::vector<bool>, std::vector<bool>>, PortEquivalent> cache_;
+  std::optional<DeviceSequenceShunts> seq_;
+  std::map<std::pair<std::vector<bool>, std::vector<bool>>, Entry> cache_;
 };
 
 }  // namespace ibrsim

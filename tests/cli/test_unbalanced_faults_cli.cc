@@ -1,6 +1,7 @@
 // Issue #26 (unbalanced faults), its first part: `[fault.NAME] type` and `z_ground_pu` read and
-// validated, run by the EMT engine, and refused with the reason (exit 2) by the RMS engine and
-// every phasor analysis that sees a fault as a balanced shunt.
+// validated, run by the EMT engine, and refused with the reason (exit 2) by every phasor
+// analysis that sees a fault as a balanced shunt (the RMS engine solves them by sequence
+// networks now).
 #include <algorithm>
 #include <string>
 #include <tuple>
@@ -68,13 +69,12 @@ TEST(UnbalancedFaultsCli, ALineToLineFaultHasNoGroundImpedance) {
   EXPECT_NE(r.err.find("does not touch ground"), std::string::npos) << r.err;
 }
 
-TEST(UnbalancedFaultsCli, TheRmsEngineAndThePhasorAnalysesRefuseAnUnbalancedFault) {
+TEST(UnbalancedFaultsCli, ThePhasorAnalysesWithoutSequenceNetworksRefuseAnUnbalancedFault) {
   const std::string set = " --set fault.f1.type=bcg";
   const std::string why = "balanced faults only until the sequence networks land (issue #26)";
+  // The RMS engine (simulate, cct) solves them now (test_unbalanced_rms_cli.cc).
   for (const std::string& cmd :
-       {"simulate " + paper("case1") + set + " --out " + out_dir("rms"),
-        "analyze " + paper("case1") + set, "domain " + paper("case1") + set,
-        "cct " + paper("case1") + set,
+       {"analyze " + paper("case1") + set, "domain " + paper("case1") + set,
         "export " + paper("case1") + set +
             " --set converter.gfl.emt_model=ideal_current_source -o " + out_dir("x.cir")}) {
     const CliRun r = ibrsim(cmd);
@@ -176,8 +176,8 @@ TEST(UnbalancedFaultsCli, TheCase1LineToGroundExampleRunsInEmtWithItsFaultChanne
   ASSERT_EQ(c.code, 0) << c.err;
   const std::string only = slurp(temp_dir() / "slg_channels" / "timeseries.csv");
   EXPECT_EQ(only.substr(0, only.find('\n')), "t_s,f1.i_a_pu,f1.i_b_pu,f1.i_c_pu");
-  // The RMS engine refuses it, as every unbalanced fault.
-  EXPECT_EQ(ibrsim("simulate " + example + " --out " + out_dir("slg_rms")).code, 2);
+  // The RMS engine runs it too (test_unbalanced_rms_cli.cc).
+  EXPECT_EQ(ibrsim("simulate " + example + " --out " + out_dir("slg_rms")).code, 0);
 }
 
 }  // namespace

@@ -68,6 +68,10 @@ Complex InductionMotor::operating_injection() const {
   return -v0_ * motor_admittance_system_pu(p_, slip0_, base_.s_base_mva);
 }
 
+Complex InductionMotor::rms_negative_sequence_admittance() const {
+  return motor_admittance_system_pu(p_, 2.0 - slip0_, base_.s_base_mva);
+}
+
 double InductionMotor::net_torque(double slip, double t_e) const {
   // 2H·ds/dt = T_m − T_e. A stalled rotor (s >= 1) is held by the load: the load torque is
   // reactive at standstill and cannot drive the rotor backwards.

@@ -44,6 +44,9 @@ class InductionMotor final : public Device {
   std::string rms_settle(double, Complex, const double*) override { return ""; }
   void rms_outputs(double t, Complex v, const double* y, double* out) const override;
   std::string rms_describe(Complex v, const double* y) const override;
+  // Negative sequence: the equivalent circuit at slip 2 − s0 (the operating point's slip; the
+  // field turns against the rotor). Zero sequence: open (an ungrounded or delta stator).
+  Complex rms_negative_sequence_admittance() const override;
 
   std::vector<EmtStepLimit> emt_step_limits(const EmtAttachment& a) const override;
   void emt_attach(const EmtAttachment& a) override;

@@ -57,6 +57,14 @@ class SyncMachine final : public Device {
   void rms_outputs(double t, Complex v, const double* y, double* out) const override;
   std::string rms_describe(Complex v, const double* y) const override;
   std::string rms_check(Complex v, const double* y) const override;
+  // Negative sequence: r_a + j·x2 with x2 = x″_d (subtransient model) or x′_d (the others), on
+  // the system base. Zero sequence: open (the machine's neutral is taken as ungrounded; x0 and a
+  // grounding impedance are not modelled).
+  Complex rms_negative_sequence_admittance() const override {
+    const double x2 =
+        p_.machine.model == MachineModel::kSubtransient ? p_.machine.xd2_pu : p_.machine.xd1_pu;
+    return k_ / Complex(p_.machine.ra_pu, x2);
+  }
 
   std::vector<EmtStepLimit> emt_step_limits(const EmtAttachment& a) const override;
   void emt_attach(const EmtAttachment& a) override;

@@ -1,0 +1,85 @@
+// Issue #26 (unbalanced faults), the RMS engine's part: `simulate` and `cct` with the RMS engine
+// run an unbalanced fault by sequence networks (the fault's phase currents and every device's
+// sequence voltages as channels, the on-fault U1 and U2 in the summary, the default
+// zero-sequence data in its notes), and two unbalanced faults at once are refused (exit 2,
+// both named).
+#include <string>
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include "cli/cli_run.h"
+
+namespace {
+
+using namespace cli;
+
+std::string out_dir(const std::string& name) {
+  std::string quoted = "'";
+  quoted += (temp_dir() / name).string();
+  quoted += '\'';
+  return quoted;
+}
+
+const std::string kExample =
+    std::string("'") + IBRSIM_SOURCE_DIR + "/cases/examples/case1_slg.toml'";
+
+TEST(UnbalancedRmsCli, SimulateWritesTheSequenceChannelsAndTheOnFaultSequenceVoltages) {
+  for (const std::string formulation : {"ports", "buses"}) {
+    const std::string name = "rms_slg_" + formulation;
+    const CliRun r =
+        ibrsim("simulate " + kExample + " --set simulation.rms_network=" + formulation + " --out " +
+               out_dir(name));
+    ASSERT_EQ(r.code, 0) << r.err;
+    const std::string csv = slurp(temp_dir() / name / "timeseries.csv");
+    const std::string header = csv.substr(0, csv.find('\n'));
+    EXPECT_NE(header.find(",f1.i_a_pu,f1.i_b_pu,f1.i_c_pu,gfl.u1_pu,gfl.u2_pu,gfl.u0_pu"),
+              std::string::npos)
+        << header;
+    const auto summary = nlohmann::json::parse(slurp(temp_dir() / name / "summary.json"));
+    const auto& m = summary["converters"]["gfl"]["faults"]["f1"];
+    // A line-to-ground fault at the load bus: the positive sequence dips below U_low, the
+    // negative sequence rises (the values themselves: test_unbalanced_rms.cc).
+    EXPECT_LT(m["u1_on_fault_pu"].get<double>(), 0.9);
+    EXPECT_GT(m["u2_on_fault_pu"].get<double>(), 0.1);
+    EXPECT_NE(summary["notes"].dump().find("z0 = 3·z, b0 = 0.6·b"), std::string::npos);
+  }
+}
+
+TEST(UnbalancedRmsCli, TheBalancedPathIsUnchanged) {
+  // A three-phase fault writes no fault or sequence channel, with or without z_ground.
+  const CliRun a = ibrsim("simulate " + paper("case1") + " --out " + out_dir("bal_def"));
+  const CliRun b = ibrsim("simulate " + paper("case1") +
+                          " --set fault.f1.type=abc --set 'fault.f1.z_ground_pu=[0.1, 0.0]' "
+                          "--out " +
+                          out_dir("bal_zg"));
+  ASSERT_EQ(a.code, 0) << a.err;
+  ASSERT_EQ(b.code, 0) << b.err;
+  const std::string csv = slurp(temp_dir() / "bal_def" / "timeseries.csv");
+  EXPECT_EQ(csv, slurp(temp_dir() / "bal_zg" / "timeseries.csv"));
+  EXPECT_EQ(csv.substr(0, csv.find('\n')).find("u2_pu"), std::string::npos);
+}
+
+TEST(UnbalancedRmsCli, CctRunsTheRmsEngineOnAnUnbalancedFault) {
+  const CliRun r = ibrsim("cct " + paper("case2") + " --set fault.f1.type=bcg");
+  EXPECT_EQ(r.code, 0) << r.err;
+}
+
+TEST(UnbalancedRmsCli, TwoUnbalancedFaultsAtOnceAreRefused) {
+  const CliRun r = ibrsim("simulate " + kExample +
+                          " --set fault.f2.bus=pcc --set fault.f2.type=bc --set "
+                          "fault.f2.start_s=0.2 --set fault.f2.duration_s=0.1 --out " +
+                          out_dir("two"));
+  EXPECT_EQ(r.code, 2) << r.err;
+  EXPECT_NE(r.err.find("fault.f2.type"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("'f1'"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("'f2'"), std::string::npos) << r.err;
+  // One after the other, each is reduced alone.
+  const CliRun ok = ibrsim("simulate " + kExample +
+                           " --set fault.f2.bus=pcc --set fault.f2.type=bc --set "
+                           "fault.f2.start_s=0.5 --set fault.f2.duration_s=0.1 --out " +
+                           out_dir("two_apart"));
+  EXPECT_EQ(ok.code, 0) << ok.err;
+}
+
+}  // namespace
