@@ -45,7 +45,8 @@ ibrsim_set_warnings(ibrsim_reference_tests)
 gtest_discover_tests(ibrsim_reference_tests NO_PRETTY_VALUES TEST_PREFIX "reference." PROPERTIES LABELS "reference;quick")
 
 add_executable(ibrsim_regression_tests regression/test_paper_cases.cc regression/test_cross_engine.cc
-                                       regression/test_multi_device.cc regression/test_multimachine.cc)
+                                       regression/test_multi_device.cc regression/test_multimachine.cc
+                                       regression/test_unbalanced_cross_engine.cc)
 target_link_libraries(ibrsim_regression_tests PRIVATE ibrsim_lib GTest::gtest_main)
 target_compile_definitions(ibrsim_regression_tests PRIVATE IBRSIM_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 ibrsim_set_warnings(ibrsim_regression_tests)

@@ -1,0 +1,139 @@
+// Issue #26 (unbalanced faults), the RMS engine against the EMT engine on Case 1's circuit with
+// an unbalanced fault at the load bus (cases/examples/case1_slg.toml; ag, bc, bcg):
+//  - with the converter injecting nothing (no reference current, LVRT below every on-fault
+//    voltage), where both engines solve the same passive circuit: the fault's phase currents
+//    (EMT: one-cycle rms, FAULT.i_a_pu...) within 1 % and the PCC's U1 and U2 (EMT: the
+//    fundamental of the last on-fault cycle of the terminal waveforms) within 3 %;
+//  - with the traditional law and the EMT ideal current source (balanced currents, as in the
+//    RMS model; its SRF-PLL sees the negative sequence as a 2ω ripple, docs/MODEL.md §16): the
+//    fault currents within 5 %, U1 and U2 within 3 %, the on-fault δ_c change within 3°;
+//  - with the traditional law and the EMT averaged model, whose neutral is grounded and whose
+//    filter and current PI pass negative-sequence current: the line-to-line fault's currents
+//    within 5 %; the rest is printed (measured numbers in docs/MODEL.md §16).
+#include <array>
+#include <cmath>
+#include <cstdio>
+#include <string>
+#include <vector>
+
+#include <gtest/gtest.h>
+
+#include "core/complex.h"
+#include "core/simulation_result.h"
+#include "emt/emt_engine.h"
+#include "io/scenario.h"
+#include "rms/rms_engine.h"
+
+namespace ibrsim {
+namespace {
+
+const Complex kA = std::polar(1.0, 2.0 * kPi / 3.0);
+constexpr double kOnFault = 0.24;  // the fault is applied from 0.10 s to 0.25 s
+
+enum class Mode { kPassive, kLawIdealSource, kLawAveraged };
+
+Scenario example(const std::string& type, Mode mode) {
+  std::vector<std::string> sets = {"fault.f1.type=" + type, "simulation.t_end_s=0.3"};
+  if (mode == Mode::kPassive)
+    sets.insert(sets.end(), {"converter.gfl.i_d_ref_pu=0.0", "converter.gfl.lvrt.u_low_pu=0.05"});
+  if (mode != Mode::kLawAveraged) sets.push_back("converter.gfl.emt_model=ideal_current_source");
+  return load_scenario(std::string(IBRSIM_SOURCE_DIR) + "/cases/examples/case1_slg.toml", sets);
+}
+
+double at(const TimeSeries& ts, const std::string& col, double t) {
+  const std::size_t c = ts.col(col), tc = ts.col("t_s");
+  double best = 0.0, dist = 1e9;
+  for (const auto& row : ts.rows)
+    if (std::fabs(row[tc] - t) < dist) {
+      dist = std::fabs(row[tc] - t);
+      best = row[c];
+    }
+  return best;
+}
+
+// |V1| and |V2| of the terminal waveforms' fundamental over the cycle ending at t.
+std::array<double, 2> emt_sequences(const TimeSeries& w, double t, double f_hz) {
+  std::array<Complex, 3> v{};
+  const std::size_t tc = w.col("t_s");
+  const std::array<std::size_t, 3> vc = {w.col("v_a_pu"), w.col("v_b_pu"), w.col("v_c_pu")};
+  const double w0 = 2.0 * kPi * f_hz, t0 = t - 1.0 / f_hz;
+  std::size_t n = 0;
+  for (const auto& row : w.rows) {
+    if (row[tc] <= t0 || row[tc] > t) continue;
+    ++n;
+    for (std::size_t k = 0; k < 3; ++k) v[k] += row[vc[k]] * std::polar(1.0, -w0 * row[tc]);
+  }
+  for (auto& x : v) x *= 2.0 / static_cast<double>(n);  // the amplitude: the rms-phasor pu
+  const Complex a2 = kA * kA;
+  return {std::abs(v[0] + kA * v[1] + a2 * v[2]) / 3.0,
+          std::abs(v[0] + a2 * v[1] + kA * v[2]) / 3.0};
+}
+
+void compare(const std::string& type, Mode mode) {
+  const bool passive = mode == Mode::kPassive;
+  const Scenario s = example(type, mode);
+  const SimulationResult rms = simulate_rms(s);
+  EmtOptions o;
+  o.waveforms = true;
+  // The fault's instantaneous phase currents: their fundamental over the last on-fault cycle
+  // (the one-cycle rms of FAULT.i_a_pu also holds the DC offset, which a loop through the
+  // lossless source (R = 0) never damps: 14.9 pu against a fundamental of 8.9 for bc).
+  const double w0 = 2.0 * kPi * s.base.f_hz, t0 = kOnFault - 1.0 / s.base.f_hz;
+  std::array<Complex, 3> fund{};
+  int n = 0;
+  o.on_step = [&](double t, const std::vector<std::array<double, 3>>& i) {
+    if (t <= t0 || t > kOnFault) return;
+    ++n;
+    for (std::size_t k = 0; k < 3; ++k) fund[k] += i[0][k] * std::polar(1.0, -w0 * t);
+  };
+  const SimulationResult emt = simulate_emt(s, o);
+  const std::string what =
+      type + (passive                         ? " (converter passive)"
+              : mode == Mode::kLawIdealSource ? " (traditional law, EMT ideal current source)"
+                                              : " (traditional law, EMT averaged model)");
+  const std::array<const char*, 3> names = {"f1.i_a_pu", "f1.i_b_pu", "f1.i_c_pu"};
+  for (std::size_t k = 0; k < 3; ++k) {
+    const double r = at(rms.series, names[k], kOnFault);
+    const double e = std::abs(fund[k]) * 2.0 / static_cast<double>(n);
+    std::printf("%s %s: RMS %.4f EMT %.4f (one-cycle rms %.4f)\n", what.c_str(), names[k], r, e,
+                at(emt.series, names[k], kOnFault));
+    // The averaged model's neutral is grounded (a controlled source behind its filter in each
+    // phase to ground): it carries zero-sequence current, which the RMS model (a converter open
+    // in the zero sequence) does not; only the line-to-line fault is compared for it.
+    if (mode == Mode::kLawAveraged && type != "bc") continue;
+    if (r < 1e-6)
+      EXPECT_LT(e, 1e-3) << what << " " << names[k];
+    else
+      EXPECT_NEAR(e, r, (passive ? 0.01 : 0.05) * r) << what << " " << names[k];
+  }
+  const auto [u1, u2] = emt_sequences(emt.waveforms, kOnFault, s.base.f_hz);
+  const double r1 = at(rms.series, "gfl.u1_pu", kOnFault),
+               r2 = at(rms.series, "gfl.u2_pu", kOnFault);
+  std::printf("%s U1: RMS %.4f EMT %.4f  U2: RMS %.4f EMT %.4f  delta change: RMS %.2f EMT %.2f\n",
+              what.c_str(), r1, u1, r2, u2, rms.summary["delta_change_on_fault_deg"].get<double>(),
+              emt.summary["delta_change_on_fault_deg"].get<double>());
+  if (mode != Mode::kLawAveraged) {
+    EXPECT_NEAR(u1, r1, 0.03 * r1) << what;
+    EXPECT_NEAR(u2, r2, 0.03 * r2) << what;
+  }
+  if (mode == Mode::kLawIdealSource) {
+    EXPECT_NEAR(emt.summary["delta_change_on_fault_deg"].get<double>(),
+                rms.summary["delta_change_on_fault_deg"].get<double>(), 3.0)
+        << what;
+  }
+}
+
+TEST(UnbalancedCrossEngine, Case1CircuitWithThePassiveConverter) {
+  for (const std::string type : {"ag", "bc", "bcg"}) compare(type, Mode::kPassive);
+}
+
+TEST(UnbalancedCrossEngine, Case1CircuitWithTheTraditionalLaw) {
+  for (const std::string type : {"ag", "bc", "bcg"}) compare(type, Mode::kLawIdealSource);
+}
+
+TEST(UnbalancedCrossEngine, Case1CircuitWithTheTraditionalLawAveraged) {
+  for (const std::string type : {"ag", "bc", "bcg"}) compare(type, Mode::kLawAveraged);
+}
+
+}  // namespace
+}  // namespace ibrsim
