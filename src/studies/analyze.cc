@@ -1,6 +1,7 @@
 #include "studies/analyze.h"
 
 #include <cmath>
+#include <limits>
 
 #include <fmt/format.h>
 
@@ -121,7 +122,6 @@ AnalysisResult analyze(const Scenario& scenario, const AnalyzeOptions& opt) {
                      "increasing ranges with u >= 0");
   const GflConverterParams& conv = s.select_converter(opt.converter);
   const FaultParams* fault = pick_fault(s, opt.fault);
-  if (fault) require_balanced(*fault, "analyze classifies");
   AnalysisResult result;
   json& out = result.report;
   json notes = json::array();
@@ -136,10 +136,16 @@ AnalysisResult analyze(const Scenario& scenario, const AnalyzeOptions& opt) {
   // (SyncMachine::transient_source), the usual first-swing view.
   std::vector<double> slip0;
   Network base_net = s.network;
+  // The devices in the negative and zero sequences (an unbalanced fault): open unless a motor
+  // or a machine is there (at its operating point).
+  DeviceSequenceShunts seq;
+  seq.y2.assign(s.network.buses.size(), 0.0);
+  seq.y0.assign(s.network.buses.size(), 0.0);
   if (!s.motors.empty() || !s.machines.empty()) {
     DeviceSet devices = make_devices(s);
     PortNetwork ports(s, devices.buses());
     solve_steady_state(devices, ports);
+    seq = device_sequence_shunts(devices, s.network.buses.size());
     for (const InductionMotor* m : devices.motors) slip0.push_back(m->slip0());
     add_machines_as_sources(devices, base_net);
     if (!s.machines.empty())
@@ -201,8 +207,36 @@ AnalysisResult analyze(const Scenario& scenario, const AnalyzeOptions& opt) {
   std::optional<FaultClassification> fc;
   std::optional<EquilibriumPoint> post_at_clearing;
   if (fault) {
-    const Thevenin th_on =
-        thevenin_or_input_error(s, net_pre, conv.bus, {fault->as_shunt()}, "on-fault");
+    // The fault as the positive sequence sees it (item 7 of issue #26): a three-phase fault its
+    // shunt z; an unbalanced one Z_f1 from the sequence networks at its bus (SPEC.md §2b).
+    std::vector<Shunt> on_shunts = {fault->as_shunt()};
+    Complex z_class = fault->z_pu;
+    json sequence = nullptr;
+    if (!fault->balanced()) {
+      std::vector<bool> active(s.faults.size(), false);
+      active[static_cast<std::size_t>(fault - s.faults.data())] = true;
+      const FaultedTopology t = faulted_topology(s, active, {}, &seq);
+      on_shunts = t.extra;
+      const FaultSequenceEquivalent& eq = *t.unbalanced;
+      const auto finite_json = [](Complex z) {
+        return std::isfinite(std::abs(z)) ? complex_json(z) : json(nullptr);
+      };
+      z_class = eq.z_f1 ? *eq.z_f1 : Complex(std::numeric_limits<double>::infinity(), 0.0);
+      sequence = {{"type", fault->type_name()},
+                  {"z2_pu", finite_json(eq.z2())},
+                  {"z0_pu", fault->grounded() ? finite_json(eq.z0()) : json(nullptr)},
+                  {"z_f1_pu", eq.z_f1 ? complex_json(*eq.z_f1) : json(nullptr)}};
+      notes.push_back(fmt::format(
+          "fault {} is a {} fault: classified for the positive sequence with its shunt Z_f1 "
+          "{} from the sequence networks at bus '{}' (SPEC.md §2b; motors at slip 2 - s0, "
+          "machines behind x2); exact while the converters inject balanced currents, a "
+          "first-order view when a converter injects negative-sequence current",
+          fault->name, fault_type_words(fault->type),
+          eq.z_f1 ? fmt::format("= {:.4f}{:+.4f}j pu", eq.z_f1->real(), eq.z_f1->imag())
+                  : std::string("infinite (no zero-sequence path: no fault current)"),
+          s.network.buses[fault->bus].name));
+    }
+    const Thevenin th_on = thevenin_or_input_error(s, net_pre, conv.bus, on_shunts, "on-fault");
     out["thevenin"]["on_fault"] = thevenin_json(th_on);
     IdealConverter on = pre;
     on.th = th_on;
@@ -218,7 +252,7 @@ AnalysisResult analyze(const Scenario& scenario, const AnalyzeOptions& opt) {
             conv.lvrt.activation_delay_s, fault->duration_s));
     }
     const double u_inception = std::abs(th_on.u_pu + th_on.z_pu * op.i_c_pu);
-    fc = classify_fault(on, op.delta_rad, fault->bus == conv.bus, fault->z_pu, u_inception);
+    fc = classify_fault(on, op.delta_rad, fault->bus == conv.bus, z_class, u_inception);
     json f = {{"name", fault->name},
               {"bus", s.network.buses[fault->bus].name},
               {"class", to_string(fc->fault_class)},
@@ -229,6 +263,7 @@ AnalysisResult analyze(const Scenario& scenario, const AnalyzeOptions& opt) {
               {"delta_trend", to_string(fc->trend)},
               {"duration_s", fault->duration_s},
               {"delta_at_clearing_deg", nullptr}};
+    if (!sequence.is_null()) f["sequence"] = sequence;
     if (!fc->solvable) notes.push_back("no on-fault solution at the pre-fault PLL angle");
 
     // The clearing angle: the ideal on-fault trajectory (eq. 13); with motors, the RMS engine
@@ -250,7 +285,7 @@ AnalysisResult analyze(const Scenario& scenario, const AnalyzeOptions& opt) {
             s, with_motors(s, without_branches(base_net, fault->trip_branches), cs.slips), conv.bus,
             {}, "post-fault");
         on_end.th = thevenin_or_input_error(s, with_motors(s, base_net, cs.slips), conv.bus,
-                                            {fault->as_shunt()}, "on-fault");
+                                            on_shunts, "on-fault");
         json sl = json::object();
         for (std::size_t m = 0; m < s.motors.size(); ++m) sl[s.motors[m].name] = cs.slips[m];
         f["motor_slip_at_clearing"] = sl;

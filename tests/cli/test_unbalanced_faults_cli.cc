@@ -72,9 +72,9 @@ TEST(UnbalancedFaultsCli, ALineToLineFaultHasNoGroundImpedance) {
 TEST(UnbalancedFaultsCli, ThePhasorAnalysesWithoutSequenceNetworksRefuseAnUnbalancedFault) {
   const std::string set = " --set fault.f1.type=bcg";
   const std::string why = "balanced faults only until the sequence networks land (issue #26)";
-  // The RMS engine (simulate, cct) solves them now (test_unbalanced_rms_cli.cc).
+  // The RMS engine (simulate, cct) and analyze solve them now (test_unbalanced_rms_cli.cc).
   for (const std::string& cmd :
-       {"analyze " + paper("case1") + set, "domain " + paper("case1") + set,
+       {"domain " + paper("case1") + set,
         "export " + paper("case1") + set +
             " --set converter.gfl.emt_model=ideal_current_source -o " + out_dir("x.cir")}) {
     const CliRun r = ibrsim(cmd);

@@ -65,6 +65,28 @@ TEST(UnbalancedRmsCli, CctRunsTheRmsEngineOnAnUnbalancedFault) {
   EXPECT_EQ(r.code, 0) << r.err;
 }
 
+// Section III for an unbalanced fault: classified with its positive-sequence shunt Z_f1, whose
+// sequence impedances are reported, and the note that this is a first-order view when a
+// converter injects negative sequence; a bolted line-to-ground fault is milder than the
+// three-phase one at the same bus (Z_f1 = Z2 + Z0 > 0).
+TEST(UnbalancedRmsCli, AnalyzeClassifiesWithThePositiveSequenceShunt) {
+  const CliRun abc = ibrsim("analyze " + kExample + " --set fault.f1.type=abc");
+  const CliRun ag = ibrsim("analyze " + kExample);
+  ASSERT_EQ(abc.code, 0) << abc.err;
+  ASSERT_EQ(ag.code, 0) << ag.err;
+  const auto a = nlohmann::json::parse(abc.out), g = nlohmann::json::parse(ag.out);
+  EXPECT_EQ(a["fault"]["class"], "nearby");
+  EXPECT_EQ(g["fault"]["class"], "remote");
+  EXPECT_GT(g["fault"]["u_on_fault_pu"].get<double>(), a["fault"]["u_on_fault_pu"].get<double>());
+  const auto& seq = g["fault"]["sequence"];
+  ASSERT_TRUE(seq.is_object()) << g.dump();
+  // Z_f1 = Z2 + Z0 for a bolted line-to-ground fault.
+  for (int k = 0; k < 2; ++k)
+    EXPECT_NEAR(seq["z_f1_pu"][k].get<double>(),
+                seq["z2_pu"][k].get<double>() + seq["z0_pu"][k].get<double>(), 1e-12);
+  EXPECT_NE(g["notes"].dump().find("first-order view"), std::string::npos) << g["notes"];
+}
+
 TEST(UnbalancedRmsCli, TwoUnbalancedFaultsAtOnceAreRefused) {
   const CliRun r = ibrsim("simulate " + kExample +
                           " --set fault.f2.bus=pcc --set fault.f2.type=bc --set "
