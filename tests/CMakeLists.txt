@@ -18,6 +18,7 @@ add_executable(ibrsim_unit_tests
   unit/test_sync_machine.cc
   unit/test_compliance.cc
   unit/test_emt_unbalanced.cc
+  unit/test_sequence_network.cc
   unit/test_smallsignal.cc
 )
 target_link_libraries(ibrsim_unit_tests PRIVATE ibrsim_lib GTest::gtest_main)
@@ -36,14 +37,16 @@ gtest_discover_tests(ibrsim_unit_tests NO_PRETTY_VALUES TEST_PREFIX "unit." PROP
 add_executable(ibrsim_reference_tests reference/test_rms_reference.cc reference/test_domain_cct.cc
                                       reference/test_emt_reference.cc reference/test_line_trip.cc
                                       reference/test_taps.cc
-                                      reference/test_smallsignal_reference.cc)
+                                      reference/test_smallsignal_reference.cc
+                                      reference/test_unbalanced_rms.cc)
 target_link_libraries(ibrsim_reference_tests PRIVATE ibrsim_lib GTest::gtest_main)
 target_compile_definitions(ibrsim_reference_tests PRIVATE IBRSIM_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 ibrsim_set_warnings(ibrsim_reference_tests)
 gtest_discover_tests(ibrsim_reference_tests NO_PRETTY_VALUES TEST_PREFIX "reference." PROPERTIES LABELS "reference;quick")
 
 add_executable(ibrsim_regression_tests regression/test_paper_cases.cc regression/test_cross_engine.cc
-                                       regression/test_multi_device.cc regression/test_multimachine.cc)
+                                       regression/test_multi_device.cc regression/test_multimachine.cc
+                                       regression/test_unbalanced_cross_engine.cc)
 target_link_libraries(ibrsim_regression_tests PRIVATE ibrsim_lib GTest::gtest_main)
 target_compile_definitions(ibrsim_regression_tests PRIVATE IBRSIM_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 ibrsim_set_warnings(ibrsim_regression_tests)
@@ -58,6 +61,7 @@ add_executable(ibrsim_cli_tests cli/test_cli.cc cli/test_hostile_input.cc cli/te
                                cli/test_issue24_engines.cc
                                cli/test_comply_cli.cc
                                cli/test_unbalanced_faults_cli.cc
+                               cli/test_unbalanced_rms_cli.cc
                                cli/test_smallsignal_cli.cc)
 target_link_libraries(ibrsim_cli_tests PRIVATE GTest::gtest_main nlohmann_json::nlohmann_json)
 target_compile_definitions(ibrsim_cli_tests PRIVATE
