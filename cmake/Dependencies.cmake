@@ -7,6 +7,8 @@ find_package(nlohmann_json 3 REQUIRED)
 find_package(SUNDIALS 6 REQUIRED)
 # SuiteSparse KLU (EMT conductance matrices), through Eigen's KLUSupport.
 find_path(KLU_INCLUDE_DIR klu.h PATH_SUFFIXES suitesparse REQUIRED)
+# Spectra (libspectra-dev, header-only): the small-signal study's shift-and-invert eigenvalues.
+find_path(SPECTRA_INCLUDE_DIR Spectra/GenEigsComplexShiftSolver.h REQUIRED)
 # Static archives where Debian ships them: a process then loads and relocates far fewer shared
 # objects at start (docs/PERFORMANCE.md). SUNDIALS's are position-independent and go into the
 # Python extension too; SuiteSparse's libsuitesparseconfig.a is not, so KLU is static in

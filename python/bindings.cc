@@ -476,11 +476,13 @@ PYBIND11_MODULE(_ibrsim, m) {
           "its table as a DataFrame.")
       .def(
           "smallsignal",
-          [](const PyScenario& ps, const std::string& at, const std::string& fault, int modes) {
+          [](const PyScenario& ps, const std::string& at, const std::string& fault, int modes,
+             const std::string& sigma) {
             SmallSignalOptions o;
             o.at = at;
             o.fault = fault;
             o.modes = modes;
+            o.sigma = sigma;
             o.naming = OptionNaming::kPython;
             const ScenarioSource src = ps.source();
             const nlohmann::json report =
@@ -488,11 +490,13 @@ PYBIND11_MODULE(_ibrsim, m) {
             return to_python(report);
           },
           py::arg("at") = "pre_fault", py::arg("fault") = "", py::arg("modes") = 5,
+          py::arg("sigma") = "",
           "Small-signal analysis (as `ibrsim smallsignal --json`): a dict with operating_point, "
           "equilibrium, equilibrium_note, states, eigenvalues [{re, im, frequency_hz, "
           "damping_ratio, ...}], participation (per eigenvalue, per state), least_damped (with "
           "dominant_states and mode_shape) and notes. at: 'pre_fault', 'on_fault', "
-          "'post_fault' or 't=SECONDS'.")
+          "'post_fault' or 't=SECONDS'. sigma: a shift ('RE', 'RE+IMj', 'IMj'): the `modes` "
+          "eigenvalues nearest it by shift-and-invert.")
       .def(
           "domain",
           [](const PyScenario& ps, const std::string& method, double delta_half_width_deg,

@@ -122,7 +122,7 @@ else()
   target_link_libraries(ibrsim_model PUBLIC ibrsim_core tomlplusplus::tomlplusplus
                                      PRIVATE ${KLU_LIBRARY})
 endif()
-target_include_directories(ibrsim_model SYSTEM PRIVATE ${KLU_INCLUDE_DIR})
+target_include_directories(ibrsim_model SYSTEM PRIVATE ${KLU_INCLUDE_DIR} ${SPECTRA_INCLUDE_DIR})
 if(HDF5_FOUND)
   # The HDF5 writer as a plugin beside the program, opened when a table is written
   # (io/hdf5_table.h): a process that writes none does not load HDF5's ~40 libraries.

@@ -19,6 +19,7 @@ add_executable(ibrsim_unit_tests
   unit/test_compliance.cc
   unit/test_emt_unbalanced.cc
   unit/test_smallsignal.cc
+  unit/test_smallsignal_sparse.cc
 )
 target_link_libraries(ibrsim_unit_tests PRIVATE ibrsim_lib GTest::gtest_main)
 target_compile_definitions(ibrsim_unit_tests PRIVATE
@@ -36,7 +37,8 @@ gtest_discover_tests(ibrsim_unit_tests NO_PRETTY_VALUES TEST_PREFIX "unit." PROP
 add_executable(ibrsim_reference_tests reference/test_rms_reference.cc reference/test_domain_cct.cc
                                       reference/test_emt_reference.cc reference/test_line_trip.cc
                                       reference/test_taps.cc
-                                      reference/test_smallsignal_reference.cc)
+                                      reference/test_smallsignal_reference.cc
+                                      reference/test_smallsignal_large.cc)
 target_link_libraries(ibrsim_reference_tests PRIVATE ibrsim_lib GTest::gtest_main)
 target_compile_definitions(ibrsim_reference_tests PRIVATE IBRSIM_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 ibrsim_set_warnings(ibrsim_reference_tests)

@@ -671,6 +671,9 @@ int main(int argc, char** argv) {
         ->add_option("--modes", ss_opt.opt.modes,
                      "Least-damped modes listed with their dominant states and shapes (0 to 1000)")
         ->capture_default_str();
+    ss_cmd->add_option("--sigma", ss_opt.opt.sigma,
+                       "A shift RE, RE+IMj or IMj (1/s, rad/s): the --modes eigenvalues nearest "
+                       "it by shift-and-invert (Spectra) instead of every eigenvalue");
     ss_cmd->add_flag("--json", ss_opt.json, "Print a JSON document instead of the table");
   }
 

@@ -18,6 +18,7 @@
 #include <vector>
 
 #include <Eigen/Dense>
+#include <Eigen/Sparse>
 
 namespace ibrsim {
 
@@ -32,6 +33,9 @@ struct DaeView {
   // The variables' names ("gfl.delta"), for the messages.
   std::vector<std::string> names;
   double time_s = -1.0;  // the instant, for NumericalError (< 0: none)
+  // The structural pattern of ∂F/∂y + c·∂F/∂y' (per column, the rows a variable can enter; a
+  // superset of the numerical one): what sparse_jacobians() groups its columns by.
+  std::vector<std::vector<int>> pattern;
 };
 
 struct Linearisation {
@@ -80,5 +84,54 @@ EigenAnalysis eigen_analysis(const Eigen::MatrixXd& a);
 // The indices of the least-damped modes: one per complex pair (Im λ > 0) and the real ones,
 // zero modes left out, by damping ratio ascending (ties: real part descending); at most `k`.
 std::vector<int> least_damped(const EigenAnalysis& e, int k);
+
+// ---- Large systems (docs/MODEL.md §17, "Large systems") ------------------------------------
+
+// J = ∂F/∂y and E = ∂F/∂y' at (y0, y0') as sparse matrices, by the same differences as
+// linearise() (central, step 1e-6·max(1, |y_j|); unit steps in y') taken for a group of
+// structurally orthogonal columns at once (a greedy colouring of dae.pattern's columns: no two
+// in a group share a row), so that the cost is 2·groups + groups + 1 evaluations of F instead
+// of 3n + 1, and every entry is the one the dense differences give, up to rounding.
+struct SparseJacobians {
+  Eigen::SparseMatrix<double> j, e;  // n × n, CSC
+  std::vector<int> states, algebraic;
+  int groups = 0;        // the colouring's column groups
+  double j_norm1 = 0.0;  // ‖J‖₁
+};
+
+// IBRSIM_CHECK when dae.pattern is missing or the model is not semi-explicit; NumericalError as
+// linearise() when F is not finite near y0.
+SparseJacobians sparse_jacobians(const DaeView& dae, const std::vector<double>& y0,
+                                 const std::vector<double>& yp0);
+
+// A = −E_xx⁻¹·(J_xx − J_xz·J_zz⁻¹·J_zx) from the sparse Jacobians: J_zz factorised once by KLU
+// (a sparse LU), one solve per state column, the product with the sparse J_xz, then E_xx
+// (dense, nx × nx). Singular J_zz (KLU finds a zero pivot, or Hager's estimate of its
+// reciprocal condition is below 1e-14) or E_xx: NumericalError (kNoSolution), as linearise().
+Linearisation reduce_sparse(const DaeView& dae, const SparseJacobians& sj,
+                            const std::vector<double>& y0);
+
+// The eigenvalues of A nearest a shift σ, by shift-and-invert without forming A: the augmented
+// sparse pencil M(σ) = J + σ·E, [[J_xx + σE_xx, J_xz], [J_zx, J_zz]], factorised once (complex
+// KLU), gives (A − σI)⁻¹·v = x of M(σ)·[x; z] = [−E_xx·v; 0]; Spectra's Arnoldi iteration
+// (GenEigsComplexShiftSolver: the operator Re{(A − σI)⁻¹}) finds the `k` eigenvalues nearest σ.
+// Each is then refined with its right and left null vectors of M(λ) (inverse iteration: the
+// right eigenvector x, the left w = E_xxᵀ·q_x of qᵀ·M(λ) = 0) and the two-sided Rayleigh
+// quotient λ = −qᵀJu / qᵀEu; participation and condition as eigen_analysis(). A complex
+// eigenvalue comes with its conjugate. Throws NumericalError when M(σ) is singular (σ an
+// eigenvalue: move it) or the iteration does not converge.
+struct ShiftInvertStats {
+  int arnoldi_operations = 0;  // solves with M(σ) in Spectra's iteration
+  int factorisations = 0;
+};
+EigenAnalysis eigen_near(const SparseJacobians& sj, std::complex<double> sigma, int k,
+                         ShiftInvertStats* stats = nullptr);
+
+// The least-damped modes of a large system: eigen_near() at each shift of `shifts` (k modes at
+// each), the modes found merged (an eigenvalue found twice counted once). Modes far from every
+// shift are not seen (docs/MODEL.md §17).
+EigenAnalysis eigen_near_shifts(const SparseJacobians& sj,
+                                const std::vector<std::complex<double>>& shifts, int k,
+                                ShiftInvertStats* stats = nullptr);
 
 }  // namespace ibrsim

@@ -10,6 +10,7 @@
 
 #include "core/complex.h"
 #include "core/error.h"
+#include "rms/network_rows.h"
 #include "rms/rms_engine.h"
 #include "rms/rms_model.h"
 #include "rms/rms_setup.h"
@@ -494,6 +495,37 @@ double parse_time(const std::string& at, const std::string& option, double t_end
   return t;
 }
 
+// "-0.5", "-0.5+6.2j", "6.2j", "-0.5-6.2j" -> the shift; InputError otherwise.
+std::complex<double> parse_shift(const std::string& text, const std::string& option) {
+  auto bad = [&]() {
+    return InputError({}, option,
+                      fmt::format("expected a shift RE, RE+IMj or IMj (1/s, rad/s), got \"{}\"",
+                                  printable(text)));
+  };
+  const char* p = text.data();
+  const char* end = text.data() + text.size();
+  double a = 0.0, b = 0.0;
+  auto [q, ec] = std::from_chars(p, end, a);
+  if (ec != std::errc() || !std::isfinite(a)) throw bad();
+  std::complex<double> s;
+  if (q == end) {
+    s = {a, 0.0};
+  } else if (*q == 'j' && q + 1 == end) {
+    s = {0.0, a};
+  } else if (*q == '+' || *q == '-') {
+    const bool minus = *q == '-';
+    const char* r = q + 1;
+    const auto [e, ec2] = std::from_chars(r, end, b);
+    if (ec2 != std::errc() || !std::isfinite(b) || e + 1 != end || *e != 'j' || r == e ||
+        *r == '-' || *r == '+')
+      throw bad();
+    s = {a, minus ? -b : b};
+  } else {
+    throw bad();
+  }
+  return s;
+}
+
 // The RMS engine's own run to t against the frozen state: the largest difference of the
 // devices' continuous channels in the last row (relative to max(1, |value|)).
 void engine_check(const Scenario& s, const RmsModel& m, double t, const std::vector<double>& y,
@@ -578,6 +610,11 @@ SmallSignalResult small_signal(const Scenario& scenario, const SmallSignalOption
     throw InputError({}, fault_opt, "a fault is chosen only with on_fault or post_fault");
   }
   const double t_req = at_time ? parse_time(o.at, at_opt, s.simulation.t_end_s) : 0.0;
+  const std::string sigma_opt = option_name(o.naming, "sigma");
+  std::vector<std::complex<double>> sigma_given;
+  if (!o.sigma.empty()) sigma_given.push_back(parse_shift(o.sigma, sigma_opt));
+  if (!o.sigma.empty() && o.modes < 1)
+    throw InputError({}, modes_opt, "a shift needs at least one mode (--modes K ≥ 1)");
 
   const std::unique_ptr<RmsSystem> sys = make_rms_system(s);
   RmsModel& m = sys->model;
@@ -651,7 +688,46 @@ SmallSignalResult small_signal(const Scenario& scenario, const SmallSignalOption
   }
   out.devices = device_report(m, t_lin, y);
 
-  const Linearisation lin = linearise(dae_view(m, t_lin, names), y, yp);
+  // Dense differences of the whole residual on the ports' few variables; grouped (sparse)
+  // differences, a sparse LU of g_y and, above dense_max_states states or with a shift,
+  // Spectra's shift-and-invert on the buses' formulation (docs/MODEL.md §17).
+  DaeView dae = dae_view(m, t_lin, names);
+  const int n_states = static_cast<int>(std::count_if(
+      m.differential().begin(), m.differential().end(), [](double d) { return d != 0.0; }));
+  const bool shifted = !sigma_given.empty() || n_states > o.dense_max_states;
+  const bool sparse = shifted || uses_bus_formulation(s);
+  Linearisation lin;
+  if (sparse) {
+    dae.pattern = m.jacobian_pattern();
+    const SparseJacobians sj = sparse_jacobians(dae, y, yp);
+    out.jacobian = "sparse";
+    out.jacobian_groups = sj.groups;
+    lin.states = sj.states;
+    lin.algebraic = sj.algebraic;
+    if (shifted) {
+      const int k = std::min(n_states - 2, std::max(1, o.modes));
+      if (n_states < 3)
+        throw InputError({}, sigma_opt,
+                         fmt::format("shift-and-invert needs at least 3 states; the scenario has "
+                                     "{}: leave the shift out",
+                                     n_states));
+      out.eigen_method = "shift_invert";
+      if (!sigma_given.empty()) {
+        out.shifts = sigma_given;
+      } else {
+        for (double f : kLeastDampedShiftsHz) out.shifts.emplace_back(0.0, 2.0 * kPi * f);
+      }
+      // The Schur complement's conditioning is g_y's: checked as the dense path does.
+      out.eigen = out.shifts.size() == 1
+                      ? eigen_near(sj, out.shifts.front(), k, &out.shift_invert)
+                      : eigen_near_shifts(sj, out.shifts, std::max(k, 10), &out.shift_invert);
+      lin.gy_rcond = -1.0;  // not estimated
+    } else {
+      lin = reduce_sparse(dae, sj, y);
+    }
+  } else {
+    lin = linearise(dae, y, yp);
+  }
   out.algebraic = static_cast<int>(lin.algebraic.size());
   out.gy_rcond = lin.gy_rcond;
   const auto& all = m.devices().all;
@@ -671,8 +747,19 @@ SmallSignalResult small_signal(const Scenario& scenario, const SmallSignalOption
     st.derivative = yp[static_cast<std::size_t>(k)];
     out.states.push_back(std::move(st));
   }
-  out.eigen = eigen_analysis(lin.a);
+  if (!shifted) out.eigen = eigen_analysis(lin.a);
   out.least = least_damped(out.eigen, o.modes);
+  if (shifted)
+    out.notes.push_back(
+        sigma_given.empty()
+            ? fmt::format("{} states: the eigenvalues nearest {} shifts j·2π·f (f from {} to {} "
+                          "Hz) by shift-and-invert, not all of them; a mode far from every shift "
+                          "is not seen (--sigma targets one)",
+                          n_states, out.shifts.size(), number_text(kLeastDampedShiftsHz.front()),
+                          number_text(kLeastDampedShiftsHz.back()))
+            : fmt::format("the {} eigenvalues nearest the shift {} by shift-and-invert (a "
+                          "complex one with its conjugate), not all {}",
+                          out.eigen.modes.size(), printable(o.sigma), n_states));
   for (const Mode& md : out.eigen.modes)
     if (md.zero) {
       out.notes.push_back(
@@ -809,7 +896,19 @@ nlohmann::json smallsignal_json(const SmallSignalResult& r) {
   if (!r.eigen.modes.empty()) {
     j["stable"] = max_re < 0.0;
     j["max_real_part"] = std::isfinite(max_re) ? nlohmann::json(max_re) : nlohmann::json();
-    j["gy_reciprocal_condition"] = r.gy_rcond;
+    j["gy_reciprocal_condition"] =
+        r.gy_rcond >= 0.0 ? nlohmann::json(r.gy_rcond) : nlohmann::json();
+    nlohmann::json shifts = nlohmann::json::array();
+    for (const auto& z : r.shifts) shifts.push_back({{"re", z.real()}, {"im", z.imag()}});
+    nlohmann::json method = {
+        {"eigenvalues", r.eigen_method}, {"jacobian", r.jacobian}, {"states", r.states.size()}};
+    if (r.jacobian == "sparse") method["jacobian_groups"] = r.jacobian_groups;
+    if (r.eigen_method == "shift_invert") {
+      method["shifts"] = shifts;
+      method["factorisations"] = r.shift_invert.factorisations;
+      method["arnoldi_operations"] = r.shift_invert.arnoldi_operations;
+    }
+    j["method"] = method;
   }
   return j;
 }
@@ -834,8 +933,13 @@ std::string smallsignal_table(const SmallSignalResult& r) {
     for (const auto& n : r.notes) out += "  note: " + n + "\n";
     return out;
   }
-  out += fmt::format("  {} variables: {} states, {} algebraic eliminated\n\n", r.variables,
-                     r.states.size(), r.algebraic);
+  out += fmt::format(
+      "  {} variables: {} states, {} algebraic eliminated ({} Jacobian{}; {})\n\n", r.variables,
+      r.states.size(), r.algebraic, r.jacobian,
+      r.jacobian == "sparse" ? fmt::format(", {} column groups", r.jacobian_groups) : "",
+      r.eigen_method == "dense"
+          ? "every eigenvalue, dense"
+          : fmt::format("{} eigenvalues by shift-and-invert", r.eigen.modes.size()));
   out += fmt::format("  {:>4}  {:>14}  {:>14}  {:>10}  {:>8}\n", "#", "re (1/s)", "im (rad/s)",
                      "f (Hz)", "zeta");
   for (std::size_t i = 0; i < r.eigen.modes.size(); ++i) {

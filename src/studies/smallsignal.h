@@ -13,6 +13,7 @@
 // per device (its mode channels, its description, its limiters' guard values).
 #pragma once
 
+#include <complex>
 #include <string>
 #include <vector>
 
@@ -28,8 +29,17 @@ struct SmallSignalOptions {
   std::string at = "pre_fault";  // pre_fault | on_fault | post_fault | t=SECONDS
   std::string fault;             // the fault of on_fault / post_fault (default: the first)
   int modes = 5;                 // least-damped modes listed with their states and shapes
+  // A shift σ ("RE", "RE+IMj", "IMj"): the `modes` eigenvalues nearest it by shift-and-invert
+  // (Spectra) instead of every eigenvalue. Empty: every eigenvalue up to dense_max_states
+  // states, above that the least-damped modes found near kLeastDampedShifts.
+  std::string sigma;
+  int dense_max_states = 2000;
   OptionNaming naming = OptionNaming::kCli;
 };
+
+// The shifts of a large system's search for its least-damped modes: j·2π·f, f in Hz.
+inline const std::vector<double> kLeastDampedShiftsHz = {0.1, 0.3, 0.6,  1.0,  1.5,  2.0, 3.0,
+                                                         5.0, 8.0, 12.0, 20.0, 35.0, 60.0};
 
 struct SmallSignalState {
   std::string name;  // "<device>.<variable>"
@@ -59,6 +69,13 @@ struct SmallSignalResult {
   EigenAnalysis eigen;     // empty when there is no equilibrium
   std::vector<int> least;  // indices into eigen.modes of the least-damped modes
   double gy_rcond = 1.0;   // of the eliminated algebraic block
+  // How the eigenvalues were found: "dense" (every eigenvalue of A) or "shift_invert" (those
+  // nearest `shifts`); the Jacobian "dense" (differences of every column) or "sparse" (grouped
+  // differences over the pattern, `jacobian_groups` groups: the buses' formulation, a shift).
+  std::string eigen_method = "dense", jacobian = "dense";
+  std::vector<std::complex<double>> shifts;
+  int jacobian_groups = 0;
+  ShiftInvertStats shift_invert;
   std::vector<std::string> notes;
   // t=: the RMS engine's run to the same instant against the frozen state's channels.
   double engine_check_difference = -1.0;  // < 0: not compared

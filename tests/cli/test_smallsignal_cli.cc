@@ -122,6 +122,32 @@ t_end_s = 1.0
   }
 }
 
+// --sigma: the modes nearest the shift by shift-and-invert, the same as the dense solve's; the
+// document says how they were found. A shift that does not read is exit 2.
+TEST(SmallSignalCli, SigmaGivesTheModesNearestTheShift) {
+  const nlohmann::json dense = smallsignal_json(paper("case1"));
+  EXPECT_EQ(dense["method"]["eigenvalues"], "dense");
+  EXPECT_EQ(dense["method"]["jacobian"], "dense");
+  const nlohmann::json near = smallsignal_json(paper("case1") + " --modes 1 --sigma=-9+29j");
+  EXPECT_EQ(near["method"]["eigenvalues"], "shift_invert");
+  EXPECT_EQ(near["method"]["jacobian"], "sparse");
+  EXPECT_EQ(near["method"]["shifts"][0]["im"], 29.0);
+  ASSERT_EQ(near["eigenvalues"].size(), 2u);  // the PLL's pair
+  const auto& a = dense["least_damped"][0];
+  const auto& b = near["least_damped"][0];
+  EXPECT_NEAR(b["re"].get<double>(), a["re"].get<double>(), 1e-8 * 30.0);
+  EXPECT_NEAR(b["im"].get<double>(), a["im"].get<double>(), 1e-8 * 30.0);
+  EXPECT_EQ(b["dominant_states"][0]["state"], a["dominant_states"][0]["state"]);
+  for (const std::string bad : {"abc", "1+2", "1+j", "2jj", "1e999", "--1j"}) {
+    const cli::CliRun r = ibrsim("smallsignal " + paper("case1") + " --sigma=" + bad);
+    EXPECT_EQ(r.code, 2) << bad << "\n" << r.err;
+    EXPECT_NE(r.err.find("--sigma"), std::string::npos) << bad << "\n" << r.err;
+  }
+  const cli::CliRun r = ibrsim("smallsignal " + paper("case1") + " --sigma=1j --modes 0");
+  EXPECT_EQ(r.code, 2) << r.err;
+  EXPECT_NE(r.err.find("--modes"), std::string::npos) << r.err;
+}
+
 TEST(SmallSignalCli, UnwritableOutputIsExitFour) {
   const cli::CliRun r = cli::shell(cli::binary() + " smallsignal " + paper("case1") +
                                    " --json >/dev/full 2>" + (cli::temp_dir() / "ss_err").string());

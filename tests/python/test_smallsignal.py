@@ -43,3 +43,14 @@ def test_smallsignal_bad_input_names_the_keyword():
         s.smallsignal(at="t=9")
     with pytest.raises(ibrsim.InputError, match="fault: no fault"):
         s.smallsignal(at="on_fault", fault="nope")
+
+
+def test_smallsignal_sigma_gives_the_modes_nearest_the_shift():
+    s = ibrsim.load(case("case1"))
+    d = s.smallsignal(modes=1, sigma="-9+29j")
+    assert d["method"]["eigenvalues"] == "shift_invert"
+    assert len(d["eigenvalues"]) == 2
+    dense = s.smallsignal()["least_damped"][0]
+    assert d["least_damped"][0]["im"] == pytest.approx(dense["im"], rel=1e-8)
+    with pytest.raises(ibrsim.InputError, match="sigma"):
+        s.smallsignal(sigma="1+2")
