@@ -20,6 +20,7 @@ add_executable(ibrsim_unit_tests
   unit/test_emt_unbalanced.cc
   unit/test_smallsignal.cc
   unit/test_smallsignal_sparse.cc
+  unit/test_sweep_smallsignal.cc
 )
 target_link_libraries(ibrsim_unit_tests PRIVATE ibrsim_lib GTest::gtest_main)
 target_compile_definitions(ibrsim_unit_tests PRIVATE

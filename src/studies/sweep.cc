@@ -34,6 +34,7 @@
 #include "studies/domain_study.h"
 #include "studies/powerflow.h"
 #include "studies/simulate.h"
+#include "studies/smallsignal.h"
 
 namespace ibrsim {
 namespace {
@@ -222,7 +223,29 @@ std::vector<std::string> result_columns(const SweepSpec& spec) {
   if (spec.study == "powerflow")
     return {"iterations", "max_mismatch_pu", "min_vm_pu",  "min_vm_bus",     "max_vm_pu",
             "max_vm_bus", "loss_mw",         "slack_p_mw", "gens_at_q_limit"};
+  if (spec.study == "smallsignal")
+    return {"least_damping_ratio", "max_real_part", "least_damped_frequency_hz", "stable"};
   return {"fault_class", "tendency", "delta_change_deg"};  // analyze
+}
+
+// The small-signal row: the least-damped mode (zero modes left out), the largest real part,
+// stable or not; where the point has no equilibrium (on_fault), `stable` says so and the
+// numbers are empty.
+std::vector<std::string> small_signal_fields(const SweepSpec& spec, const Scenario& s) {
+  SmallSignalOptions o;
+  o.at = spec.smallsignal_at;
+  o.fault = spec.fault;
+  o.modes = 1;
+  o.naming = OptionNaming::kPython;
+  const SmallSignalResult r = small_signal(s, o);
+  if (r.eigen.modes.empty()) return {"", "", "", "no_equilibrium"};
+  double max_re = -std::numeric_limits<double>::infinity();
+  for (const Mode& m : r.eigen.modes)
+    if (!m.zero) max_re = std::max(max_re, m.lambda.real());
+  if (r.least.empty()) return {"", "", "", "true"};  // zero modes only
+  const Mode& m = r.eigen.modes[static_cast<std::size_t>(r.least.front())];
+  return {number_text(m.damping_ratio), number_text(max_re), number_text(m.frequency_hz),
+          max_re < 0.0 ? "true" : "false"};
 }
 
 // The power flow's row: a flow that does not converge is a numerical_error row.
@@ -290,6 +313,8 @@ std::vector<std::string> run_study(const SweepSpec& spec, const Scenario& s, boo
     if (r.area_grid) out.push_back(number_text(*r.area_grid));
   } else if (spec.study == "powerflow") {
     out = power_flow_fields(s);
+  } else if (spec.study == "smallsignal") {
+    out = small_signal_fields(spec, s);
   } else {
     AnalyzeOptions o;
     o.converter = spec.converter;
@@ -314,7 +339,8 @@ SweepSpec parse_sweep(const std::string& text, const std::string& path,
   ctx->file = path;
   TableReader r(root, "", ctx);
   spec.scenario_name = r.string("scenario");
-  spec.study = r.choice("study", {"simulate", "cct", "domain", "analyze", "powerflow"}, "simulate");
+  spec.study = r.choice(
+      "study", {"simulate", "cct", "domain", "analyze", "powerflow", "smallsignal"}, "simulate");
   spec.zip = r.choice("combine", {"product", "zip"}, "product") == "zip";
   if (r.has("set")) spec.fixed_overrides = r.string_array("set");
   spec.fixed_overrides.insert(spec.fixed_overrides.end(), overrides.begin(), overrides.end());
@@ -355,6 +381,11 @@ SweepSpec parse_sweep(const std::string& text, const std::string& path,
     if (!(gp >= 3.0 && gp <= 5001.0 && gp == std::floor(gp)))
       t.fail("grid_points", fmt::format("expected a whole number from 3 to 5001, got {}", gp));
     spec.domain_grid_points = static_cast<int>(gp);
+    spec.smallsignal_at = t.string_or("at", "pre_fault");
+    const std::string& at = spec.smallsignal_at;
+    if (at != "pre_fault" && at != "on_fault" && at != "post_fault" && at.rfind("t=", 0) != 0)
+      t.fail("at", fmt::format("expected pre_fault, on_fault, post_fault or t=SECONDS, got \"{}\"",
+                               printable(at)));
     t.finish();
   }
   spec.options_where = r.location_of("options");
@@ -502,7 +533,7 @@ std::vector<bool> sweep_numeric_columns(const SweepSpec& spec) {
     out.push_back(number);
   }
   for (const auto& r : result_columns(spec))
-    out.push_back(r != "synchronism" && r != "fault_class" && r != "tendency");
+    out.push_back(r != "synchronism" && r != "fault_class" && r != "tendency" && r != "stable");
   out.insert(out.end(), {false, false, true});
   return out;
 }
@@ -600,7 +631,8 @@ nlohmann::json sweep_fingerprint(const SweepSpec& spec) {
   const std::string& st = spec.study;
   if (st == "simulate" || st == "cct") options["engine"] = spec.engine;
   if (st != "powerflow") options["converter"] = spec.converter;
-  if (st == "cct" || st == "analyze") options["fault"] = spec.fault;
+  if (st == "cct" || st == "analyze" || st == "smallsignal") options["fault"] = spec.fault;
+  if (st == "smallsignal") options["at"] = spec.smallsignal_at;
   if (st == "cct") {
     options["criterion"] = spec.cct.criterion;
     options["tol_s"] = number_text(spec.cct.tol_s);

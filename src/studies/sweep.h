@@ -1,13 +1,15 @@
-// `ibrsim sweep`: one study (simulate, cct, domain, analyze or powerflow) at every point of a
-// parameter space, each point a set of `--set` overrides on a base scenario, run on a pool of
-// threads. The result is one table, a row per point in point order, streamed to DIR/results.csv as
-// the points finish (memory does not grow with the number of points); a failing point is a row with
-// its status and message, never the end of the sweep. The numbers of the table are the same
-// whatever the thread count or completion order (`run_time_s` is a wall time, and differs).
+// `ibrsim sweep`: one study (simulate, cct, domain, analyze, powerflow or smallsignal) at every
+// point of a parameter space, each point a set of `--set` overrides on a base scenario, run on a
+// pool of threads. The result is one table, a row per point in point order, streamed to
+// DIR/results.csv as the points finish (memory does not grow with the number of points); a failing
+// point is a row with its status and message, never the end of the sweep. The numbers of the table
+// are the same whatever the thread count or completion order (`run_time_s` is a wall time, and
+// differs).
 //
 // A sweep file (docs/CLI.md "Sweeps"):
 //   scenario = "../paper/case2.toml"   # relative to the sweep file
 //   study = "cct"                       # simulate | cct | domain | analyze | powerflow
+//                                       # | smallsignal
 //   combine = "product"                 # or "zip" (every axis the same length)
 //   set = ["converter.gfl.lvrt.strategy=decoupled"]   # fixed overrides (optional)
 //   [axes]
@@ -49,7 +51,7 @@ struct SweepSpec {
   std::string scenario_name;  // its `scenario`, as written
   std::string scenario_file;  // the base scenario, resolved against the sweep file's folder
   std::string scenario_text;  // read once
-  std::string study;          // simulate | cct | domain | analyze | powerflow
+  std::string study;          // simulate | cct | domain | analyze | powerflow | smallsignal
   bool zip = false;           // axes advance together instead of as a product
   std::string sampling;       // "" (a grid), "random" or "lhs"
   long samples = 0;           // points of a sampled sweep
@@ -62,7 +64,8 @@ struct SweepSpec {
   CctOptions cct;
   std::string domain_method = "reverse";
   int domain_grid_points = 201;
-  InputLocation options_where;  // where [options] is (its errors name it)
+  std::string smallsignal_at = "pre_fault";  // smallsignal: its --at
+  InputLocation options_where;               // where [options] is (its errors name it)
 };
 
 // The largest sweep: points are numbered with a long, and each is a row.
