@@ -226,6 +226,38 @@ TEST(SmallSignalReference, Case1DominantModeMatchesTheTimeDomain) {
   EXPECT_NEAR(f.damping_ratio, m.damping_ratio, 0.01 * m.damping_ratio);
 }
 
+// The 9-bus Case 5 (two two-axis machines with DC1A exciters and the converter): a j10 pu fault
+// at bus 8 for 5 ms, then 8 s of free response; the dominant oscillation of g3's speed (its
+// electromechanical mode against g1, 1.607 Hz, ζ = 0.0358, the least-damped mode) fitted by the
+// matrix pencil agrees with the eigenvalue within 1 % in frequency and damping. The buses'
+// formulation of the same network (sparse Jacobian) gives the same eigenvalue to 1e-8.
+TEST(SmallSignalReference, Case5DominantModeMatchesTheTimeDomain) {
+  const std::vector<std::string> sets = {
+      "fault.f1.z_ohm=[0.0, 5290.0]", "fault.f1.start_s=0.1",          "fault.f1.duration_s=0.005",
+      "simulation.t_end_s=8.0",       "simulation.rtol=1e-9",          "simulation.atol=1e-11",
+      "simulation.max_step_s=0.001",  "simulation.output_step_s=0.005"};
+  const Scenario s = paper("case5", sets);
+  const SmallSignalResult lin = small_signal(s, {});
+  ASSERT_TRUE(lin.equilibrium);
+  ASSERT_FALSE(lin.least.empty());
+  const Mode& m = lin.eigen.modes[static_cast<std::size_t>(lin.least.front())];
+  EXPECT_NEAR(m.frequency_hz, 1.607, 0.01);  // g3 against g1
+  std::vector<std::string> bus_sets = sets;
+  bus_sets.push_back("simulation.rms_network=buses");
+  const SmallSignalResult sparse = small_signal(paper("case5", bus_sets), {});
+  EXPECT_EQ(sparse.jacobian, "sparse");
+  const Mode& ms = sparse.eigen.modes[static_cast<std::size_t>(sparse.least.front())];
+  EXPECT_LT(std::abs(ms.lambda - m.lambda), 1e-8 * std::abs(m.lambda));
+  const SimulationResult run = simulate_rms(s, {});
+  EXPECT_GT(min_between(run, "u_pu", 0.0, 8.0), 0.95);  // far from LVRT: a small disturbance
+  EXPECT_EQ(run.summary["synchronism"], "kept");
+  const Fitted f = fit_dominant(run, "g3.speed_pu", 0.2, 6.0, 8);
+  EXPECT_NEAR(f.frequency_hz, m.frequency_hz, 0.01 * m.frequency_hz)
+      << "eigenvalue " << m.lambda << ", fitted " << f.frequency_hz << " Hz zeta "
+      << f.damping_ratio;
+  EXPECT_NEAR(f.damping_ratio, m.damping_ratio, 0.01 * m.damping_ratio);
+}
+
 // ---- Operating points ---------------------------------------------------------------------
 
 // `--at t=`: the frozen state of the study's own integration equals the RMS engine's run to the
