@@ -39,7 +39,8 @@ add_executable(ibrsim_reference_tests reference/test_rms_reference.cc reference/
                                       reference/test_emt_reference.cc reference/test_line_trip.cc
                                       reference/test_taps.cc
                                       reference/test_smallsignal_reference.cc
-                                      reference/test_smallsignal_large.cc)
+                                      reference/test_smallsignal_large.cc
+                                      reference/test_smallsignal_boundary.cc)
 target_link_libraries(ibrsim_reference_tests PRIVATE ibrsim_lib GTest::gtest_main)
 target_compile_definitions(ibrsim_reference_tests PRIVATE IBRSIM_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 ibrsim_set_warnings(ibrsim_reference_tests)
