@@ -4,7 +4,8 @@
 
 writes OUT_DIR/figNN.png and OUT_DIR/figNN.svg for Figs. 3, 6, 7, 8, 12, 13, 14, 15 and 17
 (the modified IEEE 9-bus system, Cases 4 and 5), and the heat maps of the sweeps in
-cases/studies (sweep_case2_cct, sweep_case1_peak). Where the paper shows both LVRT
+cases/studies (sweep_case2_cct, sweep_case1_peak), and Case 1's small-signal root loci and SCR ×
+PLL-bandwidth map (smallsignal_root_locus, smallsignal_scr_map). Where the paper shows both LVRT
 strategies, both are drawn; the paper's stated values are marked where it states them.
 """
 import argparse
@@ -379,6 +380,117 @@ def sweep_case1_peak(cases, out_dir):
                       "max U_c post (pu)")
 
 
+# ---------------------------------------------------------------- small-signal (issue #27)
+
+_DC_LINK = {"u_dc_kv": 640.0, "c_uf": 100.0, "kp": 2.0, "ki": 20.0}  # Case 3's
+
+
+def _case1_scr(z_c):
+    """The SCR at Case 1's PCC with the converter branch Z_c (system pu): (S_b/S_c)/|Z_th|,
+    Z_th = Z_c + Z_g ∥ Z_l (cases/studies/case1_smallsignal_pll_scr.toml)."""
+    zg, zl = 0.1j, 0.495 + 0.0495j
+    return (100.0 / 120.0) / abs(z_c + zg * zl / (zg + zl))
+
+
+def _pll_bandwidth_hz(kp, ki):
+    """The -3 dB bandwidth of the PLL's closed loop (K_p·s + K_i)/(s² + K_p·s + K_i) at
+    u_gd = 1 pu: ω_n·√(1 + 2ζ² + √((1 + 2ζ²)² + 1)), ω_n = √K_i, ζ = K_p/(2√K_i)."""
+    wn, zeta = math.sqrt(ki), kp / (2.0 * math.sqrt(ki))
+    a = 1.0 + 2.0 * zeta * zeta
+    return wn * math.sqrt(a + math.sqrt(a * a + 1.0)) / (2.0 * math.pi)
+
+
+def _eigenvalues(s, limit=200.0):
+    d = s.smallsignal(modes=0)
+    return [complex(e["re"], e["im"]) for e in d["eigenvalues"] if abs(complex(e["re"], e["im"])) < limit]
+
+
+def smallsignal_root_locus(cases, out_dir):
+    """Case 1's eigenvalues (|λ| < 200/s) over the PLL gain K_p (Table II's K_i), and over the SCR
+    with Case 3's DC link, where a real eigenvalue crosses into the right half-plane."""
+    fig, (a1, a2) = plt.subplots(1, 2, figsize=(12, 5))
+    kps = np.geomspace(2.0, 200.0, 41)
+    cmap = plt.get_cmap("viridis")
+    for i, kp in enumerate(kps):
+        lam = _eigenvalues(_scenario(cases, "case1", converter__gfl__pll__kp=float(kp)))
+        a1.scatter([z.real for z in lam], [z.imag for z in lam], s=9,
+                   color=cmap(i / (len(kps) - 1)))
+    lam = _eigenvalues(_scenario(cases, "case1"))
+    a1.scatter([z.real for z in lam], [z.imag for z in lam], s=50, facecolors="none",
+               edgecolors="red", label="Table II: K_p = 20")
+    sm = plt.cm.ScalarMappable(cmap=cmap, norm=matplotlib.colors.LogNorm(kps[0], kps[-1]))
+    fig.colorbar(sm, ax=a1, label="K_p (rad/s per pu)")
+    a1.axvline(0.0, color="grey", lw=0.8)
+    a1.set_xlabel("Re λ (1/s)")
+    a1.set_ylabel("Im λ (rad/s)")
+    a1.set_title("Case 1: root locus over the PLL's K_p (K_i = 1000)")
+    a1.legend(loc="upper left", fontsize=8)
+    ks = np.concatenate([np.linspace(0.1, 0.75, 14), np.linspace(0.76, 0.84, 17)])
+    scrs = [_case1_scr(k * (1 + 1j)) for k in ks]
+    norm = matplotlib.colors.Normalize(min(scrs), max(scrs))
+    for k, r in zip(ks, scrs):
+        s = _scenario(cases, "case1")
+        s.set("branch.zc.z_pu", [float(k), float(k)])
+        s.set("converter.gfl.dc_link", _DC_LINK)
+        lam = _eigenvalues(s, limit=60.0)
+        a2.scatter([z.real for z in lam], [z.imag for z in lam], s=9, color=cmap(norm(r)))
+    sm = plt.cm.ScalarMappable(cmap=cmap, norm=norm)
+    fig.colorbar(sm, ax=a2, label="SCR at the PCC")
+    a2.axvline(0.0, color="grey", lw=0.8)
+    a2.set_xlabel("Re λ (1/s)")
+    a2.set_ylabel("Im λ (rad/s)")
+    a2.set_title("Case 1 with a DC link: root locus over the SCR (Z_c = k(1+j); |λ| < 60/s)\n"
+                 "the DC loop's pair meets the real axis, a root crosses at SCR 0.677",
+                 fontsize=9)
+    return _save(fig, out_dir, "smallsignal_root_locus")
+
+
+def smallsignal_scr_map(cases, out_dir):
+    """Case 1's least damping ratio over the SCR and the PLL's gain and bandwidth
+    (cases/studies/case1_smallsignal_pll_scr.toml)."""
+    from . import sweep as run_sweep
+
+    studies = os.path.join(os.path.dirname(cases), "studies")
+    name = "smallsignal_scr_map"
+    t = run_sweep(os.path.join(studies, "case1_smallsignal_pll_scr.toml"),
+                  out=os.path.join(out_dir, name + "-sweep"))
+    get = (lambda k: list(t[k])) if isinstance(t, dict) else (lambda k: t[k].tolist())
+    kp, zc, zeta, stable = (get(k) for k in ("converter.gfl.pll.kp", "branch.zc.z_pu",
+                                               "least_damping_ratio", "stable"))
+    scr = []
+    for z in zc:
+        re, im = (float(v) for v in str(z).strip("[]").split(","))
+        scr.append(round(_case1_scr(complex(re, im)), 3))
+    kps = sorted(set(kp))
+    scrs = sorted(set(scr))
+    grid = np.full((len(scrs), len(kps)), np.nan)
+    text = {}
+    for k, r, zt, st in zip(kp, scr, zeta, stable):
+        i, j = scrs.index(r), kps.index(k)
+        grid[i, j] = zt
+        text[(i, j)] = ("%.3f" % zt) if st in ("true", "false") else "no steady\nstate"
+        if st == "false":
+            text[(i, j)] += "\nunstable"
+    fig, ax = plt.subplots(figsize=(8, 6.5))
+    im = ax.imshow(grid, origin="lower", aspect="auto", cmap="viridis", vmin=0.0)
+    for (i, j), s in text.items():
+        ax.text(j, i, s, ha="center", va="center", fontsize=7,
+                color="white" if np.isfinite(grid[i, j]) and grid[i, j] < 0.6 else "black")
+    ax.set_xticks(range(len(kps)),
+                  ["%.3g\n(%.1f Hz)" % (k, _pll_bandwidth_hz(k, 1000.0)) for k in kps])
+    ax.set_yticks(range(len(scrs)), ["%.3g" % r for r in scrs])
+    ax.set_xlabel("PLL K_p (rad/s per pu), K_i = 1000; the PLL's bandwidth at u_gd = 1 pu")
+    ax.set_ylabel("SCR at the PCC (Z_c = k(1+j))")
+    fig.colorbar(im, ax=ax, label="least damping ratio ζ")
+    fig.text(0.01, -0.02, "Every point with a steady state is stable: the PLL pair's Re λ ≈ −K_p·u_gd/2 "
+             "reaches 0 only with u_gd, where the steady state ends;\nat SCR 0.6 the PCC voltage "
+             "is below U_low = 0.9 pu and the steady state is in LVRT (its own modes).",
+             fontsize=7)
+    ax.set_title("Case 1: small-signal stability over the SCR and the PLL bandwidth (pre-fault)",
+                 fontsize=10)
+    return _save(fig, out_dir, name)
+
+
 FIGURES = {
     "fig3": fig3,
     "fig6": fig6,
@@ -391,6 +503,8 @@ FIGURES = {
     "fig17": fig17,
     "sweep_case2_cct": sweep_case2_cct,
     "sweep_case1_peak": sweep_case1_peak,
+    "smallsignal_root_locus": smallsignal_root_locus,
+    "smallsignal_scr_map": smallsignal_scr_map,
 }
 
 

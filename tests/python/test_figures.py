@@ -9,7 +9,7 @@ import numpy as np
 from conftest import SOURCE
 
 FIGURES = ["fig3", "fig6", "fig7", "fig8", "fig12", "fig13", "fig14", "fig15", "fig17", "sweep_case2_cct",
-           "sweep_case1_peak"]
+           "sweep_case1_peak", "smallsignal_root_locus", "smallsignal_scr_map"]
 
 
 def test_every_figure_is_a_non_blank_png(tmp_path):

@@ -54,3 +54,21 @@ def test_smallsignal_sigma_gives_the_modes_nearest_the_shift():
     assert d["least_damped"][0]["im"] == pytest.approx(dense["im"], rel=1e-8)
     with pytest.raises(ibrsim.InputError, match="sigma"):
         s.smallsignal(sigma="1+2")
+
+
+def test_figure_helpers_scr_and_pll_bandwidth():
+    """The SCR of the map's Z_c values (cases/studies/case1_smallsignal_pll_scr.toml) and the
+    PLL's -3 dB bandwidth, against a direct evaluation."""
+    import cmath
+    import math
+
+    from ibrsim import figures
+
+    assert figures._case1_scr(complex(0.531572, 0.531572)) == pytest.approx(1.0, rel=1e-5)
+    assert figures._case1_scr(complex(0.1, 0.1)) == pytest.approx(3.66, rel=1e-3)  # Case 1
+    for kp, ki in ((5.0, 1000.0), (80.0, 1000.0), (20.0, 500.0)):
+        f = figures._pll_bandwidth_hz(kp, ki)
+        s = 2j * math.pi * f
+        h = (kp * s + ki) / (s * s + kp * s + ki)
+        assert abs(h) == pytest.approx(1.0 / math.sqrt(2.0), rel=1e-9)
+        assert cmath.isfinite(h)
