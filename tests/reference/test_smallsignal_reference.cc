@@ -146,6 +146,76 @@ TEST(SmallSignalReference, ClassicalMachineOnAnInfiniteBus) {
   }
 }
 
+// The IEEE DC1A exciter of a two-axis machine at an infinite bus (V_t fixed, so the machine's
+// fluxes do not feed back to the exciter): its modes are the poles of the exciter's own loop,
+// the regulator K_A/(1 + s·T_A) driving the exciter 1/(K_E′ + s·T_E) with the rate feedback
+// s·K_F/(1 + s·T_F), i.e. the roots of
+//   (1 + s·T_A)·(K_E′ + s·T_E)·(1 + s·T_F) + K_A·K_F·s = 0,
+// K_E′ = d[(K_E + S_E(E_fd))·E_fd]/dE_fd = K_E + A·e^{B·E_fd0}·(1 + B·E_fd0) with the
+// saturation S_E = A·e^{B·E_fd} at the operating point's E_fd0. The 9-bus data (ieee9.md).
+TEST(SmallSignalReference, Dc1aExciterModesArePolesOfItsTransferFunction) {
+  const std::string text = R"(
+[system]
+s_base_mva = 100
+u_base_kv = 230
+f_hz = 60
+[source.inf]
+bus = "inf"
+u_pu = 1.0
+z_pu = [0.0, 0.0]
+[machine.g1]
+bus = "inf"
+model = "two_axis"
+s_mva = 100
+h_s = 6.4
+d_pu = 0.0
+xd_pu = 0.8958
+xq_pu = 0.8645
+xd1_pu = 0.1198
+xq1_pu = 0.1969
+td01_s = 6.0
+tq01_s = 0.535
+p_mw = 80
+v_pu = 1.0
+exciter = { k_a = 20.0, t_a_s = 0.2, k_e = 1.0, t_e_s = 0.314, k_f = 0.063, t_f_s = 0.35, se_a = 0.0039, se_b = 1.555 }
+[simulation]
+t_end_s = 1.0
+)";
+  const double ka = 20.0, ta = 0.2, ke = 1.0, te = 0.314, kf = 0.063, tf = 0.35, a = 0.0039,
+               b = 1.555;
+  const SmallSignalResult r = small_signal(parse_scenario(text, "dc1a.toml"), {});
+  ASSERT_TRUE(r.equilibrium);
+  double e0 = 0.0;
+  std::vector<std::size_t> exciter;
+  for (std::size_t k = 0; k < r.states.size(); ++k) {
+    if (r.states[k].variable == "e_fd") e0 = r.states[k].value;
+    if (r.states[k].variable == "v_r" || r.states[k].variable == "e_fd" ||
+        r.states[k].variable == "r_f")
+      exciter.push_back(k);
+  }
+  ASSERT_EQ(exciter.size(), 3u);
+  ASSERT_GT(e0, 1.0);  // loaded: the saturation matters (S_E·E_fd ≈ 0.03)
+  const double kep = ke + a * std::exp(b * e0) * (1.0 + b * e0);
+  // (1 + s·T_A)(K_E′ + s·T_E)(1 + s·T_F) + K_A·K_F·s = c3·s³ + c2·s² + c1·s + c0.
+  const double c3 = ta * te * tf, c2 = ta * te + ta * kep * tf + te * tf,
+               c1 = ta * kep + te + kep * tf + ka * kf, c0 = kep;
+  Eigen::Matrix3d companion;
+  companion << -c2 / c3, -c1 / c3, -c0 / c3, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0;
+  const Eigen::Vector3cd poles = Eigen::EigenSolver<Eigen::Matrix3d>(companion).eigenvalues();
+  for (int i = 0; i < 3; ++i) {
+    const Cx p = poles(i);
+    const Mode* best = nullptr;
+    for (const Mode& m : r.eigen.modes)
+      if (!best || std::abs(m.lambda - p) < std::abs(best->lambda - p)) best = &m;
+    ASSERT_NE(best, nullptr);
+    EXPECT_LT(std::abs(best->lambda - p), 1e-6 * std::abs(p)) << best->lambda << " vs " << p;
+    // The exciter's own mode: its three states carry all of its participation.
+    double share = 0.0;
+    for (std::size_t k : exciter) share += best->participation[k];
+    EXPECT_GT(share, 0.999) << p;
+  }
+}
+
 // ---- Against the time domain ------------------------------------------------------------------
 
 // The matrix pencil method (Hua & Sarkar 1990) on uniform samples y_k = Σ_i a_i·z_i^k: the
