@@ -576,6 +576,72 @@ SparseJacobians sparse_jacobians(const DaeView& dae, const std::vector<double>& 
   return sj;
 }
 
+namespace {
+
+// g_y (J_zz) factorised, or NumericalError (kNoSolution) when it is singular: KLU meets a zero
+// pivot, Hager's estimate of its reciprocal condition is below 1e-14, or ‖J_zz⁻¹‖₁ exceeds
+// 1e12 of the whole Jacobian's largest entry (as the dense path: relative and absolute, since a
+// 1×1 block of 1e-20 has condition 1). Returns the reciprocal condition estimate.
+double factorise_gy(const DaeView& dae, const SparseJacobians& sj, const std::vector<double>& y0,
+                    const SparseD& jzz, Eigen::KLU<SparseD>& lu) {
+  const auto nz = static_cast<Eigen::Index>(jzz.rows());
+  const SparseD jzz_t = SparseD(jzz.transpose());
+  Eigen::KLU<SparseD> lu_t;
+  lu.compute(jzz);
+  lu_t.compute(jzz_t);
+  Eigen::VectorXd direction = Eigen::VectorXd::Zero(nz);
+  double rcond = 0.0, inv = std::numeric_limits<double>::infinity();
+  if (lu.info() == Eigen::Success && lu_t.info() == Eigen::Success) {
+    inv = inverse_norm1(lu, lu_t, nz, direction);
+    rcond = std::isfinite(inv) && inv > 0.0 ? 1.0 / (norm1(jzz) * inv) : 0.0;
+  }
+  double jmax = 1.0;
+  for (int c = 0; c < sj.j.outerSize(); ++c)
+    for (SparseD::InnerIterator it(sj.j, c); it; ++it) jmax = std::max(jmax, std::fabs(it.value()));
+  if (rcond > 1e-14 && inv * jmax < 1e12) return rcond;
+  // The degenerate direction: Hager's vector, or (KLU stopped at a zero pivot) the SVD of a
+  // block small enough to afford it.
+  std::string where = "the variables of a structurally or numerically dependent set";
+  if (std::isfinite(inv) || nz <= 1500) {
+    const Eigen::VectorXd null =
+        std::isfinite(inv) ? direction : smallest_singular_vector(Eigen::MatrixXd(jzz));
+    where = null_space_text(dae, sj.algebraic, null);
+  }
+  throw NumericalError(
+      dae.time_s, state_text(dae, y0),
+      fmt::format("small-signal analysis: the Jacobian g_y of the {} algebraic equations is "
+                  "singular (sparse LU, reciprocal condition estimate {:.2g}): the algebraic "
+                  "variables are not determined by the states at this point (an impasse point), "
+                  "so the linearisation does not exist; the degenerate direction is in {}",
+                  nz, rcond, where),
+      NumericalError::Kind::kNoSolution);
+}
+
+void check_exx(const DaeView& dae, const std::vector<double>& y0, const SparseD& exx) {
+  Eigen::KLU<SparseD> lu;
+  lu.compute(exx);
+  if (lu.info() != Eigen::Success)
+    throw NumericalError(dae.time_s, state_text(dae, y0),
+                         "small-signal analysis: the coefficient of y' of the differential "
+                         "equations is singular: a state's time derivative vanishes from its "
+                         "equation here",
+                         NumericalError::Kind::kNoSolution);
+}
+
+}  // namespace
+
+double check_sparse_blocks(const DaeView& dae, const SparseJacobians& sj,
+                           const std::vector<double>& y0) {
+  const int n = static_cast<int>(sj.j.rows());
+  const auto nx = static_cast<int>(sj.states.size());
+  const auto nz = static_cast<int>(sj.algebraic.size());
+  const std::vector<int> xmap = index_map(sj.states, n), zmap = index_map(sj.algebraic, n);
+  if (nx > 0) check_exx(dae, y0, sparse_block(sj.e, xmap, nx, xmap, nx));
+  if (nz == 0 || nx == 0) return 1.0;
+  Eigen::KLU<SparseD> lu;
+  return factorise_gy(dae, sj, y0, sparse_block(sj.j, zmap, nz, zmap, nz), lu);
+}
+
 Linearisation reduce_sparse(const DaeView& dae, const SparseJacobians& sj,
                             const std::vector<double>& y0) {
   const int n = static_cast<int>(sj.j.rows());
@@ -589,42 +655,8 @@ Linearisation reduce_sparse(const DaeView& dae, const SparseJacobians& sj,
   Eigen::MatrixXd reduced = Eigen::MatrixXd(sparse_block(sj.j, xmap, nx, xmap, nx));
   if (nz > 0 && nx > 0) {
     const SparseD jzz = sparse_block(sj.j, zmap, nz, zmap, nz);
-    const SparseD jzz_t = SparseD(jzz.transpose());
-    Eigen::KLU<SparseD> lu, lu_t;
-    lu.compute(jzz);
-    lu_t.compute(jzz_t);
-    Eigen::VectorXd direction = Eigen::VectorXd::Zero(nz);
-    double rcond = 0.0, inv = std::numeric_limits<double>::infinity();
-    if (lu.info() == Eigen::Success && lu_t.info() == Eigen::Success) {
-      inv = inverse_norm1(lu, lu_t, nz, direction);
-      rcond = std::isfinite(inv) && inv > 0.0 ? 1.0 / (norm1(jzz) * inv) : 0.0;
-    }
-    lin.gy_rcond = rcond;
-    // As the dense path: relative (the reciprocal condition) and absolute (‖g_y⁻¹‖ against the
-    // whole Jacobian's largest entry: a 1×1 block of 1e-20 has condition 1).
-    double jmax = 1.0;
-    for (int c = 0; c < sj.j.outerSize(); ++c)
-      for (SparseD::InnerIterator it(sj.j, c); it; ++it)
-        jmax = std::max(jmax, std::fabs(it.value()));
-    if (!(rcond > 1e-14) || !(inv * jmax < 1e12)) {
-      // The degenerate direction: Hager's vector, or (KLU stopped at a zero pivot) the SVD of
-      // a block small enough to afford it.
-      std::string where = "the variables of a structurally or numerically dependent set";
-      if (std::isfinite(inv) || nz <= 1500) {
-        const Eigen::VectorXd null =
-            std::isfinite(inv) ? direction : smallest_singular_vector(Eigen::MatrixXd(jzz));
-        where = null_space_text(dae, sj.algebraic, null);
-      }
-      throw NumericalError(
-          dae.time_s, state_text(dae, y0),
-          fmt::format("small-signal analysis: the Jacobian g_y of the {} algebraic equations "
-                      "is singular (sparse LU, reciprocal condition estimate {:.2g}): the "
-                      "algebraic variables are not determined by the states at this point (an "
-                      "impasse point), so the linearisation does not exist; the degenerate "
-                      "direction is in {}",
-                      nz, rcond, where),
-          NumericalError::Kind::kNoSolution);
-    }
+    Eigen::KLU<SparseD> lu;
+    lin.gy_rcond = factorise_gy(dae, sj, y0, jzz, lu);
     const Eigen::MatrixXd jzx = Eigen::MatrixXd(sparse_block(sj.j, zmap, nz, xmap, nx));
     const Eigen::MatrixXd x = lu.solve(jzx);  // one solve per state column
     const SparseD jxz = sparse_block(sj.j, xmap, nx, zmap, nz);

@@ -111,6 +111,11 @@ SparseJacobians sparse_jacobians(const DaeView& dae, const std::vector<double>& 
 Linearisation reduce_sparse(const DaeView& dae, const SparseJacobians& sj,
                             const std::vector<double>& y0);
 
+// What reduce_sparse() checks without forming A (the shift-and-invert path): E_xx regular, g_y
+// regular (NumericalError kNoSolution otherwise); returns g_y's reciprocal condition estimate.
+double check_sparse_blocks(const DaeView& dae, const SparseJacobians& sj,
+                           const std::vector<double>& y0);
+
 // The eigenvalues of A nearest a shift σ, by shift-and-invert without forming A: the augmented
 // sparse pencil M(σ) = J + σ·E, [[J_xx + σE_xx, J_xz], [J_zx, J_zz]], factorised once (complex
 // KLU), gives (A − σI)⁻¹·v = x of M(σ)·[x; z] = [−E_xx·v; 0]; Spectra's Arnoldi iteration

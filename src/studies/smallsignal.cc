@@ -717,11 +717,13 @@ SmallSignalResult small_signal(const Scenario& scenario, const SmallSignalOption
       } else {
         for (double f : kLeastDampedShiftsHz) out.shifts.emplace_back(0.0, 2.0 * kPi * f);
       }
-      // The Schur complement's conditioning is g_y's: checked as the dense path does.
+      // g_y and E_xx are checked as reduce_sparse does: the pencil's eigenvalues are A's only
+      // where both are regular.
+      lin.gy_rcond = check_sparse_blocks(dae, sj, y);
       out.eigen = out.shifts.size() == 1
                       ? eigen_near(sj, out.shifts.front(), k, &out.shift_invert)
-                      : eigen_near_shifts(sj, out.shifts, std::max(k, 10), &out.shift_invert);
-      lin.gy_rcond = -1.0;  // not estimated
+                      : eigen_near_shifts(sj, out.shifts, std::min(n_states - 2, std::max(k, 10)),
+                                          &out.shift_invert);
     } else {
       lin = reduce_sparse(dae, sj, y);
     }

@@ -95,6 +95,7 @@ TEST(SmallSignalSparse, GroupedDifferencesGiveTheDenseStateMatrix) {
   EXPECT_NEAR(sparse.a(1, 1), -0.8 / 6.0, 1e-9);
   EXPECT_GT(sparse.gy_rcond, 0.05);  // diagonally dominant: well conditioned
   EXPECT_LT(sparse.gy_rcond, 1.0 + 1e-12);
+  EXPECT_EQ(check_sparse_blocks(d, sj, y), sparse.gy_rcond);
 }
 
 // The eigenvalues nearest a shift by shift-and-invert on the pencil are the nearest ones of the
@@ -170,6 +171,8 @@ TEST(SmallSignalSparse, SingularAlgebraicJacobianIsANumericalError) {
     return true;
   };
   const SparseJacobians sj = sparse_jacobians(d, {1.0, 1.0}, {0.0, 0.0});
+  // The shift-and-invert path checks it too, without forming A.
+  EXPECT_THROW(check_sparse_blocks(d, sj, {1.0, 1.0}), NumericalError);
   try {
     reduce_sparse(d, sj, {1.0, 1.0});
     ADD_FAILURE() << "a singular g_y accepted";
@@ -197,6 +200,7 @@ TEST(SmallSignalSparse, NearlySingularAlgebraicJacobianIsANumericalError) {
   };
   const SparseJacobians sj = sparse_jacobians(d, {0.0, 0.0, 0.0}, {0.0, 0.0, 0.0});
   EXPECT_THROW(reduce_sparse(d, sj, {0.0, 0.0, 0.0}), NumericalError);
+  EXPECT_THROW(check_sparse_blocks(d, sj, {0.0, 0.0, 0.0}), NumericalError);
 }
 
 }  // namespace
