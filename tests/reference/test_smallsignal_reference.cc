@@ -146,6 +146,76 @@ TEST(SmallSignalReference, ClassicalMachineOnAnInfiniteBus) {
   }
 }
 
+// The IEEE DC1A exciter of a two-axis machine at an infinite bus (V_t fixed, so the machine's
+// fluxes do not feed back to the exciter): its modes are the poles of the exciter's own loop,
+// the regulator K_A/(1 + s·T_A) driving the exciter 1/(K_E′ + s·T_E) with the rate feedback
+// s·K_F/(1 + s·T_F), i.e. the roots of
+//   (1 + s·T_A)·(K_E′ + s·T_E)·(1 + s·T_F) + K_A·K_F·s = 0,
+// K_E′ = d[(K_E + S_E(E_fd))·E_fd]/dE_fd = K_E + A·e^{B·E_fd0}·(1 + B·E_fd0) with the
+// saturation S_E = A·e^{B·E_fd} at the operating point's E_fd0. The 9-bus data (ieee9.md).
+TEST(SmallSignalReference, Dc1aExciterModesArePolesOfItsTransferFunction) {
+  const std::string text = R"(
+[system]
+s_base_mva = 100
+u_base_kv = 230
+f_hz = 60
+[source.inf]
+bus = "inf"
+u_pu = 1.0
+z_pu = [0.0, 0.0]
+[machine.g1]
+bus = "inf"
+model = "two_axis"
+s_mva = 100
+h_s = 6.4
+d_pu = 0.0
+xd_pu = 0.8958
+xq_pu = 0.8645
+xd1_pu = 0.1198
+xq1_pu = 0.1969
+td01_s = 6.0
+tq01_s = 0.535
+p_mw = 80
+v_pu = 1.0
+exciter = { k_a = 20.0, t_a_s = 0.2, k_e = 1.0, t_e_s = 0.314, k_f = 0.063, t_f_s = 0.35, se_a = 0.0039, se_b = 1.555 }
+[simulation]
+t_end_s = 1.0
+)";
+  const double ka = 20.0, ta = 0.2, ke = 1.0, te = 0.314, kf = 0.063, tf = 0.35, a = 0.0039,
+               b = 1.555;
+  const SmallSignalResult r = small_signal(parse_scenario(text, "dc1a.toml"), {});
+  ASSERT_TRUE(r.equilibrium);
+  double e0 = 0.0;
+  std::vector<std::size_t> exciter;
+  for (std::size_t k = 0; k < r.states.size(); ++k) {
+    if (r.states[k].variable == "e_fd") e0 = r.states[k].value;
+    if (r.states[k].variable == "v_r" || r.states[k].variable == "e_fd" ||
+        r.states[k].variable == "r_f")
+      exciter.push_back(k);
+  }
+  ASSERT_EQ(exciter.size(), 3u);
+  ASSERT_GT(e0, 1.0);  // loaded: the saturation matters (S_E·E_fd ≈ 0.03)
+  const double kep = ke + a * std::exp(b * e0) * (1.0 + b * e0);
+  // (1 + s·T_A)(K_E′ + s·T_E)(1 + s·T_F) + K_A·K_F·s = c3·s³ + c2·s² + c1·s + c0.
+  const double c3 = ta * te * tf, c2 = ta * te + ta * kep * tf + te * tf,
+               c1 = ta * kep + te + kep * tf + ka * kf, c0 = kep;
+  Eigen::Matrix3d companion;
+  companion << -c2 / c3, -c1 / c3, -c0 / c3, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0;
+  const Eigen::Vector3cd poles = Eigen::EigenSolver<Eigen::Matrix3d>(companion).eigenvalues();
+  for (int i = 0; i < 3; ++i) {
+    const Cx p = poles(i);
+    const Mode* best = nullptr;
+    for (const Mode& m : r.eigen.modes)
+      if (!best || std::abs(m.lambda - p) < std::abs(best->lambda - p)) best = &m;
+    ASSERT_NE(best, nullptr);
+    EXPECT_LT(std::abs(best->lambda - p), 1e-6 * std::abs(p)) << best->lambda << " vs " << p;
+    // The exciter's own mode: its three states carry all of its participation.
+    double share = 0.0;
+    for (std::size_t k : exciter) share += best->participation[k];
+    EXPECT_GT(share, 0.999) << p;
+  }
+}
+
 // ---- Against the time domain ------------------------------------------------------------------
 
 // The matrix pencil method (Hua & Sarkar 1990) on uniform samples y_k = Σ_i a_i·z_i^k: the
@@ -220,6 +290,38 @@ TEST(SmallSignalReference, Case1DominantModeMatchesTheTimeDomain) {
   EXPECT_GT(min_between(run, "u_pu", 0.0, 0.8), 1.0);
   EXPECT_EQ(run.summary["synchronism"], "kept");
   const Fitted f = fit_dominant(run, "gfl.omega_rad_s", 0.13, 0.7, 6);
+  EXPECT_NEAR(f.frequency_hz, m.frequency_hz, 0.01 * m.frequency_hz)
+      << "eigenvalue " << m.lambda << ", fitted " << f.frequency_hz << " Hz zeta "
+      << f.damping_ratio;
+  EXPECT_NEAR(f.damping_ratio, m.damping_ratio, 0.01 * m.damping_ratio);
+}
+
+// The 9-bus Case 5 (two two-axis machines with DC1A exciters and the converter): a j10 pu fault
+// at bus 8 for 5 ms, then 8 s of free response; the dominant oscillation of g3's speed (its
+// electromechanical mode against g1, 1.607 Hz, ζ = 0.0358, the least-damped mode) fitted by the
+// matrix pencil agrees with the eigenvalue within 1 % in frequency and damping. The buses'
+// formulation of the same network (sparse Jacobian) gives the same eigenvalue to 1e-8.
+TEST(SmallSignalReference, Case5DominantModeMatchesTheTimeDomain) {
+  const std::vector<std::string> sets = {
+      "fault.f1.z_ohm=[0.0, 5290.0]", "fault.f1.start_s=0.1",          "fault.f1.duration_s=0.005",
+      "simulation.t_end_s=8.0",       "simulation.rtol=1e-9",          "simulation.atol=1e-11",
+      "simulation.max_step_s=0.001",  "simulation.output_step_s=0.005"};
+  const Scenario s = paper("case5", sets);
+  const SmallSignalResult lin = small_signal(s, {});
+  ASSERT_TRUE(lin.equilibrium);
+  ASSERT_FALSE(lin.least.empty());
+  const Mode& m = lin.eigen.modes[static_cast<std::size_t>(lin.least.front())];
+  EXPECT_NEAR(m.frequency_hz, 1.607, 0.01);  // g3 against g1
+  std::vector<std::string> bus_sets = sets;
+  bus_sets.push_back("simulation.rms_network=buses");
+  const SmallSignalResult sparse = small_signal(paper("case5", bus_sets), {});
+  EXPECT_EQ(sparse.jacobian, "sparse");
+  const Mode& ms = sparse.eigen.modes[static_cast<std::size_t>(sparse.least.front())];
+  EXPECT_LT(std::abs(ms.lambda - m.lambda), 1e-8 * std::abs(m.lambda));
+  const SimulationResult run = simulate_rms(s, {});
+  EXPECT_GT(min_between(run, "u_pu", 0.0, 8.0), 0.95);  // far from LVRT: a small disturbance
+  EXPECT_EQ(run.summary["synchronism"], "kept");
+  const Fitted f = fit_dominant(run, "g3.speed_pu", 0.2, 6.0, 8);
   EXPECT_NEAR(f.frequency_hz, m.frequency_hz, 0.01 * m.frequency_hz)
       << "eigenvalue " << m.lambda << ", fitted " << f.frequency_hz << " Hz zeta "
       << f.damping_ratio;
