@@ -87,7 +87,9 @@ PortEquivalent reduce_to_ports(const Network& net, const std::vector<std::size_t
       const Eigen::Index fi = free_index[ports[static_cast<std::size_t>(p)]];
       if (fi >= 0) e(fi, p) = 1.0;
     }
-    const Eigen::MatrixXcd z_cols = lu.solve(e);
+    // No ports, no columns: Eigen's supernodal solve reads a first column that a zero-column
+    // right-hand side does not have (an assertion in Debug, an out-of-bounds read in Release).
+    const Eigen::MatrixXcd z_cols = np > 0 ? Eigen::MatrixXcd(lu.solve(e)) : e;
     // A pivot that is zero only to rounding (an island floating without ground) passes the
     // factorisation: the solution then does not solve the equations, or is not finite.
     const double scale = std::max(1.0, rhs.cwiseAbs().maxCoeff());
