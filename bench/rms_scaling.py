@@ -70,6 +70,13 @@ def run(binary, scenario, out):
 
 
 def peak_rss_mb(binary, scenario, out):
+    """The process's own peak resident set, by GNU time (Debian's `time`) where it is installed:
+    a child's ru_maxrss as Python sees it includes this interpreter's ~30 MB from before the
+    child's exec, which is the fallback (an upper bound) without it."""
+    if os.path.exists("/usr/bin/time"):
+        p = subprocess.run(["/usr/bin/time", "-f", "%M", binary, "simulate", scenario, "--out",
+                            out], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+        return float(p.stderr.strip().splitlines()[-1]) / 1024.0
     proc = subprocess.Popen([binary, "simulate", scenario, "--out", out],
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     _, _, usage = os.wait4(proc.pid, 0)
