@@ -25,6 +25,16 @@ std::string state_text(const DaeView& dae, const std::vector<double>& y) {
   return dae.describe ? dae.describe(y.data()) : std::string();
 }
 
+// F(yy, yy') into r, next to the operating point y0; a residual that is not finite there is a
+// numerical failure with the point's state.
+void residual_near(const DaeView& dae, const std::vector<double>& y0, const std::vector<double>& yy,
+                   const std::vector<double>& yyp, std::vector<double>& r) {
+  if (!dae.residual(yy.data(), yyp.data(), r.data()))
+    throw NumericalError(dae.time_s, state_text(dae, y0),
+                         "small-signal analysis: the model's equations are not finite next to "
+                         "the operating point");
+}
+
 std::string name_of(const DaeView& dae, int k) {
   return k < static_cast<int>(dae.names.size()) ? dae.names[k] : fmt::format("y[{}]", k);
 }
@@ -64,12 +74,7 @@ Linearisation linearise(const DaeView& dae, const std::vector<double>& y0,
                "linearise: sizes differ");
   std::vector<double> y = y0, yp = yp0, rp(n), rm(n), r0(n);
   auto eval = [&](const std::vector<double>& yy, const std::vector<double>& yyp,
-                  std::vector<double>& r) {
-    if (!dae.residual(yy.data(), yyp.data(), r.data()))
-      throw NumericalError(dae.time_s, state_text(dae, y0),
-                           "small-signal analysis: the model's equations are not finite next to "
-                           "the operating point");
-  };
+                  std::vector<double>& r) { residual_near(dae, y0, yy, yyp, r); };
   eval(y, yp, r0);
   // J = ∂F/∂y by central differences.
   Eigen::MatrixXd jac(n, n), e(n, n);
@@ -521,12 +526,7 @@ SparseJacobians sparse_jacobians(const DaeView& dae, const std::vector<double>& 
                "sparse_jacobians: sizes differ, or no pattern");
   std::vector<double> y = y0, yp = yp0, rp(n), rm(n), r0(n);
   auto eval = [&](const std::vector<double>& yy, const std::vector<double>& yyp,
-                  std::vector<double>& r) {
-    if (!dae.residual(yy.data(), yyp.data(), r.data()))
-      throw NumericalError(dae.time_s, state_text(dae, y0),
-                           "small-signal analysis: the model's equations are not finite next to "
-                           "the operating point");
-  };
+                  std::vector<double>& r) { residual_near(dae, y0, yy, yyp, r); };
   eval(y, yp, r0);
   const auto groups = column_groups(dae.pattern, n);
   std::vector<Eigen::Triplet<double>> tj, te;

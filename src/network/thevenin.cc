@@ -12,10 +12,8 @@
 
 namespace ibrsim {
 
-PortEquivalent reduce_to_ports(const Network& net, const std::vector<std::size_t>& ports,
-                               const std::vector<Shunt>& extra) {
-  const std::size_t n = net.buses.size();
-  // Buses whose voltage is fixed: ideal sources and bolted shunts (0 V).
+std::map<std::size_t, Complex> fixed_bus_voltages(const Network& net,
+                                                  const std::vector<Shunt>& extra) {
   std::map<std::size_t, Complex> fixed;
   auto fix = [&](std::size_t bus, Complex v, const std::string& what) {
     auto [it, inserted] = fixed.emplace(bus, v);
@@ -30,6 +28,13 @@ PortEquivalent reduce_to_ports(const Network& net, const std::vector<std::size_t
     if (std::abs(s.z_pu) <= kZeroImpedancePu) fix(s.bus, 0.0, "shunt " + s.name);
   for (const auto& s : extra)
     if (std::abs(s.z_pu) <= kZeroImpedancePu) fix(s.bus, 0.0, "shunt " + s.name);
+  return fixed;
+}
+
+PortEquivalent reduce_to_ports(const Network& net, const std::vector<std::size_t>& ports,
+                               const std::vector<Shunt>& extra) {
+  const std::size_t n = net.buses.size();
+  const std::map<std::size_t, Complex> fixed = fixed_bus_voltages(net, extra);
 
   std::vector<Eigen::Index> free_index(n, -1);
   std::vector<std::size_t> free_buses;

@@ -2,6 +2,7 @@
 // equivalent at one bus, eq. (3): U_c = U'_g + Z_eq·I_c, with I_c injected into the bus.
 #pragma once
 
+#include <map>
 #include <vector>
 
 #include <Eigen/Dense>
@@ -20,6 +21,12 @@ struct PortEquivalent {
   Eigen::VectorXcd u_open;
   Eigen::MatrixXcd z;
 };
+
+// The buses whose voltage is fixed: ideal sources (z = 0) at their voltage, bolted shunts and
+// `extra` shunts (|z| < kZeroImpedancePu) at 0 V. Throws InputError (no location) when two fix
+// the same bus to different voltages.
+std::map<std::size_t, Complex> fixed_bus_voltages(const Network& net,
+                                                  const std::vector<Shunt>& extra = {});
 
 // Reduces the network with `extra` shunts (applied faults) to the port buses. Buses with an
 // ideal source (z = 0) or a bolted shunt (|z| < kZeroImpedancePu) have a fixed voltage and are

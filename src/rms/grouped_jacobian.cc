@@ -13,11 +13,6 @@ namespace ibrsim {
 
 namespace {
 
-// How many of IDA's matrix requests in a row reuse the partials (docs/ARCHITECTURE.md): 5 cuts
-// case118's instructions by 14 % and Case 4's by 5 %; 10 or more start to cost Case 1 Newton
-// failures and steps. δ_c stays within 0.01° of the tight solution.
-constexpr int kJacobianReuses = 5;
-
 // Greedy colouring: each column joins the first group none of whose columns shares a row with it.
 std::vector<std::vector<int>> column_groups(const std::vector<std::vector<int>>& rows_of, int n) {
   std::vector<std::vector<int>> groups;
@@ -61,17 +56,10 @@ void GroupedDenseJacobian::attach(Ida& ida, IDALsJacFn jac_fn) {
 int GroupedDenseJacobian::evaluate(double t, double cj, N_Vector yy, N_Vector ypv, N_Vector rr,
                                    SUNMatrix jac) {
   const auto n = static_cast<std::size_t>(rows_of_.size());
-  long conv_fails = 0;
-  IDAGetNumNonlinSolvConvFails(mem_, &conv_fails);
-  if (conv_fails != conv_fails_ || reuses_ >= kJacobianReuses) fresh_needed_ = true;
-  conv_fails_ = conv_fails;
-  if (fresh_needed_) {
+  if (reuse_.fresh_needed(mem_)) {
     if (!difference(t, cj, N_VGetArrayPointer(yy), N_VGetArrayPointer(ypv), N_VGetArrayPointer(rr)))
       return 1;  // recoverable
-    fresh_needed_ = false;
-    reuses_ = 0;
-  } else {
-    ++reuses_;
+    reuse_.refreshed();
   }
   SUNMatZero(jac);
   for (std::size_t j = 0; j < n; ++j)

@@ -22,7 +22,7 @@ class GroupedDenseJacobian final : public JacobianPiece {
  public:
   GroupedDenseJacobian(const RmsModel& model, double rtol, double atol);
   void attach(Ida& ida, IDALsJacFn jac_fn) override;
-  void invalidate() override { fresh_needed_ = true; }
+  void invalidate() override { reuse_.invalidate(); }
   int evaluate(double t, double cj, N_Vector y, N_Vector yp, N_Vector r, SUNMatrix jac) override;
 
  private:
@@ -35,13 +35,9 @@ class GroupedDenseJacobian final : public JacobianPiece {
   std::vector<std::vector<int>> groups_;   // columns that share no row
   std::vector<double> y_, yp_, r_, inc_;   // scratch of difference()
   // The partials ∂F/∂y and ∂F/∂y' (column-major, the pattern's entries) of the last fresh
-  // evaluation: IDA asks for a new matrix J = ∂F/∂y + c_j·∂F/∂y' whenever c_j (its step and
-  // order) has moved by a quarter, and most such calls can reuse the partials with the new c_j
-  // (a modified Newton iteration, whose convergence test keeps the accuracy).
+  // evaluation, reused as PartialsReuse says.
   std::vector<double> dfdy_, dfdyp_;
-  bool fresh_needed_ = true;  // after a (re)start, a Newton convergence failure, or enough reuses
-  int reuses_ = 0;
-  long conv_fails_ = 0;
+  PartialsReuse reuse_;
 };
 
 }  // namespace ibrsim

@@ -10,6 +10,40 @@
 
 namespace ibrsim {
 
+// How many of IDA's matrix requests in a row reuse the partials (docs/ARCHITECTURE.md): 5 cuts
+// case118's instructions by 14 % and Case 4's by 5 %; 10 or more start to cost Case 1 Newton
+// failures and steps. δ_c stays within 0.01° of the tight solution.
+inline constexpr int kJacobianReuses = 5;
+
+// When a piece differences its partials ∂F/∂y, ∂F/∂y' afresh, both pieces alike: IDA asks for a
+// new matrix J = ∂F/∂y + c_j·∂F/∂y' whenever c_j (its step and order) has moved by a quarter,
+// and most such requests can reuse the partials with the new c_j (a modified Newton iteration,
+// whose convergence test keeps the accuracy); afresh after a (re)start, after a Newton
+// convergence failure, and after kJacobianReuses reuses.
+class PartialsReuse {
+ public:
+  void invalidate() { fresh_ = true; }
+  // At a matrix request: true when the partials must be differenced now (then refreshed() once
+  // they are); false when this request reuses them.
+  bool fresh_needed(void* ida_mem) {
+    long conv_fails = 0;
+    IDAGetNumNonlinSolvConvFails(ida_mem, &conv_fails);
+    if (conv_fails != conv_fails_ || reuses_ >= kJacobianReuses) fresh_ = true;
+    conv_fails_ = conv_fails;
+    if (!fresh_) ++reuses_;
+    return fresh_;
+  }
+  void refreshed() {
+    fresh_ = false;
+    reuses_ = 0;
+  }
+
+ private:
+  bool fresh_ = true;
+  int reuses_ = 0;
+  long conv_fails_ = 0;
+};
+
 class JacobianPiece {
  public:
   virtual ~JacobianPiece() = default;

@@ -131,27 +131,6 @@ void set_up_ida(Ida& ida, IdaUser& user, JacobianPiece& jacobian, const RmsModel
   }
 }
 
-struct TimeEvent {
-  double t;
-  std::size_t fault;
-  bool apply;  // true: fault applied, false: cleared
-};
-
-// Time events closer than this are applied together (fault instants are given to the µs).
-constexpr double kEventMergeS = 1e-9;
-
-// Time events: fault application and clearing, in order.
-std::vector<TimeEvent> time_events(const Scenario& s) {
-  std::vector<TimeEvent> tev;
-  for (std::size_t f = 0; f < s.faults.size(); ++f) {
-    tev.push_back({s.faults[f].start_s, f, true});
-    if (s.faults[f].clearing_s() < s.simulation.t_end_s)
-      tev.push_back({s.faults[f].clearing_s(), f, false});
-  }
-  std::stable_sort(tev.begin(), tev.end(), [](const auto& a, const auto& b) { return a.t < b.t; });
-  return tev;
-}
-
 std::string event_text(double t, const std::string& what) {
   return fmt::format("t = {:.6f} s: {}", t, what);
 }

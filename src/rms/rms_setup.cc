@@ -1,5 +1,7 @@
 #include "rms/rms_setup.h"
 
+#include <algorithm>
+
 #include "rms/grouped_jacobian.h"
 #include "rms/sparse_jacobian.h"
 
@@ -30,6 +32,17 @@ std::unique_ptr<JacobianPiece> make_jacobian_piece(RmsModel& model, const RmsNet
   model.set_newton_step([j](double t, const std::vector<double>& y, const std::vector<int>& alg,
                             const Eigen::VectorXd& fa) { return j->newton_step(t, y, alg, fa); });
   return sparse;
+}
+
+std::vector<TimeEvent> time_events(const Scenario& s) {
+  std::vector<TimeEvent> tev;
+  for (std::size_t f = 0; f < s.faults.size(); ++f) {
+    tev.push_back({s.faults[f].start_s, f, true});
+    if (s.faults[f].clearing_s() < s.simulation.t_end_s)
+      tev.push_back({s.faults[f].clearing_s(), f, false});
+  }
+  std::stable_sort(tev.begin(), tev.end(), [](const auto& a, const auto& b) { return a.t < b.t; });
+  return tev;
 }
 
 }  // namespace ibrsim

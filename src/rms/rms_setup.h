@@ -4,7 +4,9 @@
 // linear-solver piece that goes with that formulation.
 #pragma once
 
+#include <cstddef>
 #include <memory>
+#include <vector>
 
 #include "io/scenario.h"
 #include "rms/jacobian_piece.h"
@@ -32,5 +34,17 @@ RmsNetwork set_up_rms_network(const Scenario& s, DeviceSet& devices);
 // the buses (which also gives the model its sparse Newton step for make_consistent).
 std::unique_ptr<JacobianPiece> make_jacobian_piece(RmsModel& model, const RmsNetwork& net,
                                                    double rtol, double atol);
+
+// A fault applied or cleared at t: the time events of a run, in order (stable: at one instant,
+// in the faults' order).
+struct TimeEvent {
+  double t;
+  std::size_t fault;
+  bool apply;  // true: fault applied, false: cleared
+};
+std::vector<TimeEvent> time_events(const Scenario& s);
+
+// Time events closer than this are applied together (fault instants are given to the µs).
+inline constexpr double kEventMergeS = 1e-9;
 
 }  // namespace ibrsim

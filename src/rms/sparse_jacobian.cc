@@ -15,9 +15,6 @@ namespace ibrsim {
 
 namespace {
 
-// As GroupedDenseJacobian's kJacobianReuses (rms/grouped_jacobian.cc).
-constexpr int kJacobianReuses = 5;
-
 // IDA's own difference increment (idaLsDenseDQJac): max(√ε·max(|y|, |h·y'|), 1/ewt), signed
 // like h·y'.
 double increment(double y, double yp, double h, double rtol, double atol) {
@@ -96,7 +93,7 @@ void SparseBusJacobian::attach(Ida& ida, IDALsJacFn jac_fn) {
 }
 
 void SparseBusJacobian::invalidate() {
-  fresh_needed_ = true;
+  reuse_.invalidate();
   if (ls_) klu_solver_refresh(ls_);
 }
 
@@ -189,18 +186,11 @@ bool SparseBusJacobian::partials(double t, double h, double cj, const double* y,
 
 int SparseBusJacobian::evaluate(double t, double cj, N_Vector yy, N_Vector ypv, N_Vector,
                                 SUNMatrix jac) {
-  long conv_fails = 0;
-  IDAGetNumNonlinSolvConvFails(mem_, &conv_fails);
-  if (conv_fails != conv_fails_ || reuses_ >= kJacobianReuses) fresh_needed_ = true;
-  conv_fails_ = conv_fails;
-  if (fresh_needed_) {
+  if (reuse_.fresh_needed(mem_)) {
     double h = 0.0;
     IDAGetCurrentStep(mem_, &h);
     if (!partials(t, h, cj, N_VGetArrayPointer(yy), N_VGetArrayPointer(ypv))) return 1;
-    fresh_needed_ = false;
-    reuses_ = 0;
-  } else {
-    ++reuses_;
+    reuse_.refreshed();
   }
   std::copy(colptr_.begin(), colptr_.end(), SUNSparseMatrix_IndexPointers(jac));
   std::copy(row_.begin(), row_.end(), SUNSparseMatrix_IndexValues(jac));
@@ -211,7 +201,7 @@ int SparseBusJacobian::evaluate(double t, double cj, N_Vector yy, N_Vector ypv, 
 
 Eigen::SparseMatrix<double> SparseBusJacobian::matrix(double t, double cj, const double* y,
                                                       const double* yp) {
-  fresh_needed_ = true;  // the partials below are not IDA's
+  reuse_.invalidate();  // the partials below are not IDA's
   if (!partials(t, 0.0, cj, y, yp))
     throw NumericalError(t, model_->describe(y), "the model's residual is not finite");
   const auto n = static_cast<Eigen::Index>(model_->size());
@@ -231,7 +221,7 @@ Eigen::SparseMatrix<double> SparseBusJacobian::matrix(double t, double cj, const
 Eigen::VectorXd SparseBusJacobian::newton_step(double t, const std::vector<double>& y,
                                                const std::vector<int>& alg,
                                                const Eigen::VectorXd& fa) {
-  fresh_needed_ = true;  // the partials below are not IDA's
+  reuse_.invalidate();  // the partials below are not IDA's
   const std::vector<double> zero(y.size(), 0.0);
   if (!partials(t, 0.0, 0.0, y.data(), zero.data())) return {};
   std::vector<int> index(y.size(), -1);

@@ -74,9 +74,7 @@ class SparseBusJacobian final : public JacobianPiece {
   std::vector<std::vector<long>> y_pos_;
   std::vector<double> dfdy_, dfdyp_;
   std::vector<double> yl_, ypl_, r0_, r1_;  // scratch of one device
-  bool fresh_needed_ = true;
-  int reuses_ = 0;
-  long conv_fails_ = 0;
+  PartialsReuse reuse_;
 };
 
 }  // namespace ibrsim

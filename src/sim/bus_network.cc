@@ -7,6 +7,7 @@
 #include <Eigen/SparseLU>
 
 #include "core/error.h"
+#include "network/thevenin.h"
 #include "sim/ports.h"
 
 namespace ibrsim {
@@ -19,26 +20,13 @@ BusTopology build(const Network& net, const std::vector<Shunt>& extra) {
   top.fixed.assign(n, false);
   top.v_fixed.assign(n, 0.0);
   top.i_src.assign(n, 0.0);
-  auto fix = [&](std::size_t bus, Complex v, const std::string& what) {
-    if (top.fixed[bus] && std::abs(top.v_fixed[bus] - v) > 1e-12)
-      throw InputError({}, "",
-                       fmt::format("bus '{}' is fixed to two different voltages ({} conflicts)",
-                                   net.buses[bus].name, what));
+  for (const auto& [bus, v] : fixed_bus_voltages(net, extra)) {
     top.fixed[bus] = true;
     top.v_fixed[bus] = v;
-  };
-  for (const auto& src : net.sources) {
-    if (std::abs(src.z_pu) <= kZeroImpedancePu)
-      fix(src.bus, src.u_pu, "source " + src.name);
-    else
-      top.i_src[src.bus] += src.u_pu / src.z_pu;
   }
-  for (const auto& s : net.shunts)
-    if (std::abs(s.z_pu) <= kZeroImpedancePu) fix(s.bus, 0.0, "shunt " + s.name);
-  for (const auto& s : extra)
-    if (std::abs(s.z_pu) <= kZeroImpedancePu) fix(s.bus, 0.0, "shunt " + s.name);
-  for (std::size_t b = 0; b < n; ++b)
-    if (top.fixed[b]) top.i_src[b] = 0.0;
+  for (const auto& src : net.sources)
+    if (std::abs(src.z_pu) > kZeroImpedancePu && !top.fixed[src.bus])
+      top.i_src[src.bus] += src.u_pu / src.z_pu;
 
   const Eigen::SparseMatrix<Complex> y = admittance_matrix(net, extra);
   std::vector<Eigen::Triplet<Complex>> t, m;  // Y without the fixed rows; the solvable matrix

@@ -87,25 +87,6 @@ double max_abs(const std::vector<double>& v) {
 
 // ---- The frozen state of a simulation --------------------------------------------------------
 
-struct TimeEvent {
-  double t;
-  std::size_t fault;
-  bool apply;
-};
-
-std::vector<TimeEvent> time_events(const Scenario& s) {
-  std::vector<TimeEvent> tev;
-  for (std::size_t f = 0; f < s.faults.size(); ++f) {
-    tev.push_back({s.faults[f].start_s, f, true});
-    if (s.faults[f].clearing_s() < s.simulation.t_end_s)
-      tev.push_back({s.faults[f].clearing_s(), f, false});
-  }
-  std::stable_sort(tev.begin(), tev.end(), [](const auto& a, const auto& b) { return a.t < b.t; });
-  return tev;
-}
-
-constexpr double kEventMergeS = 1e-9;
-
 // Integrates the model from the consistent state (y, y') at t0 to t_stop by variable-step BDF2
 // (backward Euler after each restart) with a Newton corrector, applying the faults at their
 // instants and settling the devices' modes whenever a guard changes sign (the level checks of the
