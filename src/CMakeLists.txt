@@ -41,6 +41,7 @@ add_library(ibrsim_model STATIC
   network/powerflow.cc
   network/emt_circuit.cc
   control/lvrt.cc
+  control/negative_sequence.cc
   control/pll.cc
   devices/gfl_converter/gfl_control.cc
   devices/gfl_converter/ideal_converter.cc

@@ -7,6 +7,7 @@ add_executable(ibrsim_unit_tests
   unit/test_core.cc
   unit/test_network.cc
   unit/test_control.cc
+  unit/test_negative_sequence.cc
   unit/test_scenario.cc
   unit/test_analysis.cc
   unit/test_devices.cc

@@ -7,6 +7,8 @@
 #include <optional>
 #include <string>
 
+#include "control/negative_sequence.h"
+
 namespace ibrsim {
 
 enum class LvrtStrategy { kNone, kTraditional, kDecoupled };
@@ -33,6 +35,9 @@ struct LvrtParams {
   double release_theta_deg = 1.0;   // decoupled compensation released once |θ_v| < this
   double release_hold_s = 0.02;     // ... and has stayed there this long (0: at the crossing)
   LvrtReference reference = LvrtReference::kNominal;
+  // The negative-sequence current under unbalance and the phase-current limit
+  // (control/negative_sequence.h); law kNone by default: balanced currents.
+  NegativeSequenceParams negative_sequence;
 };
 
 // The parameters in force for a converter whose pre-fault steady voltage is u0: with

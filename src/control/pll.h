@@ -6,15 +6,31 @@
 #pragma once
 
 #include <complex>
+#include <string>
 
 #include "core/complex.h"
 
 namespace ibrsim {
 
+// kSrf: the SRF-PLL of eq. (1) on the PCC voltage's q-axis component. kDdsrf: the decoupled
+// double synchronous reference frame PLL (Rodríguez et al., IEEE Trans. Power Electron. 22(2),
+// 2007): the same loop on the positive-sequence U_q that a decoupling network and first-order
+// filters at ddsrf_filter_hz separate from the negative sequence (no 2·f0 ripple under
+// unbalance). The EMT engine models the difference; the phasor engines see the positive
+// sequence either way.
+enum class PllType { kSrf, kDdsrf };
+
+std::string to_string(PllType t);
+
 struct PllParams {
   double kp = 20.0;    // rad/s per pu
   double ki = 1000.0;  // rad/s² per pu
+  PllType type = PllType::kSrf;
+  double ddsrf_filter_hz = 0.0;  // the DDSRF filters' cut-off; 0: f0/√2 (the paper's choice)
 };
+
+// The DDSRF filters' cut-off in force: ddsrf_filter_hz, or f0/√2 when it is 0.
+double ddsrf_filter_hz_in_force(const PllParams& p, double f0_hz);
 
 struct PllState {
   double delta_rad = 0.0;         // δ_c, PLL angle relative to the grid source

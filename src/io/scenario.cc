@@ -656,6 +656,11 @@ class ScenarioReader {
       check_range(pll, "kp", c.pll.kp, 0.0, 1e8);
       check_range(pll, "ki", c.pll.ki, 0.0, 1e10);
       if (c.pll.kp == 0.0 && c.pll.ki == 0.0) pll.fail("kp", "kp and ki cannot both be zero");
+      c.pll.type =
+          pll.choice("type", {"srf", "ddsrf"}, "srf") == "ddsrf" ? PllType::kDdsrf : PllType::kSrf;
+      // The DDSRF decoupling also measures the sequences with type = "srf": the key holds for both.
+      c.pll.ddsrf_filter_hz = pll.positive_or("ddsrf_filter_hz", s.base.f_hz / std::sqrt(2.0));
+      check_range(pll, "ddsrf_filter_hz", c.pll.ddsrf_filter_hz, 0.0, 10.0 * s.base.f_hz, "Hz");
       pll.finish();
 
       TableReader lv = t.table_or_empty("lvrt");
@@ -685,6 +690,7 @@ class ScenarioReader {
       l.reference = lv.choice("reference", {"nominal", "pre_fault"}, "nominal") == "pre_fault"
                         ? LvrtReference::kPreFault
                         : LvrtReference::kNominal;
+      read_negative_sequence(lv, l);
       lv.finish();
 
       c.dynamics = kDefaultDynamics;
@@ -767,6 +773,29 @@ class ScenarioReader {
           t.fail("bus", fmt::format("bus already has converter '{}'", other.name));
       s.converters.push_back(c);
     }
+  }
+
+  // The negative-sequence law of [converter.NAME.lvrt] (control/negative_sequence.h); read after
+  // k_q, the default of k2.
+  static void read_negative_sequence(TableReader& lv, LvrtParams& l) {
+    NegativeSequenceParams& n = l.negative_sequence;
+    const std::string law = lv.choice("negative_sequence", {"none", "vde4120", "ieee2800"}, "none");
+    n.law = law == "vde4120"    ? NegativeSequenceLaw::kVde4120
+            : law == "ieee2800" ? NegativeSequenceLaw::kIeee2800
+                                : NegativeSequenceLaw::kNone;
+    n.k2 = lv.non_negative_or("k2", l.k_q);
+    check_range(lv, "k2", n.k2, 0.0, 100.0);
+    if (lv.has("negative_sequence_angle_deg") && n.law != NegativeSequenceLaw::kIeee2800)
+      lv.fail("negative_sequence_angle_deg",
+              fmt::format("applies to negative_sequence = \"ieee2800\" only (\"{}\" fixes I2 "
+                          "leading U2 by 90 degrees or commands none)",
+                          law));
+    n.angle_deg = lv.number_or("negative_sequence_angle_deg", 90.0);
+    check_range(lv, "negative_sequence_angle_deg", n.angle_deg, 90.0, 100.0, "degrees");
+    n.priority =
+        lv.choice("current_priority", {"positive", "proportional"}, "positive") == "proportional"
+            ? CurrentPriority::kProportional
+            : CurrentPriority::kPositive;
   }
 
   // The motor's circuit, model, inertia and torque law: every key of [motor.NAME] but bus,
