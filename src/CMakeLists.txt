@@ -79,6 +79,7 @@ add_library(ibrsim_engines STATIC
   sim/outputs.cc
   rms/dense_lu.cc
   rms/rms_model.cc
+  rms/negative_sequence_rows.cc
   rms/bus_channels.cc
   rms/sequence_channels.cc
   rms/rms_engine.cc

@@ -61,6 +61,10 @@ struct GuardInfo {
 // Columns of a device's phasor-face pattern that stand for its bus voltage (real, imaginary).
 inline constexpr int kBusVoltageRe = -2;
 inline constexpr int kBusVoltageIm = -1;
+// Columns of a negative-sequence source's pattern that stand for its bus's negative-sequence
+// voltage (Device::rms_negative_sequence_source).
+inline constexpr int kNegativeVoltageRe = -4;
+inline constexpr int kNegativeVoltageIm = -3;
 
 // The structural Jacobian pattern of a device's block: every (row, column) of ∂F/∂y + c·∂F/∂y'
 // that can be non-zero in some mode (a superset), in the device's own numbering; and the
@@ -68,6 +72,8 @@ inline constexpr int kBusVoltageIm = -1;
 struct RmsPattern {
   std::vector<std::pair<int, int>> entries;
   std::vector<int> injection;
+  // A negative-sequence source: the variables its negative-sequence current depends on.
+  std::vector<int> negative_injection;
 };
 
 // A device's limit on the EMT step: beyond max_step_s its explicit updates are inaccurate or
@@ -148,6 +154,17 @@ class Device {
   // currents, an ungrounded winding.
   virtual Complex rms_negative_sequence_admittance() const { return 0.0; }
   virtual Complex rms_zero_sequence_admittance() const { return 0.0; }
+  // A device that injects negative-sequence current as a source of its own (a converter with a
+  // negative-sequence law): the RMS engine gives it its bus's negative-sequence voltage v2 (an
+  // unknown of the engine's negative-sequence rows, rms/negative_sequence_rows.h) and takes the
+  // negative-sequence current it injects, *i2 (system pu), a function of y alone. Its pattern
+  // names the columns of v2 kNegativeVoltageRe/Im. By default no source: rms_residual, i2 = 0.
+  virtual bool rms_negative_sequence_source() const { return false; }
+  virtual Complex rms_residual_unbalanced(double t, Complex v, Complex /*v2*/, const double* y,
+                                          const double* yp, double* r, Complex* i2) const {
+    *i2 = 0.0;
+    return rms_residual(t, v, y, yp, r);
+  }
 
   // ---- EMT face -----------------------------------------------------------------------------
   // Refuses (InputError naming the key) a setting this face cannot represent.

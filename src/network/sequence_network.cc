@@ -229,21 +229,52 @@ std::array<Complex, 3> phases_of_sequences(Complex x0, Complex x1, Complex x2) {
   return {x0 + x1 + x2, x0 + a2 * x1 + kA * x2, x0 + kA * x1 + a2 * x2};
 }
 
-FaultSequenceSolution solve_fault_sequences(const FaultSequenceEquivalent& eq, Complex v1) {
+namespace {
+// The share κ of the sources' negative-sequence open-circuit voltage e2 (referred to the
+// symmetric phase) in the positive-sequence equation of the fault, I1' = (V1' − κ·e2')/Z_f1:
+// line to ground −1, line to line +1, two lines to ground Zc/(Zb + Zc) with Zb = Z2 + z,
+// Zc = Z0 + z + 3z_g (docs/MODEL.md §16, "Negative-sequence sources").
+Complex source_share(const FaultSequenceEquivalent& eq) {
+  using Kind = UnbalancedFaultShape::Kind;
+  const UnbalancedFaultShape& f = eq.shape;
+  switch (f.kind) {
+    case Kind::kLineToGround:
+      return -1.0;
+    case Kind::kLineToLine:
+      return 1.0;
+    case Kind::kTwoLinesToGround: {
+      if (is_infinite(eq.z2())) return 0.0;
+      if (is_infinite(eq.z0())) return 1.0;
+      const Complex zb = eq.z2() + f.z, zc = eq.z0() + f.z + 3.0 * f.z_g;
+      return zc / (zb + zc);
+    }
+  }
+  return 0.0;
+}
+}  // namespace
+
+Complex fault_source_coupling(const FaultSequenceEquivalent& eq) {
+  if (!eq.z_f1) return 0.0;
+  const Complex r = std::pow(kA, eq.shape.phase);
+  return source_share(eq) * r * r / *eq.z_f1;
+}
+
+FaultSequenceSolution solve_fault_sequences(const FaultSequenceEquivalent& eq, Complex v1,
+                                            Complex e2) {
   using Kind = UnbalancedFaultShape::Kind;
   const UnbalancedFaultShape& f = eq.shape;
   // The components referred to the fault's symmetric phase k: X1' = a^{-k}·X1, X2' = a^{k}·X2,
   // X0' = X0 (phase k takes the role of a).
   const Complex r = std::pow(kA, f.phase);
-  const Complex v1r = std::conj(r) * v1;
-  const Complex i1r = eq.z_f1 ? v1r / *eq.z_f1 : Complex(0.0);
+  const Complex v1r = std::conj(r) * v1, e2r = r * e2;
+  const Complex i1r = eq.z_f1 ? (v1r - source_share(eq) * e2r) / *eq.z_f1 : Complex(0.0);
   const Complex z2 = eq.z2(), z0 = eq.z0();
   Complex i2r = 0.0, i0r = 0.0, v2r = 0.0, v0r = 0.0;
   switch (f.kind) {
     case Kind::kLineToGround:
-      // I1 = I2 = I0; V0 + V1 + V2 = 3(z + z_g)·I0 at the faulted phase.
+      // I1 = I2 = I0; V0 + V1 + V2 = 3(z + z_g)·I0 at the faulted phase; V2 = e2 − Z2·I2.
       i2r = i0r = i1r;
-      v2r = is_infinite(z2) ? Complex(0.0) : -z2 * i2r;
+      v2r = is_infinite(z2) ? Complex(0.0) : e2r - z2 * i2r;
       v0r = 3.0 * (f.z + f.z_g) * i0r - v1r - v2r;
       break;
     case Kind::kLineToLine:
@@ -252,9 +283,9 @@ FaultSequenceSolution solve_fault_sequences(const FaultSequenceEquivalent& eq, C
       v2r = v1r - 2.0 * f.z * i1r;
       break;
     case Kind::kTwoLinesToGround: {
-      // V1 − z·I1 = V2 − z·I2 = V0 − (z + 3z_g)·I0 = v_x; I1 + I2 + I0 = 0.
+      // V1 − z·I1 = V2 − z·I2 = V0 − (z + 3z_g)·I0 = v_x; I1 + I2 + I0 = 0; V2 = e2 − Z2·I2.
       const Complex vx = v1r - f.z * i1r;
-      i2r = is_infinite(z2) ? Complex(0.0) : -vx / (z2 + f.z);
+      i2r = is_infinite(z2) ? Complex(0.0) : (e2r - vx) / (z2 + f.z);
       i0r = is_infinite(z0) ? Complex(0.0) : -vx / (z0 + f.z + 3.0 * f.z_g);
       v2r = vx + f.z * i2r;
       v0r = vx + (f.z + 3.0 * f.z_g) * i0r;

@@ -115,7 +115,19 @@ struct FaultSequenceSolution {
   std::array<Complex, 3> i_abc{};
   Complex v2, v0;
 };
-FaultSequenceSolution solve_fault_sequences(const FaultSequenceEquivalent& eq, Complex v1);
+//
+// With negative-sequence current sources in the network (converters with a negative-sequence
+// law, docs/MODEL.md §16), e2 is their open-circuit negative-sequence voltage at the fault's bus
+// in the network without the fault (e2 = Σ_k Z2(f, k)·I2_k): the negative-sequence network at
+// the fault is e2 behind Z2, and the fault draws I1 = (v1 − c·Z_f1·e2)/Z_f1 with
+// c = fault_source_coupling(eq).
+FaultSequenceSolution solve_fault_sequences(const FaultSequenceEquivalent& eq, Complex v1,
+                                            Complex e2 = 0.0);
+// The positive-sequence current c·e2 that the sources' e2 injects at the fault's bus besides the
+// shunt Z_f1 (which draws v1/Z_f1): c = κ·r²/Z_f1 with r = a^k for the symmetric phase k and
+// κ = −1 (line to ground), +1 (line to line), Zc/(Zb + Zc) (two lines to ground, Zb = Z2 + z,
+// Zc = Z0 + z + 3z_g). 0 when the fault draws no current (Z_f1 infinite).
+Complex fault_source_coupling(const FaultSequenceEquivalent& eq);
 // The negative- and zero-sequence voltages at bus b (the faulted network's: −Z(b, f)·I, or the
 // common mode of a floating island).
 Complex negative_sequence_voltage(const FaultSequenceEquivalent& eq,

@@ -1,26 +1,39 @@
 #include "rms/bus_channels.h"
 
+#include <algorithm>
 #include <cmath>
+
+#include "core/error.h"
 
 #include "core/complex.h"
 
 namespace ibrsim {
 
 namespace {
-std::vector<std::size_t> device_and_recorded_buses(const DeviceSet& d, const OutputLayout& l) {
+std::vector<std::size_t> unbalanced_fault_buses(const Scenario& s) {
+  std::vector<std::size_t> buses;
+  for (const FaultParams& f : s.faults)
+    if (!f.balanced()) buses.push_back(f.bus);
+  return buses;
+}
+// The devices' buses, the recorded ones, then the unbalanced faults' (where negative-sequence
+// sources inject through the fault).
+std::vector<std::size_t> channel_ports(const DeviceSet& d, const OutputLayout& l,
+                                       const std::vector<std::size_t>& fault_buses) {
   std::vector<std::size_t> buses = d.buses();
   buses.insert(buses.end(), l.buses().begin(), l.buses().end());
+  buses.insert(buses.end(), fault_buses.begin(), fault_buses.end());
   return buses;
 }
 }  // namespace
 
 RmsBusChannels::RmsBusChannels(const Scenario& s, const DeviceSet& d, const OutputLayout& layout,
                                const NetworkRows& rows)
-    : layout_(&layout), devices_(d.all.size()) {
+    : layout_(&layout), devices_(d.all.size()), fault_buses_(unbalanced_fault_buses(s)) {
   if (dynamic_cast<const BusRows*>(&rows)) {
     for (std::size_t bus : layout.buses()) node_.push_back(*rows.node_of_bus(bus));
   } else {
-    net_ = std::make_unique<PortNetwork>(s, device_and_recorded_buses(d, layout));
+    net_ = std::make_unique<PortNetwork>(s, channel_ports(d, layout, fault_buses_));
     net_->set_device_sequence(device_sequence_shunts(d, s.network.buses.size()));
   }
 }
@@ -39,6 +52,14 @@ void RmsBusChannels::fill(const RmsModel& model, double t, const double* y,
   const std::vector<Complex> inj = model.device_injections(t, y);
   std::vector<Complex> port_current(net_->size(), 0.0);
   for (std::size_t i = 0; i < devices_; ++i) port_current[net_->port_of_device(i)] += inj[i];
+  if (const auto fi = model.fault_injection(t, y)) {
+    // The negative-sequence sources' injection through the unbalanced fault (its bus is a port).
+    const auto it = std::find(fault_buses_.begin(), fault_buses_.end(), fi->first);
+    IBRSIM_CHECK(it != fault_buses_.end(), "the unbalanced fault's bus is not a channel port");
+    port_current[net_->port_of_device(devices_ + layout_->buses().size() +
+                                      static_cast<std::size_t>(it - fault_buses_.begin()))] +=
+        fi->second;
+  }
   const PortEquivalent& eq = net_->equivalent(model.faults(), model.tripped());
   for (std::size_t k = 0; k < layout_->buses().size(); ++k) {
     const auto p = static_cast<Eigen::Index>(net_->port_of_device(devices_ + k));

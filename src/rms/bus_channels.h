@@ -26,8 +26,9 @@ class RmsBusChannels {
  private:
   const OutputLayout* layout_;
   std::size_t devices_;
-  std::vector<std::size_t> node_;     // buses' formulation: each recorded bus's node
-  std::unique_ptr<PortNetwork> net_;  // ports' formulation
+  std::vector<std::size_t> fault_buses_;  // the unbalanced faults' buses (ports after the rest)
+  std::vector<std::size_t> node_;         // buses' formulation: each recorded bus's node
+  std::unique_ptr<PortNetwork> net_;      // ports' formulation
 };
 
 }  // namespace ibrsim

@@ -254,7 +254,7 @@ RmsRun::RmsRun(const Scenario& s, const RmsOptions& options)
       devices_(make_devices(s)),
       layout_(s, devices_, options.converter, /*sequence_channels=*/true),
       net_(set_up_rms_network(s, devices_)),
-      model_(s, devices_, *net_.rows, net_.ss.v_node),
+      model_(s, devices_, *net_.rows, net_.ss.v_node, net_.negative.get()),
       n_(model_.size()),
       tev_(time_events(s)),
       step_budget_(sim_.max_steps > 0

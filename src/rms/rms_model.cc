@@ -39,10 +39,11 @@ std::string no_solution_hint(const DeviceSet& devices) {
 }
 
 RmsModel::RmsModel(const Scenario& s, DeviceSet& devices, NetworkRows& net,
-                   const std::vector<Complex>& v_node)
-    : devices_(&devices), net_(&net) {
+                   const std::vector<Complex>& v_node, NegativeSequenceRows* neg)
+    : devices_(&devices), net_(&net), neg_(neg) {
   const int np = static_cast<int>(net.nodes());
-  int off = 2 * np;
+  neg_off_ = 2 * np;
+  int off = 2 * np + (neg ? 2 * static_cast<int>(neg->size()) : 0);
   for (const auto& d : devices.all) {
     dev_off_.push_back(off);
     off += d->rms_size();
@@ -75,6 +76,7 @@ void RmsModel::set_faults(const std::vector<bool>& active, const std::vector<boo
   tripped_ = tripped;
   tripped_.resize(active.size(), false);
   net_->set_topology(active_faults_, tripped_);
+  if (neg_) neg_->set_topology(active_faults_, tripped_);
 }
 
 Complex RmsModel::device_voltage(std::size_t i, const double* y) const {
@@ -85,12 +87,22 @@ bool RmsModel::residual(double t, const double* y, const double* yp, double* r) 
   std::vector<Complex>& inj = injection_;
   inj.assign(net_->nodes(), 0.0);
   const auto& all = devices_->all;
+  if (neg_) i2_.assign(neg_->size(), 0.0);
+  std::size_t m = 0;  // the next negative-sequence source (sources_ is in device order)
   for (std::size_t i = 0; i < all.size(); ++i) {
     const std::size_t p = net_->node_of_device(i);
     const int o = dev_off_[i];
-    inj[p] += all[i]->rms_residual(t, port_voltage(y, p), y + o, yp + o, r + o);
+    if (neg_ && m < neg_->size() && neg_->sources()[m] == i) {
+      inj[p] += all[i]->rms_residual_unbalanced(
+          t, port_voltage(y, p), port_voltage(y + neg_off_, m), y + o, yp + o, r + o, &i2_[m]);
+      ++m;
+    } else {
+      inj[p] += all[i]->rms_residual(t, port_voltage(y, p), y + o, yp + o, r + o);
+    }
   }
+  if (neg_) neg_->add_fault_injection(i2_.data(), inj.data());
   net_->residual(y, inj.data(), r);
+  if (neg_) neg_->residual(y, y + neg_off_, i2_.data(), r + neg_off_);
   for (int k = 0; k < n_; ++k)
     if (!std::isfinite(r[k])) return false;
   return true;
@@ -106,6 +118,35 @@ std::vector<Complex> RmsModel::device_injections(double t, const double* y) cons
     inj[i] = all[i]->rms_residual(t, device_voltage(i, y), y + o, yp.data() + o, r.data() + o);
   }
   return inj;
+}
+
+std::vector<Complex> RmsModel::negative_sequence_currents(double t, const double* y) const {
+  if (!neg_) return {};
+  const std::vector<double> yp(n_, 0.0);
+  std::vector<double> r(n_);
+  std::vector<Complex> i2(neg_->size());
+  for (std::size_t m = 0; m < neg_->size(); ++m) {
+    const std::size_t i = neg_->sources()[m];
+    const int o = dev_off_[i];
+    devices_->all[i]->rms_residual_unbalanced(t, device_voltage(i, y),
+                                              source_negative_voltage(m, y), y + o, yp.data() + o,
+                                              r.data() + o, &i2[m]);
+  }
+  return i2;
+}
+
+Complex RmsModel::source_negative_voltage(std::size_t m, const double* y) const {
+  return port_voltage(y + neg_off_, m);
+}
+
+std::optional<std::pair<std::size_t, Complex>> RmsModel::fault_injection(double t,
+                                                                         const double* y) const {
+  if (!neg_ || !neg_->unbalanced()) return std::nullopt;
+  const std::vector<Complex> i2 = negative_sequence_currents(t, y);
+  std::vector<Complex> inj(net_->nodes(), 0.0);
+  neg_->add_fault_injection(i2.data(), inj.data());
+  const std::size_t node = *net_->node_of_bus(neg_->unbalanced()->bus);
+  return std::pair{net_->bus_of_node(node), inj[node]};
 }
 
 std::vector<std::vector<int>> RmsModel::jacobian_pattern() const {
@@ -136,10 +177,39 @@ std::vector<std::vector<int>> RmsModel::jacobian_pattern() const {
   for (std::size_t i = 0; i < all.size(); ++i) {
     const int o = dev_off_[i];
     const int p = static_cast<int>(net_->node_of_device(i));
+    const std::optional<std::size_t> m = neg_ ? neg_->source_of_device(i) : std::nullopt;
     for (const auto& [row, col] : patterns[i].entries) {
-      const int c = col == kBusVoltageRe ? 2 * p : col == kBusVoltageIm ? 2 * p + 1 : o + col;
+      int c = o + col;
+      if (col == kBusVoltageRe || col == kBusVoltageIm) {
+        c = 2 * p + (col == kBusVoltageIm ? 1 : 0);
+      } else if (col == kNegativeVoltageRe || col == kNegativeVoltageIm) {
+        if (!m) continue;  // no negative-sequence rows: v2 is 0
+        c = neg_off_ + 2 * static_cast<int>(*m) + (col == kNegativeVoltageIm ? 1 : 0);
+      }
       dep(o + row, c);
     }
+  }
+  if (neg_) {
+    // The negative-sequence rows hold their own unknowns, the faults' node voltages and every
+    // source's I2; the faults' nodes take the sources' I2 through the fault's injection.
+    std::vector<int> i2_vars;
+    for (std::size_t j = 0; j < neg_->size(); ++j) {
+      const std::size_t i = neg_->sources()[j];
+      for (int k : patterns[i].negative_injection) i2_vars.push_back(dev_off_[i] + k);
+    }
+    for (std::size_t m = 0; m < neg_->size(); ++m)
+      for (int row : {neg_off_ + 2 * static_cast<int>(m), neg_off_ + 2 * static_cast<int>(m) + 1}) {
+        dep(row, neg_off_ + 2 * static_cast<int>(m));
+        dep(row, neg_off_ + 2 * static_cast<int>(m) + 1);
+        for (std::size_t n : neg_->fault_nodes()) {
+          dep(row, static_cast<int>(2 * n));
+          dep(row, static_cast<int>(2 * n + 1));
+        }
+        for (int c : i2_vars) dep(row, c);
+      }
+    for (std::size_t n : neg_->fault_nodes())
+      for (int row : net_->injection_rows(n))
+        for (int c : i2_vars) dep(row, c);
   }
   for (auto& r : rows) {
     std::sort(r.begin(), r.end());

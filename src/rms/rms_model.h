@@ -7,12 +7,14 @@
 #pragma once
 
 #include <functional>
+#include <optional>
 #include <string>
 #include <vector>
 
 #include <Eigen/Dense>
 
 #include "io/scenario.h"
+#include "rms/negative_sequence_rows.h"
 #include "rms/network_rows.h"
 #include "sim/device_set.h"
 
@@ -32,8 +34,10 @@ std::string no_solution_hint(const DeviceSet& devices);
 class RmsModel {
  public:
   // v_node: the steady state's node voltages (SteadyState::v_node), in the formulation of net.
+  // neg: the negative-sequence rows when devices inject negative-sequence current (their
+  // unknowns follow the node voltages: variables 2·nodes() … 2·nodes() + 2·neg->size() − 1).
   RmsModel(const Scenario& s, DeviceSet& devices, NetworkRows& net,
-           const std::vector<Complex>& v_node);
+           const std::vector<Complex>& v_node, NegativeSequenceRows* neg = nullptr);
 
   int size() const { return n_; }
   int num_roots() const { return static_cast<int>(guard_of_root_.size()); }
@@ -80,6 +84,15 @@ class RmsModel {
   // The current each device injects at its bus (system pu) at the state y: what the network
   // equations see (it depends on y alone, not on y').
   std::vector<Complex> device_injections(double t, const double* y) const;
+  // The negative-sequence rows (nullptr without negative-sequence sources), the sources'
+  // negative-sequence currents at y (system pu, in the rows' order) and their buses'
+  // negative-sequence voltages (the rows' unknowns).
+  const NegativeSequenceRows* negative_sequence() const { return neg_; }
+  std::vector<Complex> negative_sequence_currents(double t, const double* y) const;
+  Complex source_negative_voltage(std::size_t m, const double* y) const;
+  // The positive-sequence current the sources inject through the unbalanced fault at its node
+  // (0 without sources or without an unbalanced fault applied), and that node.
+  std::optional<std::pair<std::size_t, Complex>> fault_injection(double t, const double* y) const;
 
   const DeviceSet& devices() const { return *devices_; }
   int device_offset(std::size_t i) const { return dev_off_[i]; }
@@ -98,6 +111,8 @@ class RmsModel {
  private:
   DeviceSet* devices_;
   NetworkRows* net_;
+  NegativeSequenceRows* neg_ = nullptr;
+  int neg_off_ = 0;  // the first negative-sequence unknown
   int n_ = 0;
   std::vector<int> dev_off_;  // first variable of each device
   std::vector<double> y0_, diff_;
@@ -107,6 +122,7 @@ class RmsModel {
   std::vector<bool> active_faults_, tripped_;
   NewtonStep newton_step_;
   mutable std::vector<Complex> injection_;  // residual() scratch: node current injections
+  mutable std::vector<Complex> i2_;         // residual() scratch: the sources' I2
 };
 
 }  // namespace ibrsim

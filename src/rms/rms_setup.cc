@@ -2,13 +2,49 @@
 
 #include <algorithm>
 
+#include "core/error.h"
+
 #include "rms/grouped_jacobian.h"
 #include "rms/sparse_jacobian.h"
 
 namespace ibrsim {
 
+namespace {
+// The devices that inject negative-sequence current of their own, in device order.
+std::vector<std::size_t> negative_sequence_sources(const DeviceSet& devices) {
+  std::vector<std::size_t> out;
+  for (std::size_t i = 0; i < devices.all.size(); ++i)
+    if (devices.all[i]->rms_negative_sequence_source()) out.push_back(i);
+  return out;
+}
+}  // namespace
+
 RmsNetwork set_up_rms_network(const Scenario& s, DeviceSet& devices) {
   RmsNetwork net;
+  std::vector<std::size_t> sources = negative_sequence_sources(devices);
+  if (!sources.empty() && uses_bus_formulation(s)) {
+    const std::string& name = devices.all[sources.front()]->name();
+    throw InputError(s.where("converter." + name + ".lvrt.negative_sequence"),
+                     "converter." + name + ".lvrt.negative_sequence",
+                     "a converter injecting negative-sequence current is modelled by the RMS "
+                     "engine's ports formulation only (the buses formulation has no negative-"
+                     "sequence rows yet): set simulation.rms_network = \"ports\", or use "
+                     "--engine emt");
+  }
+  if (!sources.empty()) {
+    // The unbalanced faults' buses become ports: the sources' coupling through the fault needs
+    // the positive-sequence voltage there (rms/negative_sequence_rows.h).
+    std::vector<std::size_t> buses = devices.buses();
+    for (const FaultParams& f : s.faults)
+      if (!f.balanced()) buses.push_back(f.bus);
+    net.ports = std::make_unique<PortNetwork>(s, buses);
+    net.ss = solve_steady_state(devices, *net.ports);
+    net.ports->set_device_sequence(device_sequence_shunts(devices, s.network.buses.size()));
+    net.rows = std::make_unique<PortRows>(*net.ports);
+    net.negative =
+        std::make_unique<NegativeSequenceRows>(s, devices, std::move(sources), *net.rows);
+    return net;
+  }
   if (uses_bus_formulation(s)) {
     net.buses = std::make_unique<BusNetwork>(s);
     net.ss = solve_steady_state(devices, *net.buses);

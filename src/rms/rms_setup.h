@@ -10,6 +10,7 @@
 
 #include "io/scenario.h"
 #include "rms/jacobian_piece.h"
+#include "rms/negative_sequence_rows.h"
 #include "rms/network_rows.h"
 #include "rms/rms_model.h"
 #include "sim/bus_network.h"
@@ -23,6 +24,9 @@ struct RmsNetwork {
   std::unique_ptr<PortNetwork> ports;  // the ports' formulation
   std::unique_ptr<BusNetwork> buses;   // the buses'
   std::unique_ptr<NetworkRows> rows;
+  // The negative-sequence rows when devices inject negative-sequence current (the unbalanced
+  // faults' buses are then ports too); null otherwise.
+  std::unique_ptr<NegativeSequenceRows> negative;
   SteadyState ss;
 };
 

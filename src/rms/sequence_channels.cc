@@ -31,6 +31,17 @@ void RmsSequenceChannels::fill(const RmsModel& model, double t, const double* y,
   const std::vector<Complex> inj = model.device_injections(t, y);
   std::vector<Complex> current(net_->size(), 0.0);
   for (std::size_t i = 0; i < devices_; ++i) current[net_->port_of_device(i)] += inj[i];
+  if (model.negative_sequence()) {
+    // The sources' injection through the unbalanced fault, at its port.
+    if (const auto fi = model.fault_injection(t, y))
+      for (std::size_t f = 0; f < s_->faults.size(); ++f)
+        if (s_->faults[f].bus == fi->first) {
+          current[net_->port_of_device(devices_ + f)] += fi->second;
+          break;
+        }
+    fill_with_sources(model, t, y, current, row);
+    return;
+  }
   const std::vector<bool>& active = model.faults();
   const std::vector<bool>& tripped = model.tripped();
   const FaultSequenceEquivalent* eq = net_->unbalanced(active, tripped);
@@ -64,6 +75,44 @@ void RmsSequenceChannels::fill(const RmsModel& model, double t, const double* y,
     const std::size_t bus = model.devices().all[i]->bus();
     out[0] = std::abs(model.device_voltage(i, y));
     out[1] = eq ? std::abs(negative_sequence_voltage(*eq, sol, bus)) : 0.0;
+    out[2] = eq ? std::abs(zero_sequence_voltage(*eq, sol, bus)) : 0.0;
+  }
+}
+
+void RmsSequenceChannels::fill_with_sources(const RmsModel& model, double t, const double* y,
+                                            const std::vector<Complex>& current,
+                                            std::vector<double>& row) {
+  const NegativeSequenceRows& neg = *model.negative_sequence();
+  const std::vector<Complex> i2 = model.negative_sequence_currents(t, y);
+  const FaultSequenceEquivalent* eq = neg.unbalanced();
+  const FaultSequenceSolution sol = neg.fault_solution(y, i2.data());
+  const std::vector<bool>& active = model.faults();
+  for (std::size_t f = 0; f < s_->faults.size(); ++f) {
+    const FaultParams& fp = s_->faults[f];
+    double* out = row.data() + layout_->fault_column(f);
+    out[0] = out[1] = out[2] = 0.0;
+    if (!active[f]) continue;
+    if (!fp.balanced()) {
+      if (eq->zero.open && fp.grounded()) no_zero_path_[f] = true;
+      for (int k = 0; k < 3; ++k) out[k] = std::abs(sol.i_abc[static_cast<std::size_t>(k)]);
+      continue;
+    }
+    // A balanced fault: the network seen from its bus without it, the injections in.
+    std::vector<bool> others = active;
+    others[f] = false;
+    const PortEquivalent& e = net_->equivalent(others, model.tripped());
+    const auto p = static_cast<Eigen::Index>(net_->port_of_device(devices_ + f));
+    Complex v_th = e.u_open(p);
+    for (std::size_t q = 0; q < current.size(); ++q)
+      v_th += e.z(p, static_cast<Eigen::Index>(q)) * current[q];
+    const double i = std::abs(v_th / (e.z(p, p) + fp.z_pu));
+    out[0] = out[1] = out[2] = i;
+  }
+  for (std::size_t i = 0; i < devices_; ++i) {
+    double* out = row.data() + layout_->sequence_column(i);
+    const std::size_t bus = model.devices().all[i]->bus();
+    out[0] = std::abs(model.device_voltage(i, y));
+    out[1] = std::abs(neg.negative_sequence_voltage_at(bus, sol, i2.data()));
     out[2] = eq ? std::abs(zero_sequence_voltage(*eq, sol, bus)) : 0.0;
   }
 }

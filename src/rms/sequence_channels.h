@@ -28,6 +28,11 @@ class RmsSequenceChannels {
   std::vector<std::string> notes() const;
 
  private:
+  // With negative-sequence sources (RmsModel::negative_sequence): the fault's solution and the
+  // negative-sequence voltages from the model's own rows.
+  void fill_with_sources(const RmsModel& model, double t, const double* y,
+                         const std::vector<Complex>& current, std::vector<double>& row);
+
   const Scenario* s_;
   const OutputLayout* layout_;
   std::size_t devices_;

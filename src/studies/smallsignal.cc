@@ -36,7 +36,7 @@ struct RmsSystem {
   explicit RmsSystem(const Scenario& s)
       : devices(make_devices(s)),
         net(set_up_rms_network(s, devices)),
-        model(s, devices, *net.rows, net.ss.v_node),
+        model(s, devices, *net.rows, net.ss.v_node, net.negative.get()),
         jacobian(make_jacobian_piece(model, net, s.simulation.rtol, s.simulation.atol)) {}
   RmsSystem(const RmsSystem&) = delete;
   RmsSystem& operator=(const RmsSystem&) = delete;
@@ -58,6 +58,13 @@ std::vector<std::string> variable_names(const Scenario& s, const RmsModel& m) {
     names[2 * p + 1] = "bus " + bus + ".v_im";
   }
   const auto& all = m.devices().all;
+  // The negative-sequence sources' bus voltages (rms/negative_sequence_rows.h).
+  if (const NegativeSequenceRows* neg = m.negative_sequence())
+    for (std::size_t j = 0; j < neg->size(); ++j) {
+      const std::string bus = s.network.buses[all[neg->sources()[j]]->bus()].name;
+      names[2 * (net.nodes() + j)] = "bus " + bus + ".v2_re";
+      names[2 * (net.nodes() + j) + 1] = "bus " + bus + ".v2_im";
+    }
   for (std::size_t i = 0; i < all.size(); ++i) {
     const auto& vars = all[i]->rms_variables();
     for (std::size_t k = 0; k < vars.size(); ++k)

@@ -14,10 +14,13 @@
 #include <gtest/gtest.h>
 #include <Eigen/Dense>
 
+#include "analysis/pll_plane.h"
 #include "common.h"
 #include "core/complex.h"
 #include "core/error.h"
+#include "devices/gfl_converter/ideal_converter.h"
 #include "io/scenario.h"
+#include "network/thevenin.h"
 #include "rms/rms_engine.h"
 #include "studies/analyze.h"
 #include "studies/smallsignal.h"
@@ -386,6 +389,44 @@ TEST(SmallSignalReference, OnFaultEquilibriaOfANearbyAndARemoteFault) {
       EXPECT_EQ(mode_on(r, "decoupled_active"), std::string(law) == "decoupled");
       ASSERT_FALSE(r.least.empty());
       EXPECT_LT(r.eigen.modes[static_cast<std::size_t>(r.least.front())].lambda.real(), 0.0);
+    }
+  }
+}
+
+// The same two faults by the domain code's planar model (analysis/pll_plane.h: the ideal
+// converter of eq. 13 in the (δ_c, x_i) plane, here with the faulted network's Thevenin
+// equivalent and the law in force on fault) against `smallsignal --at on_fault`: a stable
+// on-fault equilibrium exists in the plane exactly when the small-signal study finds one, for
+// both laws, and the angles agree (the inner lags move the dynamics, not the equilibria).
+TEST(SmallSignalReference, OnFaultEquilibriaMatchTheDomainCodesPlane) {
+  SmallSignalOptions o;
+  o.at = "on_fault";
+  for (const char* law : {"traditional", "decoupled"}) {
+    for (const char* zf : {"fault.f1.z_ohm=[0.0, 0.0]", "fault.f1.z_ohm=[0.0, 100.0]"}) {
+      const std::string what = std::string(law) + " " + zf;
+      const Scenario s = paper("case1", {std::string("converter.gfl.lvrt.strategy=") + law, zf});
+      const SmallSignalResult r = small_signal(s, o);
+      const GflConverterParams& c = s.converters.front();
+      const double k = c.s_mva / s.base.s_base_mva;
+      const IdealConverter pre{thevenin_at(s.network, c.bus), k, c.refs, c.lvrt};
+      const std::vector<EquilibriumPoint> p0 = aligned_points(pre);
+      ASSERT_FALSE(p0.empty()) << what;
+      const IdealConverter on{thevenin_at(s.network, c.bus, {s.faults.front().as_shunt()}), k,
+                              c.refs, c.lvrt};
+      const PllPlane plane(on, c.pll, p0.front().delta_rad, p0.front().u_pu);
+      std::vector<PlaneEquilibrium> stable;
+      for (const PlaneEquilibrium& e : plane.equilibria())
+        if (e.stable) stable.push_back(e);
+      EXPECT_EQ(r.equilibrium, !stable.empty()) << what << ": " << r.equilibrium_note;
+      if (r.equilibrium && !stable.empty()) {
+        double got = 0.0;
+        for (const SmallSignalState& st : r.states)
+          if (st.name == "gfl.delta") got = rad_to_deg(st.value);
+        double best = 1e9;
+        for (const PlaneEquilibrium& e : stable)
+          best = std::min(best, std::fabs(std::remainder(got - rad_to_deg(e.delta_rad), 360.0)));
+        EXPECT_LT(best, 0.05) << what;
+      }
     }
   }
 }

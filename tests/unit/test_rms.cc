@@ -17,6 +17,7 @@
 #include "rms/dense_lu.h"
 #include "rms/network_rows.h"
 #include "rms/rms_model.h"
+#include "rms/rms_setup.h"
 #include "rms/serial_ops.h"
 #include "sim/device_set.h"
 #include "sim/ports.h"
@@ -272,6 +273,9 @@ TEST(SerialOpsDense, ZeroClearsEveryEntry) {
 // model's structural pattern, in every LVRT mode, with and without the fault, at perturbed
 // states: the grouped-difference Jacobian of the engine relies on it.
 // Both network formulations (rms/network_rows.h).
+void expect_model_pattern_covers_jacobian(const Scenario& s, DeviceSet& devices, RmsModel& model,
+                                          const std::string& file);
+
 void expect_pattern_covers_jacobian(const std::string& file, const std::vector<std::string>& sets,
                                     bool buses) {
   const Scenario s = load_scenario(std::string(IBRSIM_SOURCE_DIR) + "/cases/" + file, sets);
@@ -283,6 +287,11 @@ void expect_pattern_covers_jacobian(const std::string& file, const std::vector<s
   const SteadyState ss =
       buses ? solve_steady_state(devices, bus_net) : solve_steady_state(devices, ports);
   RmsModel model(s, devices, buses ? static_cast<NetworkRows&>(bus_rows) : port_rows, ss.v_node);
+  expect_model_pattern_covers_jacobian(s, devices, model, file);
+}
+
+void expect_model_pattern_covers_jacobian(const Scenario& s, DeviceSet& devices, RmsModel& model,
+                                          const std::string& file) {
   const int n = model.size();
   const auto rows_of = model.jacobian_pattern();
   ASSERT_EQ(static_cast<int>(rows_of.size()), n);
@@ -321,6 +330,31 @@ void expect_pattern_covers_jacobian(const std::string& file, const std::vector<s
       }
     }
   }
+}
+
+// With a negative-sequence source (rms/negative_sequence_rows.h): its V2 rows, the fault's
+// injection and the limit's coupling of both sequences' commands, for three fault kinds, both
+// priorities, with and without the DC link (which sees both sequences' power).
+TEST(RmsModel, JacobianPatternCoversTheNegativeSequenceRows) {
+  for (const char* type : {"ag", "bc", "bcg"})
+    for (const auto priority : {CurrentPriority::kPositive, CurrentPriority::kProportional})
+      for (const bool dc : {false, true}) {
+        const std::string file = "examples/case1_slg.toml";
+        Scenario s = load_scenario(std::string(IBRSIM_SOURCE_DIR) + "/cases/" + file,
+                                   {std::string("fault.f1.type=") + type});
+        NegativeSequenceParams& ns = s.converters.at(0).lvrt.negative_sequence;
+        ns.law = NegativeSequenceLaw::kIeee2800;
+        ns.k2 = 1.5;
+        ns.angle_deg = 95.0;
+        ns.priority = priority;
+        s.converters.at(0).dc_link.enabled = dc;
+        DeviceSet devices = make_devices(s);
+        RmsNetwork net = set_up_rms_network(s, devices);
+        ASSERT_NE(net.negative, nullptr);
+        RmsModel model(s, devices, *net.rows, net.ss.v_node, net.negative.get());
+        expect_model_pattern_covers_jacobian(s, devices, model,
+                                             file + " " + type + (dc ? " dc" : ""));
+      }
 }
 
 TEST(RmsModel, JacobianPatternCoversEveryDependency) {

@@ -5,8 +5,10 @@
 // matrix).
 #include <cmath>
 #include <limits>
+#include <string>
 
 #include <gtest/gtest.h>
+#include <Eigen/Dense>
 
 #include "core/complex.h"
 #include "network/network.h"
@@ -171,6 +173,76 @@ TEST(SequenceNetwork, FaultSolutionEqualsTheClosedForms) {
         EXPECT_LT(std::abs(sol.v0 + z0 * sol.i0), 1e-12);
       }
       EXPECT_LT(std::abs(negative_sequence_voltage(eq, sol, f) - sol.v2), 1e-12);
+    }
+  }
+}
+
+// A negative-sequence current source at the fault bus (a converter with a negative-sequence law,
+// docs/MODEL.md §16): solve_fault_sequences with the source's e2 and the positive-sequence
+// injection fault_source_coupling(eq)·e2 against a brute-force phase-domain solution of the
+// same bus (Thevenin E behind Z1, Z2, Z0 as the phase matrix A·diag·A⁻¹, the source's phase
+// currents, the fault's phase admittance), for every type and symmetric phase.
+TEST(SequenceNetwork, NegativeSequenceSourceAgainstAPhaseDomainSolution) {
+  using Kind = UnbalancedFaultShape::Kind;
+  using M3 = Eigen::Matrix3cd;
+  using V3 = Eigen::Vector3cd;
+  const Complex e{1.02, 0.05}, z1{0.01, 0.10}, z2{0.015, 0.12}, z0{0.02, 0.25};
+  const Complex z{0.01, 0.03}, zg{0.05, 0.1}, i2s{-0.08, 0.31};
+  const Complex a = kA, a2 = kA * kA;
+  M3 A;
+  A << 1.0, 1.0, 1.0, 1.0, a2, a, 1.0, a, a2;  // phases from (x0, x1, x2)
+  const M3 zabc = A * V3(z0, z1, z2).asDiagonal() * A.inverse();
+  const V3 e_abc = A * V3(0.0, e, 0.0);
+  const V3 src_abc = A * V3(0.0, 0.0, i2s);  // the source's injected phase currents
+  for (int phase = 0; phase < 3; ++phase) {
+    for (Kind kind : {Kind::kLineToGround, Kind::kLineToLine, Kind::kTwoLinesToGround}) {
+      // The fault's phase admittance (currents drawn = Y·V).
+      M3 y = M3::Zero();
+      const int p = phase, q = (phase + 1) % 3, r = (phase + 2) % 3;
+      if (kind == Kind::kLineToGround) {
+        y(p, p) = 1.0 / (z + zg);
+      } else if (kind == Kind::kLineToLine) {
+        const Complex g = 1.0 / (2.0 * z);
+        y(q, q) = y(r, r) = g;
+        y(q, r) = y(r, q) = -g;
+      } else {
+        // Phases q, r each through z to the fault point, z_g from it to ground.
+        const Complex g = 1.0 / z, k = g * g / (2.0 * g + 1.0 / zg);
+        y(q, q) = y(r, r) = g - k;
+        y(q, r) = y(r, q) = -k;
+      }
+      // V = E + Z·(I_src − Y·V).
+      const V3 v = (M3::Identity() + zabc * y).lu().solve(e_abc + zabc * src_abc);
+      const V3 i_f = y * v;
+      const V3 seq = A.inverse() * i_f;  // (I0, I1, I2) into the fault
+      const V3 vseq = A.inverse() * v;
+
+      FaultSequenceEquivalent eq;
+      eq.shape = {kind, phase, z, zg};
+      eq.neg.z = {z2};
+      eq.zero.z = {z0};
+      eq.z_f1 = positive_sequence_shunt(eq.shape, z2, z0);
+      const Complex e2 = z2 * i2s;  // the source's open-circuit V2 at the bus
+      // The positive-sequence network: E behind Z1, the shunt Z_f1 and the injection c·e2.
+      const Complex c = fault_source_coupling(eq);
+      const Complex v1 = (e / z1 + c * e2) / (1.0 / z1 + 1.0 / *eq.z_f1);
+      const FaultSequenceSolution sol = solve_fault_sequences(eq, v1, e2);
+      const std::string what =
+          "type " + std::to_string(static_cast<int>(kind)) + " phase " + std::to_string(phase);
+      EXPECT_LT(std::abs(v1 - vseq(1)), 1e-12) << what;
+      EXPECT_LT(std::abs(sol.i1 - seq(1)), 1e-12) << what;
+      EXPECT_LT(std::abs(sol.i2 - seq(2)), 1e-12) << what;
+      EXPECT_LT(std::abs(sol.i0 - seq(0)), 1e-12) << what;
+      EXPECT_LT(std::abs(sol.v2 - vseq(2)), 1e-12) << what;
+      for (int k = 0; k < 3; ++k) {
+        EXPECT_LT(std::abs(sol.i_abc[static_cast<std::size_t>(k)] - i_f(k)), 1e-12) << what;
+      }
+      if (kind != Kind::kLineToLine) {
+        EXPECT_LT(std::abs(sol.v0 - vseq(0)), 1e-12) << what;
+      }
+      // Without the source the solution is today's.
+      const FaultSequenceSolution plain = solve_fault_sequences(eq, v1);
+      EXPECT_LT(std::abs(plain.i1 - v1 / *eq.z_f1), 1e-12) << what;
     }
   }
 }

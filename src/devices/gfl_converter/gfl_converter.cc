@@ -7,6 +7,7 @@
 
 #include <fmt/format.h>
 
+#include "control/negative_sequence.h"
 #include "core/error.h"
 #include "devices/gfl_converter/ideal_converter.h"
 
@@ -35,6 +36,17 @@ GflConverter::GflConverter(const GflConverterParams& p, const SystemBase& base)
   if (p_.dc_link.enabled) {
     vars_.push_back({"u_dc", "pu", true});
     vars_.push_back({"dc_pi_integrator", "pu", true});
+  }
+  if (p_.lvrt.negative_sequence.law != NegativeSequenceLaw::kNone) {
+    neg_off_ = static_cast<int>(vars_.size());
+    vars_.insert(vars_.end(), {{"u2_re_meas", "pu", tm},
+                               {"u2_im_meas", "pu", tm},
+                               {"delay1_i2_re", "pu", td},
+                               {"delay1_i2_im", "pu", td},
+                               {"delay2_i2_re", "pu", td},
+                               {"delay2_i2_im", "pu", td},
+                               {"i2_re", "pu", ti},
+                               {"i2_im", "pu", ti}});
   }
   channels_ = {{"delta_deg", "deg"},
                {"omega_rad_s", "rad/s"},
@@ -148,6 +160,7 @@ void GflConverter::rms_initial(double* y) const {
     y[kUdc] = 1.0;
     y[kDcIntegrator] = 0.0;
   }
+  if (neg_off_ >= 0) std::fill(y + neg_off_, y + neg_off_ + 8, 0.0);  // balanced pre-fault
 }
 
 GflConverter::Signals GflConverter::rms_signals(Complex v, const double* y) const {
@@ -170,8 +183,14 @@ GflConverter::Signals GflConverter::rms_signals(Complex v, const double* y) cons
   return s;
 }
 
-Complex GflConverter::rms_residual(double /*t*/, Complex v, const double* y, const double* yp,
+Complex GflConverter::rms_residual(double t, Complex v, const double* y, const double* yp,
                                    double* r) const {
+  Complex i2;
+  return rms_residual_unbalanced(t, v, 0.0, y, yp, r, &i2);
+}
+
+Complex GflConverter::rms_residual_unbalanced(double /*t*/, Complex v, Complex v2, const double* y,
+                                              const double* yp, double* r, Complex* i2) const {
   const ConverterDynamics& d = p_.dynamics;
   const Signals s = rms_signals(v, y);
   // Eq. (1): the PLL sees the instantaneous U_cq.
@@ -179,9 +198,38 @@ Complex GflConverter::rms_residual(double /*t*/, Complex v, const double* y, con
   r[kPllIntegrator] = yp[kPllIntegrator] - p_.pll.ki * s.u_pll.imag();
   r[kUdMeas] = lag_residual(d.measurement_tau_s, y[kUdMeas], yp[kUdMeas], s.u_pll.real());
   r[kUqMeas] = lag_residual(d.measurement_tau_s, y[kUqMeas], yp[kUqMeas], s.u_pll.imag());
-  const DqCurrent cmd = gfl_current_command(p_, s.u_meas, s.theta_meas, logic_.mode, s.i_d_ref);
+  DqCurrent cmd = gfl_current_command(p_, s.u_meas, s.theta_meas, logic_.mode, s.i_d_ref);
   // Transport delay: two lags of T_d/2 (same mean delay, no overshoot); then the current lag.
   const double td = d.delay_s / 2.0;
+  *i2 = 0.0;
+  Complex i2_sys = 0.0;
+  if (neg_off_ >= 0) {
+    const double* yn = y + neg_off_;
+    const double* ypn = yp + neg_off_;
+    double* rn = r + neg_off_;
+    const double tm = d.measurement_tau_s;
+    rn[0] = lag_residual(tm, yn[0], ypn[0], v2.real());
+    rn[1] = lag_residual(tm, yn[1], ypn[1], v2.imag());
+    const Complex u2m = tm > 0.0 ? Complex(yn[0], yn[1]) : v2;
+    // The negative-sequence command, limited with the positive one on the largest phase current.
+    const NegativeSequenceParams& ns = p_.lvrt.negative_sequence;
+    const Complex i1c = Complex(cmd.d, cmd.q) * s.rot;
+    const SequenceCurrents lim =
+        limit_phase_currents(ns, i1c, negative_sequence_command(ns, u2m), p_.refs.i_max_pu);
+    if (ns.priority == CurrentPriority::kProportional && std::abs(i1c) > 0.0) {
+      const double f = std::abs(lim.i1) / std::abs(i1c);
+      cmd.d *= f;
+      cmd.q *= f;
+    }
+    rn[2] = lag_residual(td, yn[2], ypn[2], lim.i2.real());
+    rn[3] = lag_residual(td, yn[3], ypn[3], lim.i2.imag());
+    rn[4] = lag_residual(td, yn[4], ypn[4], yn[2]);
+    rn[5] = lag_residual(td, yn[5], ypn[5], yn[3]);
+    rn[6] = lag_residual(d.current_tau_s, yn[6], ypn[6], yn[4]);
+    rn[7] = lag_residual(d.current_tau_s, yn[7], ypn[7], yn[5]);
+    i2_sys = k_ * Complex(yn[6], yn[7]);
+    *i2 = i2_sys;
+  }
   r[kDelay1D] = lag_residual(td, y[kDelay1D], yp[kDelay1D], cmd.d);
   r[kDelay1Q] = lag_residual(td, y[kDelay1Q], yp[kDelay1Q], cmd.q);
   r[kDelay2D] = lag_residual(td, y[kDelay2D], yp[kDelay2D], y[kDelay1D]);
@@ -191,7 +239,8 @@ Complex GflConverter::rms_residual(double /*t*/, Complex v, const double* y, con
   const Complex i_sys = k_ * Complex(s.i.d, s.i.q) * s.rot;
   if (p_.dc_link.enabled) {
     const double h = p_.dc_link.energy_time_s(p_.s_mva);
-    const double p_c = (v * std::conj(i_sys)).real() / k_;
+    // Both sequences' power (amplitude-invariant components: P = Re(V1·I1* + V2·I2*)).
+    const double p_c = (v * std::conj(i_sys) + v2 * std::conj(i2_sys)).real() / k_;
     r[kUdc] = 2.0 * h * s.u_dc * yp[kUdc] - (p_in_ - p_c - dc_chopper_power(p_.dc_link, s.u_dc));
     r[kDcIntegrator] =
         yp[kDcIntegrator] - dc_pi_integrator_rate(p_, s.u_dc, s.x_dc, logic_.mode.lvrt_active);
@@ -240,6 +289,33 @@ RmsPattern GflConverter::rms_pattern() const {
     for (int k : {kUdc, kDcIntegrator}) dep(kDcIntegrator, k);
   }
   pat.injection = {kDelta, kId, kIq};
+  if (neg_off_ >= 0) {
+    const int n = neg_off_;
+    for (int k : {n, n + 1}) {
+      dep(k, kNegativeVoltageRe);
+      dep(k, kNegativeVoltageIm);
+      dep(k, k);
+    }
+    // The limited commands: the negative-sequence command's inputs and the positive one's.
+    for (int k : {n + 2, n + 3, int{kDelay1D}, int{kDelay1Q}}) {
+      frame(k);
+      for (int c : {int{kUdMeas}, int{kUqMeas}, n, n + 1, kNegativeVoltageRe, kNegativeVoltageIm})
+        dep(k, c);
+      if (dc) {
+        dep(k, kUdc);
+        dep(k, kDcIntegrator);
+      }
+      dep(k, k);
+    }
+    for (auto [k, from] : {std::pair{n + 4, n + 2}, std::pair{n + 5, n + 3},
+                           std::pair{n + 6, n + 4}, std::pair{n + 7, n + 5}}) {
+      dep(k, from);
+      dep(k, k);
+    }
+    if (dc)
+      for (int c : {kNegativeVoltageRe, kNegativeVoltageIm, n + 6, n + 7}) dep(kUdc, c);
+    pat.negative_injection = {n + 6, n + 7};
+  }
   return pat;
 }
 

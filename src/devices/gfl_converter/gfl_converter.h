@@ -81,6 +81,15 @@ class GflConverter final : public Device {
   Complex rms_residual(double t, Complex v, const double* y, const double* yp,
                        double* r) const override;
   RmsPattern rms_pattern() const override;
+  // A negative-sequence law (lvrt.negative_sequence) makes the converter a negative-sequence
+  // source in the RMS engine: 8 more variables after the others, in the negative-sequence
+  // network's phasor frame (phase a, converter base): the measured V2 (lag T_m), the two
+  // transport-delay stages of the I2 command and I2 (lag T_i); the command is
+  // negative_sequence_command of the measured V2, limited with the positive-sequence command
+  // by limit_phase_currents (control/negative_sequence.h).
+  bool rms_negative_sequence_source() const override { return neg_off_ >= 0; }
+  Complex rms_residual_unbalanced(double t, Complex v, Complex v2, const double* y,
+                                  const double* yp, double* r, Complex* i2) const override;
   void rms_guards(double t, Complex v, const double* y, double* g) const override;
   std::string rms_settle(double t, Complex v, const double* y) override;
   void rms_outputs(double t, Complex v, const double* y, double* out) const override;
@@ -142,6 +151,7 @@ class GflConverter final : public Device {
   SystemBase base_;
   double k_;  // S_c / S_b
   std::vector<VariableInfo> vars_;
+  int neg_off_ = -1;  // the first negative-sequence variable (-1: no negative-sequence law)
   std::vector<ChannelInfo> channels_;
   std::vector<GuardInfo> guards_;
   std::vector<Guard> guard_ids_;  // the Guard of each entry of guards_
