@@ -165,6 +165,15 @@ nlohmann::json compute_metrics(const TimeSeries& ts, const MetricContext& ctx,
     m["u1_on_fault_pu"] = on ? json((*on)[c1]) : json(nullptr);
     m["u2_on_fault_pu"] = on ? json((*on)[c2]) : json(nullptr);
   }
+  // The largest negative-sequence current (converter base) from the fault's start to the end of
+  // the metrics' window (before the start, EMT's one-cycle DFT is still filling its first cycle).
+  if (ts.has(prefix + "i2_pu")) {
+    const std::size_t c = ts.col(prefix + "i2_pu");
+    double mx = 0.0;
+    for (const auto& r : ts.rows)
+      if (r[t] >= ctx.fault_start_s && r[t] < ctx.post_end_s) mx = std::max(mx, r[c]);
+    m["max_i2_pu"] = mx;
+  }
   return m;
 }
 

@@ -41,10 +41,10 @@ struct MetricContext {
 // Keys: max_voltage_pu_post, min_voltage_pu_post, max_q_mvar_post, min_q_mvar_post,
 // min_p_mw_post, q_zero_time_s, delta_change_on_fault_deg, recovery_time_s, synchronism
 // ("kept", "lost", or "undetermined" when a fault is still applied at the end of the window),
-// max_udc_pu, settled; with the sequence channels u1_pu and u2_pu (an unbalanced fault in the
-// RMS engine) u1_on_fault_pu and u2_on_fault_pu, their values at the last sample before
-// clearing. A metric that does not occur (Q never falls to zero, no recovery, no
-// clearing within the run) is null.
+// max_udc_pu, settled; with the sequence channels u1_pu and u2_pu (an unbalanced fault)
+// u1_on_fault_pu and u2_on_fault_pu, their values at the last sample before clearing; with
+// i2_pu, max_i2_pu, the largest negative-sequence current before the window's end. A metric that
+// does not occur (Q never falls to zero, no recovery, no clearing within the run) is null.
 nlohmann::json compute_metrics(const TimeSeries& ts, const MetricContext& ctx,
                                const std::string& prefix = "");
 

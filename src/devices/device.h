@@ -93,6 +93,9 @@ struct EmtAttachment {
   // The network seen from the device's bus in every topology of the run: pre-fault, each fault
   // applied, after each clearing that trips branches.
   std::vector<TopologyView> topologies;
+  // The scenario has an unbalanced fault (a device may then model what a balanced run cannot
+  // excite: the converter's negative-sequence control, docs/MODEL.md §16).
+  bool unbalanced = false;
 };
 
 class Device {

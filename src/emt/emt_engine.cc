@@ -196,6 +196,10 @@ class EmtRun {
   void check_guards();
   // The output row of the present state; the metered channels as one-cycle averages.
   void fill_row(double dt);
+  // The sequence channels of the row (a scenario with an unbalanced fault): every device's
+  // sequence voltages and currents from the one-cycle DFT of its bus voltages and its phase
+  // currents, its largest phase current's one-cycle rms.
+  void fill_sequences(double dt);
   // Output rows at the multiples of output_step_s passed by the last step.
   void emit();
   // A diverged or non-finite state ends the run: the EMT engine never reports garbage.
@@ -241,6 +245,13 @@ class EmtRun {
   std::vector<double> row_now_, row_prev_;
   std::vector<std::size_t> metered_;  // the devices' metered columns (the unprefixed are copies)
   std::optional<Meters> meters_;
+  // The sequence channels' meters: per device and phase Re and Im of v·e^{−jω0t} and of
+  // i·e^{−jω0t}, and i² (kSequenceMeters a device), and each device's current base (S_c/S_b for
+  // a converter, 1 for the system base).
+  static constexpr std::size_t kSequenceMeters = 15;
+  std::vector<double> seq_row_, seq_base_;
+  std::vector<std::size_t> seq_cols_;
+  std::optional<Meters> seq_meters_;
   long k_out_ = 0;  // the next output instant: k_out_·output_step_s
 
   struct Switching {
@@ -290,7 +301,7 @@ EmtRun::EmtRun(const Scenario& s, const EmtOptions& options)
       eps_(5e-8 * h_),
       warnings_(check_run_step(s)),
       devices_(make_devices(s)),
-      layout_(s, devices_, options.converter),
+      layout_(s, devices_, options.converter, /*sequence_channels=*/true),
       ports_(s, devices_.buses()),
       circuit_(network_nodes(s)),
       period_(1.0 / s.base.f_hz),
@@ -321,6 +332,8 @@ void EmtRun::attach_devices() {
     a.step_s = h_;
     a.s_base_mva = s_.base.s_base_mva;
     a.topologies = topology_views(s_, d.bus());
+    a.unbalanced = std::any_of(s_.faults.begin(), s_.faults.end(),
+                               [](const FaultParams& f) { return !f.balanced(); });
     try {
       d.emt_validate(a);
     } catch (const InputError& e) {
@@ -366,9 +379,23 @@ void EmtRun::set_up_outputs() {
   }
   row_now_.resize(layout_.size());
   // Without devices there is no unprefixed block, and the fault channels may still be metered.
+  const std::size_t seq_begin =
+      layout_.has_sequence_channels() ? layout_.sequence_column(0) : layout_.size();
+  const std::size_t seq_end =
+      seq_begin +
+      (layout_.has_sequence_channels() ? OutputLayout::kSequenceChannels * devices_.all.size() : 0);
   for (std::size_t c = devices_.all.empty() ? 1 : layout_.device_column(0); c < layout_.size(); ++c)
-    if (layout_.metered(c)) metered_.push_back(c);
+    if (layout_.metered(c) && (c < seq_begin || c >= seq_end)) metered_.push_back(c);
   meters_.emplace(metered_.size());
+  if (layout_.has_sequence_channels()) {
+    seq_row_.assign(kSequenceMeters * devices_.all.size(), 0.0);
+    for (std::size_t m = 0; m < seq_row_.size(); ++m) seq_cols_.push_back(m);
+    seq_meters_.emplace(seq_row_.size());
+    seq_base_.assign(devices_.all.size(), 1.0);
+    for (std::size_t i = 0; i < devices_.all.size(); ++i)
+      for (const GflConverter* c : devices_.converters)
+        if (c == devices_.all[i].get()) seq_base_[i] = c->params().s_mva / s_.base.s_base_mva;
+  }
 }
 
 void EmtRun::schedule_switchings() {
@@ -467,6 +494,7 @@ void EmtRun::fill_row(double dt) {
         double& x = row_now_[layout_.fault_column(f) + k];
         x = std::sqrt(std::max(x, 0.0));
       }
+  if (layout_.has_sequence_channels()) fill_sequences(dt);
   if (full) layout_.fill_unprefixed(row_now_);
   if (options_.waveforms) try {
       std::vector<double> w(7, 0.0);
@@ -477,6 +505,46 @@ void EmtRun::fill_row(double dt) {
     } catch (const std::bad_alloc&) {
       throw_out_of_memory(t, res_.waveforms, "the waveforms");
     }
+}
+
+void EmtRun::fill_sequences(double dt) {
+  const Complex back = unit_phasor(-w0_ * circuit_.t());
+  const std::size_t n = devices_.all.size();
+  for (std::size_t i = 0; i < n; ++i) {
+    const Device& d = *devices_.all[i];
+    double i_abc[3] = {0.0, 0.0, 0.0};
+    d.emt_bus_currents(i_abc);  // a device without currents gives zeros
+    double* x = &seq_row_[kSequenceMeters * i];
+    for (int k = 0; k < 3; ++k, x += 5) {
+      const Complex v = circuit_.voltage(bus_node(d.bus(), k)) * back, c = i_abc[k] * back;
+      x[0] = v.real();
+      x[1] = v.imag();
+      x[2] = c.real();
+      x[3] = c.imag();
+      x[4] = i_abc[k] * i_abc[k];
+    }
+  }
+  seq_meters_->add(dt, seq_row_, seq_cols_, period_);
+  // A sinusoid Re(X·e^{jω0t}) averages to X/2 times e^{−jω0t} over a cycle; Fortescue,
+  // amplitude-invariant (SPEC.md §2b).
+  const Complex a = unit_phasor(kTwoPiThird), a2 = std::conj(a);
+  for (std::size_t i = 0; i < n; ++i) {
+    const double* x = &seq_row_[kSequenceMeters * i];
+    Complex v[3], c[3];
+    double peak = 0.0;
+    for (int k = 0; k < 3; ++k, x += 5) {
+      v[k] = 2.0 * Complex(x[0], x[1]);
+      c[k] = 2.0 * Complex(x[2], x[3]);
+      peak = std::max(peak, std::sqrt(std::max(2.0 * x[4], 0.0)));
+    }
+    double* out = row_now_.data() + layout_.sequence_column(i);
+    out[0] = std::abs(v[0] + a * v[1] + a2 * v[2]) / 3.0;
+    out[1] = std::abs(v[0] + a2 * v[1] + a * v[2]) / 3.0;
+    out[2] = std::abs(v[0] + v[1] + v[2]) / 3.0;
+    out[3] = std::abs(c[0] + a * c[1] + a2 * c[2]) / 3.0 / seq_base_[i];
+    out[4] = std::abs(c[0] + a2 * c[1] + a * c[2]) / 3.0 / seq_base_[i];
+    out[5] = peak / seq_base_[i];
+  }
 }
 
 void EmtRun::check_state() {

@@ -61,7 +61,7 @@ OutputLayout::OutputLayout(const Scenario& s, const DeviceSet& d, const std::str
     if (sequence_channels) {
       seq_col_ = columns_.size();
       for (const auto& dev : d.all)
-        for (const char* ch : {".u1_pu", ".u2_pu", ".u0_pu"}) {
+        for (const char* ch : {".u1_pu", ".u2_pu", ".u0_pu", ".i1_pu", ".i2_pu", ".i_peak_pu"}) {
           columns_.push_back(dev->name() + ch);
           disc.push_back(false);
           met.push_back(true);
@@ -95,7 +95,7 @@ void OutputLayout::choose(const Scenario& s, const DeviceSet& d) {
   for (const GflConverter* c : d.converters) {
     for (const auto& ch : c->channels()) mark(required, c->name() + "." + ch.name);
     if (seq_col_ != 0)  // the summary's on-fault U1 and U2
-      for (const char* ch : {".u1_pu", ".u2_pu"}) mark(required, c->name() + ch);
+      for (const char* ch : {".u1_pu", ".u2_pu", ".i2_pu"}) mark(required, c->name() + ch);
   }
   for (const InductionMotor* m : d.motors) mark(required, m->name() + ".slip");
   for (const SyncMachine* m : d.machines)

@@ -26,8 +26,9 @@ class OutputLayout {
   // `converter`: the chosen converter's name, or "" for the default (the first; its unprefixed
   // columns only when it is the only converter). Throws InputError for an unknown name, and for
   // a channel pattern (Scenario::output) that matches no column.
-  // `sequence_channels` (the RMS engine): in a scenario with an unbalanced fault, every device's
-  // sequence voltages DEVICE.u1_pu, u2_pu, u0_pu too, after the faults' channels.
+  // `sequence_channels`: in a scenario with an unbalanced fault, every device's sequence
+  // voltages DEVICE.u1_pu, u2_pu, u0_pu and currents DEVICE.i1_pu, i2_pu, i_peak_pu too, after
+  // the faults' channels (both engines).
   OutputLayout(const Scenario& s, const DeviceSet& d, const std::string& converter,
                bool sequence_channels = false);
 
@@ -48,9 +49,13 @@ class OutputLayout {
   bool has_fault_channels() const { return fault_col_ != 0; }
   std::size_t fault_column(std::size_t f) const { return fault_col_ + 3 * f; }
   // With sequence_channels and an unbalanced fault: device i's |V1|, |V2|, |V0| at its bus (pu)
-  // start at sequence_column(i), after the faults' channels.
+  // start at sequence_column(i), after the faults' channels; its current's |I1|, |I2| and its
+  // largest phase current (a converter's on its own base, a motor's and a machine's on the
+  // system base; EMT: one-cycle DFT and one-cycle rms) at sequence_current_column(i).
   bool has_sequence_channels() const { return seq_col_ != 0; }
-  std::size_t sequence_column(std::size_t i) const { return seq_col_ + 3 * i; }
+  static constexpr std::size_t kSequenceChannels = 6;
+  std::size_t sequence_column(std::size_t i) const { return seq_col_ + kSequenceChannels * i; }
+  std::size_t sequence_current_column(std::size_t i) const { return sequence_column(i) + 3; }
   // The buses whose voltage channels are computed, and where bus k's (u_pu, angle_deg) are.
   const std::vector<std::size_t>& buses() const { return buses_; }
   std::size_t bus_column(std::size_t k) const { return bus_col_ + 2 * k; }

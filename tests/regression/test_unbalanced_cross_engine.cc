@@ -7,9 +7,11 @@
 //  - with the traditional law and the EMT ideal current source (balanced currents, as in the
 //    RMS model; its SRF-PLL sees the negative sequence as a 2ω ripple, docs/MODEL.md §16): the
 //    fault currents within 5 %, U1 and U2 within 3 %, the on-fault δ_c change within 3°;
-//  - with the traditional law and the EMT averaged model, whose neutral is grounded and whose
-//    filter and current PI pass negative-sequence current: the line-to-line fault's currents
-//    within 5 %; the rest is printed (measured numbers in docs/MODEL.md §16).
+//  - with the traditional law and the EMT averaged model, three-wire under unbalance and with
+//    its negative-sequence current loop holding I2 at zero (law "none"), as the RMS model's
+//    converter: the same as with the ideal current source (measured numbers in docs/MODEL.md
+//    §16; before the dual-sequence control its grounded neutral and single PI drew zero- and
+//    negative-sequence current: ag 6.94 against 8.59 pu).
 #include <array>
 #include <cmath>
 #include <cstdio>
@@ -97,10 +99,6 @@ void compare(const std::string& type, Mode mode) {
     const double e = std::abs(fund[k]) * 2.0 / static_cast<double>(n);
     std::printf("%s %s: RMS %.4f EMT %.4f (one-cycle rms %.4f)\n", what.c_str(), names[k], r, e,
                 at(emt.series, names[k], kOnFault));
-    // The averaged model's neutral is grounded (a controlled source behind its filter in each
-    // phase to ground): it carries zero-sequence current, which the RMS model (a converter open
-    // in the zero sequence) does not; only the line-to-line fault is compared for it.
-    if (mode == Mode::kLawAveraged && type != "bc") continue;
     if (r < 1e-6)
       EXPECT_LT(e, 1e-3) << what << " " << names[k];
     else
@@ -112,11 +110,9 @@ void compare(const std::string& type, Mode mode) {
   std::printf("%s U1: RMS %.4f EMT %.4f  U2: RMS %.4f EMT %.4f  delta change: RMS %.2f EMT %.2f\n",
               what.c_str(), r1, u1, r2, u2, rms.summary["delta_change_on_fault_deg"].get<double>(),
               emt.summary["delta_change_on_fault_deg"].get<double>());
-  if (mode != Mode::kLawAveraged) {
-    EXPECT_NEAR(u1, r1, 0.03 * r1) << what;
-    EXPECT_NEAR(u2, r2, 0.03 * r2) << what;
-  }
-  if (mode == Mode::kLawIdealSource) {
+  EXPECT_NEAR(u1, r1, 0.03 * r1) << what;
+  EXPECT_NEAR(u2, r2, 0.03 * r2) << what;
+  if (!passive) {
     EXPECT_NEAR(emt.summary["delta_change_on_fault_deg"].get<double>(),
                 rms.summary["delta_change_on_fault_deg"].get<double>(), 3.0)
         << what;

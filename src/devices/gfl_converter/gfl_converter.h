@@ -18,12 +18,21 @@
 #include <deque>
 #include <vector>
 
+#include "control/ddsrf.h"
+#include "control/negative_sequence.h"
 #include "core/per_unit.h"
 #include "devices/device.h"
 #include "devices/gfl_converter/gfl_control.h"
 #include "network/three_phase.h"
 
 namespace ibrsim {
+
+// The current command of both sequences (converter base): the positive sequence in the PLL
+// frame, the negative sequence in its conjugate frame (control/ddsrf.h).
+struct SequenceCommand {
+  DqCurrent i1;
+  Complex i2;
+};
 
 class GflConverter final : public Device {
  public:
@@ -173,9 +182,32 @@ class GflConverter final : public Device {
     double omega = 0.0;
     double u_meas = 0.0, theta_meas = 0.0;  // the filtered U, θ_v at the last sample
     Complex w0h;                            // e^{j·ω0·h}
-    std::deque<DqCurrent> delay;            // exact transport delay of the command
+    std::deque<SequenceCommand> delay;      // exact transport delay of the command
     bool limiting = false;                  // the fast current limit acted in the last step
+    // Under unbalance (docs/MODEL.md §16; `dual`: the scenario has an unbalanced fault, a
+    // negative-sequence law or a DDSRF PLL): the DDSRF decoupling of the PCC voltage and of the
+    // current (control/ddsrf.h), the negative-sequence current loop in the frame −θ (written
+    // in the conjugate frame: its values are phasors times the positive frame's rotation), the
+    // averaged model's filter three-wire (a coupled source with an open zero sequence).
+    bool dual = false;
+    int filter = -1;       // dual, averaged: the filter's coupled-source group
+    double f_ddsrf = 0.0;  // the DDSRF filters' cut-off (Hz)
+    DdsrfState vd, cd;     // the voltage's and the current's filters
+    Complex u_p, u_n;      // decoupled PCC voltage, positive and negative frames
+    Complex un_m;          // the measured (lag T_m) negative-sequence voltage
+    Complex i2;            // negative-sequence current (ideal: lagged command; averaged:
+                           // decoupled measurement), negative frame, converter base
+    Complex x_n;           // the negative-sequence current PI's integrator
+    Complex e_n;           // negative-sequence converter voltage, negative frame
   } emt_;
+  // The dual-sequence parts of the EMT face.
+  void emt_attach_dual(const EmtAttachment& a, Complex i_sys);
+  void emt_measure_dual(double dt);
+  double emt_advance_averaged_dual(double dt, const SequenceCommand& cmd);
+  // The stationary-frame space vector of the converter's current (converter base) and its
+  // voltage (averaged), at the frame rot.
+  Complex emt_current_vector(Complex rot) const;
+  Complex emt_voltage_vector(Complex rot) const;
 };
 
 }  // namespace ibrsim

@@ -4,6 +4,7 @@
 // LVRT law and its logic, an exact transport delay (a sample buffer), the current lag or the
 // current PIs, the DC link.
 #include <algorithm>
+#include <array>
 #include <cmath>
 
 #include <fmt/format.h>
@@ -156,12 +157,14 @@ void GflConverter::emt_attach(const EmtAttachment& a) {
   x.h = a.step_s;
   EmtCircuit& c = *a.circuit;
   const Complex i_sys = operating_injection();
+  x.dual = a.unbalanced || p_.lvrt.negative_sequence.law != NegativeSequenceLaw::kNone ||
+           p_.pll.type == PllType::kDdsrf;
   if (p_.emt_ideal_current_source) {
     for (int ph = 0; ph < 3; ++ph) {
       const int el = c.add_resistor(x.node[ph], -1, kDampingR);
       c.set_initial_current(el, phase_value(v0_ / kDampingR, 0.0, ph));
     }
-  } else {
+  } else if (!x.dual) {
     // A voltage source behind the filter (system base: Z_f·S_b/S_c).
     const Complex zf = p_.filter_z_pu / k_;
     const Complex e0 = v0_ + zf * i_sys;
@@ -183,13 +186,58 @@ void GflConverter::emt_attach(const EmtAttachment& a) {
   x.theta_meas = std::atan2(x.uq_m, x.ud_m);
   x.id = i0_.d;
   x.iq = i0_.q;
-  x.delay.assign(static_cast<std::size_t>(std::lround(p_.dynamics.delay_s / x.h)), i0_);
+  x.delay.assign(static_cast<std::size_t>(std::lround(p_.dynamics.delay_s / x.h)),
+                 SequenceCommand{i0_, {}});
   if (!p_.emt_ideal_current_source) {
     // Steady state: L di/dt = 0, so the PI outputs are R·i (converter base).
     x.x_d = p_.filter_z_pu.real() * x.id;
     x.x_q = p_.filter_z_pu.real() * x.iq;
     x.e_dq = u_pll + p_.filter_z_pu * Complex(x.id, x.iq);
   }
+  if (x.dual) emt_attach_dual(a, i_sys);
+}
+
+// The filter of the averaged model is three-wire under unbalance: a converter's phases share a
+// neutral that is not grounded (and the phasor engines' converter is open in the zero
+// sequence). Modelled as the three sources behind a coupled impedance whose zero-sequence
+// resistance is kOpenZeroSequenceR (a neutral grounded through kOpenZeroSequenceR/3), so that
+// no zero-sequence current flows; the positive and negative sequences see Z_f.
+void GflConverter::emt_attach_dual(const EmtAttachment& a, Complex i_sys) {
+  constexpr double kOpenZeroSequenceR = 1e4;  // pu, system base
+  Emt& x = emt_;
+  x.f_ddsrf = ddsrf_filter_hz_in_force(p_.pll, x.w0 / (2.0 * kPi));
+  const Complex u_pll = v0_ * unit_phasor(-delta0_);
+  x.vd = {u_pll, {}};
+  x.cd = {Complex(i0_.d, i0_.q), {}};
+  x.u_p = u_pll;
+  if (p_.emt_ideal_current_source) return;
+  const Complex zf = p_.filter_z_pu / k_;
+  const double r0 = zf.real() + kOpenZeroSequenceR;
+  EmtCircuit::Matrix3 r{}, l{};
+  for (int i = 0; i < 3; ++i)
+    for (int j = 0; j < 3; ++j) {
+      r[i][j] = i == j ? (r0 + 2.0 * zf.real()) / 3.0 : (r0 - zf.real()) / 3.0;
+      l[i][j] = i == j ? zf.imag() / x.w0 : 0.0;
+    }
+  const Complex e0 = v0_ + zf * i_sys;
+  std::array<double, 3> e_abc{}, i_abc{};
+  for (int ph = 0; ph < 3; ++ph) {
+    e_abc[ph] = phase_value(e0, 0.0, ph);
+    i_abc[ph] = phase_value(i_sys, 0.0, ph);
+  }
+  EmtCircuit& c = *a.circuit;
+  x.filter = c.add_coupled_source({x.node[0], x.node[1], x.node[2]}, r, l, e_abc);
+  c.set_coupled_initial_currents(x.filter, i_abc);
+}
+
+Complex GflConverter::emt_current_vector(Complex rot) const {
+  const Emt& x = emt_;
+  return Complex(x.id, x.iq) * rot + std::conj(x.i2 * rot);
+}
+
+Complex GflConverter::emt_voltage_vector(Complex rot) const {
+  const Emt& x = emt_;
+  return x.e_dq * rot + std::conj(x.e_n * rot);
 }
 
 void GflConverter::emt_before_step(double t_next) {
@@ -198,6 +246,19 @@ void GflConverter::emt_before_step(double t_next) {
   // The PLL frame at the step's end: the converter's voltage or current there, and the frame
   // the next sample is taken in (δ_c does not change until then).
   const Complex rot = x.frame.advance(t_next, x.delta);
+  if (x.dual) {
+    const Complex sv =
+        p_.emt_ideal_current_source ? emt_current_vector(rot) : emt_voltage_vector(rot);
+    std::array<double, 3> abc{};
+    for (int ph = 0; ph < 3; ++ph) abc[ph] = std::real(sv * kPhaseShift[ph]);
+    if (!p_.emt_ideal_current_source) {
+      c.set_coupled_source_voltages(x.filter, abc);
+      return;
+    }
+    for (int ph = 0; ph < 3; ++ph)
+      c.add_injection(x.node[ph], k_ * abc[ph] + c.voltage(x.node[ph]) / kDampingR);
+    return;
+  }
   if (!p_.emt_ideal_current_source) {
     double e_abc[3];
     phase_values_rot(x.e_dq, rot, e_abc);
@@ -219,6 +280,10 @@ void GflConverter::emt_measure(double dt) {
   x.rot = x.frame.rot();
   x.u = park_rot(vabc, x.rot);
   x.omega = p_.pll.kp * x.u.imag() + x.xi;
+  if (x.dual) {
+    emt_measure_dual(dt);
+    return;
+  }
   // Measurement lags (exact first-order update over dt).
   const double tm = p_.dynamics.measurement_tau_s;
   const double am = tm > 0.0 ? 1.0 - std::exp(-dt / tm) : 1.0;
@@ -228,12 +293,103 @@ void GflConverter::emt_measure(double dt) {
   x.theta_meas = std::atan2(x.uq_m, x.ud_m);
 }
 
+// The DDSRF decoupling of the PCC voltage; the DDSRF-PLL on the positive sequence's U_q; the
+// measurement lags on the positive sequence (the laws' |U1| and θ_v, SPEC.md §2b) and on the
+// negative sequence (the law's U2).
+void GflConverter::emt_measure_dual(double dt) {
+  Emt& x = emt_;
+  const DdsrfSequences d = ddsrf_decouple(x.vd, x.u * x.rot, x.rot);
+  ddsrf_filter(x.vd, d, dt, x.f_ddsrf);
+  x.u_p = d.p;
+  x.u_n = d.n;
+  if (p_.pll.type == PllType::kDdsrf) x.omega = p_.pll.kp * x.u_p.imag() + x.xi;
+  const double tm = p_.dynamics.measurement_tau_s;
+  const double am = tm > 0.0 ? 1.0 - std::exp(-dt / tm) : 1.0;
+  x.ud_m += am * (x.u_p.real() - x.ud_m);
+  x.uq_m += am * (x.u_p.imag() - x.uq_m);
+  x.un_m += am * (x.u_n - x.un_m);
+  x.u_meas = std::sqrt(x.ud_m * x.ud_m + x.uq_m * x.uq_m);
+  x.theta_meas = std::atan2(x.uq_m, x.ud_m);
+}
+
+// The averaged model's dual-sequence current control: the filter current decoupled by the DDSRF
+// into I1 (frame θ) and I2 (frame −θ), a PI in each with the cross-decoupling ω·L of its frame,
+// tuned as the single PI (closed loop = the lag T_i), the PCC voltage fed forward whole (each
+// sequence in its frame); the fast current limit on the predicted phase currents. Returns the power
+// at the converter's terminal (converter pu), instantaneous: its 2ω ripple under unbalance drives
+// the DC link.
+double GflConverter::emt_advance_averaged_dual(double dt, const SequenceCommand& cmd) {
+  Emt& x = emt_;
+  const EmtCircuit& c = *x.circuit;
+  double iabc[3];
+  for (int ph = 0; ph < 3; ++ph) iabc[ph] = c.coupled_current(x.filter, ph) / k_;
+  const Complex i_s = space_vector(iabc);
+  const DdsrfSequences di = ddsrf_decouple(x.cd, i_s, x.rot);
+  ddsrf_filter(x.cd, di, dt, x.f_ddsrf);
+  x.id = di.p.real();
+  x.iq = di.p.imag();
+  x.i2 = di.n;
+  const double l = p_.filter_z_pu.imag() / x.w0, r = p_.filter_z_pu.real();
+  const double ti = std::max(p_.dynamics.current_tau_s, 20.0 * x.h);
+  const double kp = l / ti, ki = r / ti;
+  const double wl = (x.w0 + x.omega) * l;
+  const Complex err_p = Complex(cmd.i1.d, cmd.i1.q) - di.p, err_n = cmd.i2 - di.n;
+  // The feed-forward is the whole sampled voltage, split into the sequences by the filtered
+  // negative-sequence estimate N̄ so that each part turns with its own frame over the step (the
+  // negative sequence fed forward in the positive frame would be 2·ω0·h late in angle, a
+  // disturbance the PIs' slow mode (L/R) would take a second to remove); a lag of N̄ only moves
+  // voltage between the parts, by that small angle.
+  const Complex n_ff = x.vd.n_bar, p_ff = x.u - std::conj(n_ff) * std::conj(x.rot * x.rot);
+  Complex e_p = p_ff + kp * err_p + Complex(x.x_d, x.x_q) + kJ * wl * di.p;
+  Complex e_n = n_ff + kp * err_n + x.x_n + kJ * wl * di.n;
+  // The fast current limit (as in emt_advance) on the predicted phase currents' instantaneous
+  // values, which under unbalance the space vector's magnitude overstates.
+  constexpr double kFastLimit = 1.1;
+  {
+    const double g = 2.0 * l / x.h;
+    const Complex rot_now = x.rot, rot_next = x.rot * x.w0h * small_turn(dt * x.omega);
+    const Complex u_s = x.u * rot_now;
+    const Complex a = (g - r) * i_s + emt_voltage_vector(rot_now) - u_s * (1.0 + x.w0h);
+    const Complex e_next = e_p * rot_next + std::conj(e_n * rot_next);
+    Complex i_pred = (a + e_next) / (g + r);
+    double peak = 0.0;
+    for (int ph = 0; ph < 3; ++ph)
+      peak = std::max(peak, std::fabs(std::real(i_pred * kPhaseShift[ph])));
+    const double i_lim = kFastLimit * p_.refs.i_max_pu;
+    x.limiting = peak > i_lim;
+    if (x.limiting) {
+      i_pred *= i_lim / peak;
+      e_p = (i_pred * (g + r) - a - std::conj(e_n * rot_next)) / rot_next;
+    }
+  }
+  const double e_max = p_.modulation_max_pu * x.udc;
+  const double e_peak = std::abs(e_p) + std::abs(e_n);  // the largest phase voltage's bound
+  if (p_.dc_link.enabled && e_peak > e_max) {
+    e_p *= e_max / e_peak;
+    e_n *= e_max / e_peak;
+  } else if (!x.limiting) {
+    x.x_d += dt * ki * err_p.real();
+    x.x_q += dt * ki * err_p.imag();
+    x.x_n += dt * ki * err_n;
+  }
+  x.e_dq = e_p;
+  x.e_n = e_n;
+  return std::real(emt_voltage_vector(x.rot) * std::conj(i_s));
+}
+
 void GflConverter::emt_advance(double dt) {
   Emt& x = emt_;
   const EmtCircuit& c = *x.circuit;
   const ConverterDynamics& d = p_.dynamics;
   const double id_ref = gfl_d_reference(p_, x.udc, x.xdc);
-  DqCurrent cmd = gfl_current_command(p_, x.u_meas, x.theta_meas, logic_.mode, id_ref);
+  SequenceCommand cmd{gfl_current_command(p_, x.u_meas, x.theta_meas, logic_.mode, id_ref), {}};
+  if (x.dual) {
+    // The negative-sequence law on the measured U2 and the phase-current limit (SPEC.md §2b).
+    const NegativeSequenceParams& ns = p_.lvrt.negative_sequence;
+    const SequenceCurrents lim = limit_phase_currents(
+        ns, Complex(cmd.i1.d, cmd.i1.q), negative_sequence_command(ns, x.un_m), p_.refs.i_max_pu);
+    cmd = {{lim.i1.real(), lim.i1.imag()}, lim.i2};
+  }
   if (!x.delay.empty()) {
     x.delay.push_back(cmd);
     cmd = x.delay.front();
@@ -243,9 +399,16 @@ void GflConverter::emt_advance(double dt) {
   double p_c;  // converter pu, at the converter's terminal (the DC link's power)
   if (p_.emt_ideal_current_source) {
     const double ai = d.current_tau_s > 0.0 ? 1.0 - std::exp(-dt / d.current_tau_s) : 1.0;
-    x.id += ai * (cmd.d - x.id);
-    x.iq += ai * (cmd.q - x.iq);
-    p_c = u.real() * x.id + u.imag() * x.iq;  // eq. (5)
+    x.id += ai * (cmd.i1.d - x.id);
+    x.iq += ai * (cmd.i1.q - x.iq);
+    if (x.dual) {
+      x.i2 += ai * (cmd.i2 - x.i2);
+      p_c = std::real(u * x.rot * std::conj(emt_current_vector(x.rot)));  // instantaneous
+    } else {
+      p_c = u.real() * x.id + u.imag() * x.iq;  // eq. (5)
+    }
+  } else if (x.dual) {
+    p_c = emt_advance_averaged_dual(dt, cmd);
   } else {
     // Measured filter current (converter base) in the PLL frame.
     double iabc[3];
@@ -260,7 +423,7 @@ void GflConverter::emt_advance(double dt) {
     const double ti = std::max(d.current_tau_s, 20.0 * x.h);
     const double kp = l / ti, ki = r / ti;
     const double wl = (x.w0 + x.omega) * l;
-    const Complex err{cmd.d - x.id, cmd.q - x.iq};
+    const Complex err{cmd.i1.d - x.id, cmd.i1.q - x.iq};
     Complex e{u.real() + kp * err.real() + x.x_d - wl * x.iq,
               u.imag() + kp * err.imag() + x.x_q + wl * x.id};
     // Fast current limit, as a converter's peak-current control does: the filter current of the
@@ -308,9 +471,10 @@ void GflConverter::emt_advance(double dt) {
     x.udc += dt * (p_in_ - p_c - dc_chopper_power(p_.dc_link, x.udc)) / (2.0 * hdc * x.udc);
     x.xdc += dt * dc_pi_integrator_rate(p_, x.udc, x.xdc, logic_.mode.lvrt_active);
   }
-  // PLL, eq. (1), forward Euler at the EMT step.
+  // PLL, eq. (1), forward Euler at the EMT step (the DDSRF-PLL on the positive sequence's U_q).
+  const double uq = x.dual && p_.pll.type == PllType::kDdsrf ? x.u_p.imag() : u.imag();
   x.delta += dt * x.omega;
-  x.xi += dt * p_.pll.ki * u.imag();
+  x.xi += dt * p_.pll.ki * uq;
 }
 
 GflConverter::Signals GflConverter::emt_signals() const {
@@ -349,6 +513,15 @@ std::string GflConverter::emt_describe() const {
 
 bool GflConverter::emt_bus_currents(double i_abc[3]) const {
   const Emt& x = emt_;
+  if (x.dual && !p_.emt_ideal_current_source) {
+    for (int ph = 0; ph < 3; ++ph) i_abc[ph] = x.circuit->coupled_current(x.filter, ph);
+    return true;
+  }
+  if (x.dual) {
+    const Complex sv = k_ * emt_current_vector(unit_phasor(x.w0 * x.circuit->t() + x.delta));
+    for (int ph = 0; ph < 3; ++ph) i_abc[ph] = std::real(sv * kPhaseShift[ph]);
+    return true;
+  }
   phase_values(k_ * Complex(x.id, x.iq), x.w0 * x.circuit->t() + x.delta, i_abc);
   return true;
 }
@@ -356,11 +529,19 @@ bool GflConverter::emt_bus_currents(double i_abc[3]) const {
 std::string GflConverter::emt_check() const {
   const Emt& x = emt_;
   const std::pair<const char*, double> states[] = {
-      {"delta_c (rad)", x.delta},  {"PLL integrator (rad/s)", x.xi},
-      {"U_cd,m (pu)", x.ud_m},     {"U_cq,m (pu)", x.uq_m},
-      {"I_cd (pu)", x.id},         {"I_cq (pu)", x.iq},
-      {"u_dc (pu)", x.udc},        {"DC-PI integrator", x.xdc},
-      {"e_d (pu)", x.e_dq.real()}, {"e_q (pu)", x.e_dq.imag()}};
+      {"delta_c (rad)", x.delta},
+      {"PLL integrator (rad/s)", x.xi},
+      {"U_cd,m (pu)", x.ud_m},
+      {"U_cq,m (pu)", x.uq_m},
+      {"I_cd (pu)", x.id},
+      {"I_cq (pu)", x.iq},
+      {"u_dc (pu)", x.udc},
+      {"DC-PI integrator", x.xdc},
+      {"e_d (pu)", x.e_dq.real()},
+      {"e_q (pu)", x.e_dq.imag()},
+      {"|I_2| (pu)", std::abs(x.i2)},
+      {"|e_2| (pu)", std::abs(x.e_n)},
+      {"negative-sequence PI integrator", std::abs(x.x_n)}};
   // A non-finite state makes the sum non-finite: one test per step, the culprit on failure.
   double sum = 0.0;
   for (const auto& st : states) sum += st.second;
@@ -373,7 +554,7 @@ std::string GflConverter::emt_check() const {
   const double i_bound = kMaxCurrentPu * p_.refs.i_max_pu;
   if (std::norm(x.u) > kMaxVoltagePu * kMaxVoltagePu)
     return fmt::format("converter {}: |U_c| = {:.4g} pu", name(), std::abs(x.u));
-  if (x.id * x.id + x.iq * x.iq > i_bound * i_bound)
+  if (x.id * x.id + x.iq * x.iq + std::norm(x.i2) > i_bound * i_bound)
     return fmt::format("converter {}: |I_c| = {:.4g} pu (I_max = {} pu)", name(),
                        std::hypot(x.id, x.iq), p_.refs.i_max_pu);
   if (p_.dc_link.enabled && (x.udc <= 0.0 || x.udc > kMaxVoltagePu))
