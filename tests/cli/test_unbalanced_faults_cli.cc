@@ -180,4 +180,41 @@ TEST(UnbalancedFaultsCli, TheCase1LineToGroundExampleRunsInEmtWithItsFaultChanne
   EXPECT_EQ(ibrsim("simulate " + example + " --out " + out_dir("slg_rms")).code, 0);
 }
 
+// The converter under unbalance (docs/MODEL.md §16): its keys refused with the key (exit 2);
+// in EMT the sequence channels of every device, after the faults', and the summary's largest I2.
+TEST(UnbalancedFaultsCli, TheNegativeSequenceKeysAndChannels) {
+  const std::string example =
+      std::string("'") + IBRSIM_SOURCE_DIR + "/cases/examples/case1_slg.toml'";
+  for (const auto& [set, key] :
+       {std::pair{std::string("converter.gfl.lvrt.negative_sequence=vde"),
+                  std::string("converter.gfl.lvrt.negative_sequence")},
+        std::pair{std::string("converter.gfl.lvrt.k2=101"), std::string("converter.gfl.lvrt.k2")},
+        std::pair{std::string("converter.gfl.lvrt.negative_sequence_angle_deg=95"),
+                  std::string("converter.gfl.lvrt.negative_sequence_angle_deg")},
+        std::pair{std::string("converter.gfl.pll.type=sogi"),
+                  std::string("converter.gfl.pll.type")},
+        std::pair{std::string("converter.gfl.pll.ddsrf_filter_hz=-1"),
+                  std::string("converter.gfl.pll.ddsrf_filter_hz")}}) {
+    const CliRun r =
+        ibrsim("simulate " + example + " --engine emt --set " + set + " --out " + out_dir("ns"));
+    EXPECT_EQ(r.code, 2) << set << "\n" << r.err;
+    EXPECT_NE(r.err.find(key), std::string::npos) << r.err;
+  }
+  const CliRun r = ibrsim("simulate " + example +
+                          " --engine emt --set converter.gfl.lvrt.negative_sequence=vde4120 "
+                          "--set converter.gfl.pll.type=ddsrf --out " +
+                          out_dir("ns_run"));
+  ASSERT_EQ(r.code, 0) << r.err;
+  const std::string csv = slurp(temp_dir() / "ns_run" / "timeseries.csv");
+  const std::string header = csv.substr(0, csv.find('\n'));
+  EXPECT_NE(header.find(",f1.i_c_pu,gfl.u1_pu,gfl.u2_pu,gfl.u0_pu,gfl.i1_pu,gfl.i2_pu,"
+                        "gfl.i_peak_pu"),
+            std::string::npos)
+      << header;
+  const nlohmann::json s = nlohmann::json::parse(slurp(temp_dir() / "ns_run" / "summary.json"));
+  // K2 = k_q = 1.5 on U2 ≈ 0.2 pu, within the phase-current limit: a few tenths of a pu.
+  EXPECT_GT(s["converters"]["gfl"]["faults"]["f1"]["max_i2_pu"].get<double>(), 0.1);
+  EXPECT_LT(s["converters"]["gfl"]["faults"]["f1"]["max_i2_pu"].get<double>(), 1.0);
+}
+
 }  // namespace

@@ -244,5 +244,33 @@ TEST(EmtConverterUnbalance, TheDcLinkCarriesTheTwiceFundamentalRipple) {
   EXPECT_LT(harmonic(b.series, "gfl.u_dc_pu", 2.0), 0.05 * got);
 }
 
+// The sequence channels of a motor (system base) and of a converter (its own base): before the
+// fault, in a balanced steady state, |I1| is |P + jQ| / (S_b·U1) (the motor's drawn power; the
+// converter's i_pu), |I2| nothing, the largest phase current |I1|. Case 3 with an a-g fault.
+TEST(EmtConverterUnbalance, TheSequenceChannelsOfAMotorAndAConverter) {
+  const Scenario s = load_scenario(std::string(IBRSIM_SOURCE_DIR) + "/cases/paper/case3.toml",
+                                   {"fault.f1.type=ag", "simulation.t_end_s=0.2"});
+  const SimulationResult r = simulate_emt(s, EmtOptions{});
+  const TimeSeries& ts = r.series;
+  const std::vector<double>* pre = nullptr;
+  for (const auto& row : ts.rows)
+    if (row[ts.col("t_s")] <= 0.09 + 1e-9) pre = &row;
+  ASSERT_NE(pre, nullptr);
+  auto at = [&](const std::string& c) { return (*pre)[ts.col(c)]; };
+  const double i_motor =
+      std::hypot(at("im.p_mw"), at("im.q_mvar")) / s.base.s_base_mva / at("im.u1_pu");
+  std::printf(
+      "motor before the fault: i1 %.6f (|S|/U %.6f), i2 %.2e; converter i1 %.6f (i_pu "
+      "%.6f)\n",
+      at("im.i1_pu"), i_motor, at("im.i2_pu"), at("gfl.i1_pu"), at("gfl.i_pu"));
+  EXPECT_NEAR(at("im.i1_pu"), i_motor, 1e-4 * i_motor);
+  EXPECT_LT(at("im.i2_pu"), 1e-2 * i_motor);
+  EXPECT_NEAR(at("im.i_peak_pu"), i_motor, 2e-3 * i_motor);
+  EXPECT_NEAR(at("gfl.i1_pu"), at("gfl.i_pu"), 1e-3);
+  EXPECT_LT(at("gfl.i2_pu"), 1e-3);
+  EXPECT_NEAR(at("gfl.u1_pu"), at("gfl.u_pu"), 1e-3);
+  EXPECT_LT(at("gfl.u2_pu"), 1e-3);
+}
+
 }  // namespace
 }  // namespace ibrsim

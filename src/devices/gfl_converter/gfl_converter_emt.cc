@@ -46,7 +46,8 @@ double max_inductance(const EmtAttachment& a, bool faulted_only) {
 // model then oscillates (a ~300 Hz limit cycle of the LVRT law) at any step, and never
 // converges to the phasor result. |dI/dU| is the LVRT law's slope at the equilibrium of each
 // topology (K_q on its proportional branch, K_q·I_max/I_cd on the current circle, 0 saturated),
-// and at least K_q in a faulted topology (the voltage crosses the law's band). Measured on
+// and at least K_q (and a negative-sequence law's K2) in a faulted topology (the voltage crosses
+// the law's band). Measured on
 // Cases 1 and 2 and five variants: agreement with RMS exactly when T_m + T_i >= D; required here
 // with a 25 % margin.
 void GflConverter::emt_validate(const EmtAttachment& a) const {
@@ -61,7 +62,11 @@ void GflConverter::emt_validate(const EmtAttachment& a) const {
     for (const TopologyView& v : a.topologies) {
       const double lth = v.th.z_pu.imag() / w0;
       if (lth <= 0.0) continue;
-      double slope = v.faulted ? l.k_q : 0.0;
+      // A negative-sequence law closes the same loop in the negative sequence (U2 → I2 = K2·U2 →
+      // L_th·k·dI2/dt → U2, Z2 = Z1 in a static network) on an unbalanced fault.
+      const double k2 =
+          l.negative_sequence.law != NegativeSequenceLaw::kNone ? l.negative_sequence.k2 : 0.0;
+      double slope = v.faulted ? std::max(l.k_q, k2) : 0.0;
       ic.th = v.th;
       const auto pts = equilibria_at_delta(ic, delta0_);
       if (!pts.empty()) {
