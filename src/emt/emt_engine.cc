@@ -542,8 +542,11 @@ void EmtRun::fill_sequences(double dt) {
     out[1] = std::abs(v[0] + a2 * v[1] + a * v[2]) / 3.0;
     out[2] = std::abs(v[0] + v[1] + v[2]) / 3.0;
     out[3] = std::abs(c[0] + a * c[1] + a2 * c[2]) / 3.0 / seq_base_[i];
-    out[4] = std::abs(c[0] + a2 * c[1] + a * c[2]) / 3.0 / seq_base_[i];
+    const Complex v2 = (v[0] + a2 * v[1] + a * v[2]) / 3.0,
+                  i2 = (c[0] + a2 * c[1] + a * c[2]) / 3.0;
+    out[4] = std::abs(i2) / seq_base_[i];
     out[5] = peak / seq_base_[i];
+    out[6] = sequence_lead_deg(i2, v2);
   }
 }
 

@@ -1,10 +1,13 @@
 #include "rms/sequence_channels.h"
 
+#include <algorithm>
 #include <cmath>
+#include <optional>
 
 #include <fmt/format.h>
 
 #include "core/complex.h"
+#include "devices/gfl_converter/gfl_converter.h"
 
 namespace ibrsim {
 
@@ -24,6 +27,28 @@ RmsSequenceChannels::RmsSequenceChannels(const Scenario& s, const DeviceSet& d,
       net_(std::make_unique<PortNetwork>(s, device_and_fault_buses(s, d))),
       no_zero_path_(s.faults.size(), false) {
   net_->set_device_sequence(device_sequence_shunts(d, s.network.buses.size()));
+  base_.assign(d.all.size(), 1.0);
+  for (std::size_t i = 0; i < d.all.size(); ++i)
+    for (const GflConverter* c : d.converters)
+      if (c == d.all[i].get()) base_[i] = c->params().s_mva / s.base.s_base_mva;
+}
+
+void RmsSequenceChannels::put_device(std::size_t i, const Device& dev, Complex v1, Complex v2,
+                                     Complex v0, Complex i1, std::optional<Complex> i2_source,
+                                     std::vector<double>& row) const {
+  double* out = row.data() + layout_->sequence_column(i);
+  // A source's own I2; a passive device's from its admittance (injected: −Y·V).
+  const Complex i2 = i2_source ? *i2_source : -dev.rms_negative_sequence_admittance() * v2;
+  const Complex i0 = -dev.rms_zero_sequence_admittance() * v0;
+  double peak = 0.0;
+  for (const Complex& ph : phases_of_sequences(i0, i1, i2)) peak = std::max(peak, std::abs(ph));
+  out[0] = std::abs(v1);
+  out[1] = std::abs(v2);
+  out[2] = std::abs(v0);
+  out[3] = std::abs(i1) / base_[i];
+  out[4] = std::abs(i2) / base_[i];
+  out[5] = peak / base_[i];
+  out[6] = sequence_lead_deg(i2, v2);
 }
 
 void RmsSequenceChannels::fill(const RmsModel& model, double t, const double* y,
@@ -39,7 +64,7 @@ void RmsSequenceChannels::fill(const RmsModel& model, double t, const double* y,
           current[net_->port_of_device(devices_ + f)] += fi->second;
           break;
         }
-    fill_with_sources(model, t, y, current, row);
+    fill_with_sources(model, t, y, inj, current, row);
     return;
   }
   const std::vector<bool>& active = model.faults();
@@ -71,15 +96,16 @@ void RmsSequenceChannels::fill(const RmsModel& model, double t, const double* y,
     for (int k = 0; k < 3; ++k) out[k] = std::abs(sol.i_abc[static_cast<std::size_t>(k)]);
   }
   for (std::size_t i = 0; i < devices_; ++i) {
-    double* out = row.data() + layout_->sequence_column(i);
-    const std::size_t bus = model.devices().all[i]->bus();
-    out[0] = std::abs(model.device_voltage(i, y));
-    out[1] = eq ? std::abs(negative_sequence_voltage(*eq, sol, bus)) : 0.0;
-    out[2] = eq ? std::abs(zero_sequence_voltage(*eq, sol, bus)) : 0.0;
+    const Device& dev = *model.devices().all[i];
+    const std::size_t bus = dev.bus();
+    put_device(i, dev, model.device_voltage(i, y),
+               eq ? negative_sequence_voltage(*eq, sol, bus) : Complex(0.0),
+               eq ? zero_sequence_voltage(*eq, sol, bus) : Complex(0.0), inj[i], std::nullopt, row);
   }
 }
 
 void RmsSequenceChannels::fill_with_sources(const RmsModel& model, double t, const double* y,
+                                            const std::vector<Complex>& inj,
                                             const std::vector<Complex>& current,
                                             std::vector<double>& row) {
   const NegativeSequenceRows& neg = *model.negative_sequence();
@@ -109,11 +135,13 @@ void RmsSequenceChannels::fill_with_sources(const RmsModel& model, double t, con
     out[0] = out[1] = out[2] = i;
   }
   for (std::size_t i = 0; i < devices_; ++i) {
-    double* out = row.data() + layout_->sequence_column(i);
-    const std::size_t bus = model.devices().all[i]->bus();
-    out[0] = std::abs(model.device_voltage(i, y));
-    out[1] = std::abs(neg.negative_sequence_voltage_at(bus, sol, i2.data()));
-    out[2] = eq ? std::abs(zero_sequence_voltage(*eq, sol, bus)) : 0.0;
+    const Device& dev = *model.devices().all[i];
+    const std::size_t bus = dev.bus();
+    const std::optional<std::size_t> m = neg.source_of_device(i);
+    put_device(i, dev, model.device_voltage(i, y),
+               neg.negative_sequence_voltage_at(bus, sol, i2.data()),
+               eq ? zero_sequence_voltage(*eq, sol, bus) : Complex(0.0), inj[i],
+               m ? std::optional<Complex>(i2[*m]) : std::nullopt, row);
   }
 }
 

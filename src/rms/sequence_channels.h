@@ -9,6 +9,7 @@
 #pragma once
 
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -31,13 +32,20 @@ class RmsSequenceChannels {
   // With negative-sequence sources (RmsModel::negative_sequence): the fault's solution and the
   // negative-sequence voltages from the model's own rows.
   void fill_with_sources(const RmsModel& model, double t, const double* y,
-                         const std::vector<Complex>& current, std::vector<double>& row);
+                         const std::vector<Complex>& inj, const std::vector<Complex>& current,
+                         std::vector<double>& row);
+  // Device i's sequence voltages and currents (I1 its injection; I2 a source's own, else from
+  // its negative-sequence admittance; I0 from its zero-sequence one) into its columns.
+  void put_device(std::size_t i, const Device& dev, Complex v1, Complex v2, Complex v0, Complex i1,
+                  std::optional<Complex> i2_source, std::vector<double>& row) const;
 
   const Scenario* s_;
   const OutputLayout* layout_;
   std::size_t devices_;
   std::unique_ptr<PortNetwork> net_;
-  std::vector<bool> no_zero_path_;  // per fault: applied on an island without one
+  std::vector<bool> no_zero_path_;
+  std::vector<double> base_;  // per device: its current base over the system's (converters)  // per
+                              // fault: applied on an island without one
 };
 
 }  // namespace ibrsim

@@ -61,7 +61,8 @@ OutputLayout::OutputLayout(const Scenario& s, const DeviceSet& d, const std::str
     if (sequence_channels) {
       seq_col_ = columns_.size();
       for (const auto& dev : d.all)
-        for (const char* ch : {".u1_pu", ".u2_pu", ".u0_pu", ".i1_pu", ".i2_pu", ".i_peak_pu"}) {
+        for (const char* ch : {".u1_pu", ".u2_pu", ".u0_pu", ".i1_pu", ".i2_pu", ".i_peak_pu",
+                               ".i2_lead_deg"}) {
           columns_.push_back(dev->name() + ch);
           disc.push_back(false);
           met.push_back(true);

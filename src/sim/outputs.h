@@ -15,11 +15,19 @@
 
 #include <nlohmann/json.hpp>
 
+#include "core/complex.h"
 #include "core/timeseries.h"
 #include "io/scenario.h"
 #include "sim/device_set.h"
 
 namespace ibrsim {
+
+// The angle by which I2 leads V2 (degrees, (−180, 180]): the channels' i2_lead_deg, 0 where
+// either phasor is below 1e-9 pu (no negative sequence to compare).
+inline double sequence_lead_deg(Complex i2, Complex v2) {
+  if (!(std::abs(i2) > 1e-9 && std::abs(v2) > 1e-9)) return 0.0;
+  return std::arg(i2 * std::conj(v2)) * 180.0 / kPi;
+}
 
 class OutputLayout {
  public:
@@ -27,8 +35,8 @@ class OutputLayout {
   // columns only when it is the only converter). Throws InputError for an unknown name, and for
   // a channel pattern (Scenario::output) that matches no column.
   // `sequence_channels`: in a scenario with an unbalanced fault, every device's sequence
-  // voltages DEVICE.u1_pu, u2_pu, u0_pu and currents DEVICE.i1_pu, i2_pu, i_peak_pu too, after
-  // the faults' channels (both engines).
+  // voltages DEVICE.u1_pu, u2_pu, u0_pu and currents DEVICE.i1_pu, i2_pu, i_peak_pu and i2_lead_deg
+  // too, after the faults' channels (both engines).
   OutputLayout(const Scenario& s, const DeviceSet& d, const std::string& converter,
                bool sequence_channels = false);
 
@@ -51,9 +59,10 @@ class OutputLayout {
   // With sequence_channels and an unbalanced fault: device i's |V1|, |V2|, |V0| at its bus (pu)
   // start at sequence_column(i), after the faults' channels; its current's |I1|, |I2| and its
   // largest phase current (a converter's on its own base, a motor's and a machine's on the
-  // system base; EMT: one-cycle DFT and one-cycle rms) at sequence_current_column(i).
+  // system base; EMT: one-cycle DFT and one-cycle rms) at sequence_current_column(i), then the
+  // angle by which I2 leads V2 (degrees, (−180, 180]; 0 where either is below 1e-9 pu).
   bool has_sequence_channels() const { return seq_col_ != 0; }
-  static constexpr std::size_t kSequenceChannels = 6;
+  static constexpr std::size_t kSequenceChannels = 7;
   std::size_t sequence_column(std::size_t i) const { return seq_col_ + kSequenceChannels * i; }
   std::size_t sequence_current_column(std::size_t i) const { return sequence_column(i) + 3; }
   // The buses whose voltage channels are computed, and where bus k's (u_pu, angle_deg) are.

@@ -93,8 +93,15 @@ TEST_P(NegativeSequenceRms, SteadyFaultEqualsThePassiveShuntSolution) {
     EXPECT_NEAR(last(r, "c.u2_pu"), u2, 2e-4 * u2) << what << " u2";
     EXPECT_NEAR(last(r, "c.u0_pu"), std::abs(zero_sequence_voltage(eq, sol, f)), 2e-4)
         << what << " u0";
-    // The source acts: without it (law "none") U2 is larger by the shunt's share.
-    EXPECT_GT(std::abs(eq.z2()), 0.0);
+    // The channels of the converter's own currents: I2 = k2·U2 leading by 90° (converter base),
+    // I1 its positive-sequence current, the largest phase current from both.
+    // (the state at 0.6 s: the PLL's last settling, ~1e-5)
+    EXPECT_NEAR(last(r, "c.i2_pu"), kK2 * last(r, "c.u2_pu"), 1e-4 * last(r, "c.i2_pu")) << what;
+    EXPECT_NEAR(last(r, "c.i2_lead_deg"), 90.0, 0.01) << what;
+    const double id = last(r, "c.i_d_pu"), iq = last(r, "c.i_q_pu");
+    EXPECT_NEAR(last(r, "c.i1_pu"), std::hypot(id, iq), 1e-9) << what;
+    EXPECT_GE(last(r, "c.i_peak_pu"), std::max(last(r, "c.i1_pu"), last(r, "c.i2_pu")) - 1e-12);
+    EXPECT_LE(last(r, "c.i_peak_pu"), last(r, "c.i1_pu") + last(r, "c.i2_pu") + 1e-12);
   }
 }
 
@@ -107,6 +114,22 @@ TEST(NegativeSequenceRms, TheSourceLowersTheNegativeSequenceVoltage) {
   const SimulationResult none = simulate_rms(with_law("ag", false, NegativeSequenceLaw::kNone));
   const SimulationResult vde = simulate_rms(with_law("ag", false));
   EXPECT_LT(last(vde, "c.u2_pu"), 0.95 * last(none, "c.u2_pu"));
+  EXPECT_EQ(last(none, "c.i2_pu"), 0.0);
+  EXPECT_EQ(last(none, "c.i2_lead_deg"), 0.0);
+}
+
+// The phase-current limit binds (k2 large): no phase current command above i_max with the
+// positive sequence's priority, and I2 is what is left (the steady I equals the command).
+TEST(NegativeSequenceRms, TheLimitHoldsTheLargestPhaseCurrent) {
+  Scenario s = with_law("ag", false);
+  s.converters.at(0).lvrt.negative_sequence.k2 = 20.0;
+  s.converters.at(0).refs.i_max_pu = 0.9;
+  const SimulationResult r = simulate_rms(s);
+  const double i_max = s.converters.at(0).refs.i_max_pu;
+  EXPECT_NEAR(last(r, "c.i_peak_pu"), i_max, 1e-4 * i_max);
+  EXPECT_LT(last(r, "c.i2_pu"), 0.9 * 20.0 * last(r, "c.u2_pu"));
+  EXPECT_GT(last(r, "c.i2_pu"), 0.01);
+  EXPECT_NEAR(last(r, "c.i2_lead_deg"), 90.0, 0.01);
 }
 
 }  // namespace

@@ -131,5 +131,72 @@ TEST(UnbalancedCrossEngine, Case1CircuitWithTheTraditionalLawAveraged) {
   for (const std::string type : {"ag", "bc", "bcg"}) compare(type, Mode::kLawAveraged);
 }
 
+// Both laws and the three negative-sequence choices (issue #26, "Cross-engine"): the RMS model's
+// converter (rms/negative_sequence_rows.h for vde4120 and ieee2800) against the EMT averaged
+// model with its dual-sequence control, on the last on-fault sample of a 0.5 s fault: the
+// on-fault δ_c change within 3°, the PCC's U1 and U2 within 3 % and the converter's I2 within 5 %
+// (with "none" both below 0.02 pu) while the phase-current limit does not bind (k2 = 0.5,
+// I_max = 1.5). With Case 1's own k2 = K_q and I_max = 1 the limit binds in every case (ag: |I1|
+// 0.83 and I2 0.22 reach I_max on a phase; bc: I1 0.91 leaves I2 0.09 of a demanded 0.75), I2
+// is what the limit leaves, and a 0.5 % difference in the largest phase current (EMT 0.9947
+// against 1.0000, bc) is a 5 % difference in I2 (10 % for bcg with the decoupled law: 0.0439
+// against 0.0491): there the largest phase current agrees within 1 % and I2 within 1 % of
+// I_max. The EMT model's I2 settles slowly with the limit binding (ag: lead 93°
+// at 0.24 s, 91° at 0.59 s against 90°), hence the long fault (docs/MODEL.md §16).
+void compare_laws(const std::string& type, const std::string& strategy, const std::string& neg,
+                  bool binding) {
+  constexpr double kSettled = 0.59;
+  std::vector<std::string> sets = {
+      "fault.f1.type=" + type, "fault.f1.duration_s=0.5", "simulation.t_end_s=0.65",
+      "converter.gfl.lvrt.strategy=" + strategy, "converter.gfl.lvrt.negative_sequence=" + neg};
+  if (neg == "ieee2800") sets.push_back("converter.gfl.lvrt.negative_sequence_angle_deg=95");
+  if (!binding && neg != "none")
+    sets.insert(sets.end(), {"converter.gfl.lvrt.k2=0.5", "converter.gfl.i_max_pu=1.5"});
+  const Scenario s =
+      load_scenario(std::string(IBRSIM_SOURCE_DIR) + "/cases/examples/case1_slg.toml", sets);
+  const SimulationResult rms = simulate_rms(s);
+  const SimulationResult emt = simulate_emt(s);
+  const std::string what =
+      type + " " + strategy + " " + neg + (binding ? " (limit binding)" : " (k2 0.5, I_max 1.5)");
+  auto both = [&](const char* ch) {
+    return std::array<double, 2>{at(rms.series, std::string("gfl.") + ch, kSettled),
+                                 at(emt.series, std::string("gfl.") + ch, kSettled)};
+  };
+  const double d_r = rms.summary["delta_change_on_fault_deg"].get<double>(),
+               d_e = emt.summary["delta_change_on_fault_deg"].get<double>();
+  const auto u1 = both("u1_pu"), u2 = both("u2_pu"), i2 = both("i2_pu"), pk = both("i_peak_pu");
+  std::printf(
+      "%s: delta change RMS %.2f EMT %.2f; U1 %.4f/%.4f U2 %.4f/%.4f I2 %.4f/%.4f "
+      "peak %.4f/%.4f\n",
+      what.c_str(), d_r, d_e, u1[0], u1[1], u2[0], u2[1], i2[0], i2[1], pk[0], pk[1]);
+  EXPECT_NEAR(d_e, d_r, 3.0) << what;
+  EXPECT_NEAR(u1[1], u1[0], 0.03 * u1[0]) << what;
+  EXPECT_NEAR(u2[1], u2[0], 0.03 * u2[0]) << what;
+  if (neg == "none") {
+    EXPECT_LT(i2[0], 0.02) << what;
+    EXPECT_LT(i2[1], 0.02) << what;
+    return;
+  }
+  EXPECT_GT(i2[0], 0.04) << what;
+  if (binding) {
+    EXPECT_NEAR(pk[0], s.converters[0].refs.i_max_pu, 1e-3) << what;
+    EXPECT_NEAR(pk[1], pk[0], 0.01 * pk[0]) << what;
+    EXPECT_NEAR(i2[1], i2[0], 0.01 * s.converters[0].refs.i_max_pu) << what;
+  } else {
+    EXPECT_LT(pk[0], 0.99 * s.converters[0].refs.i_max_pu) << what;
+    EXPECT_NEAR(i2[1], i2[0], 0.05 * i2[0]) << what;
+  }
+}
+
+TEST(UnbalancedCrossEngine, Case1CircuitBothLawsAndTheNegativeSequenceChoices) {
+  for (const std::string type : {"ag", "bc", "bcg"})
+    for (const std::string strategy : {"traditional", "decoupled"})
+      for (const std::string neg : {"none", "vde4120", "ieee2800"})
+        for (const bool binding : {false, true}) {
+          if (neg == "none" && binding) continue;
+          compare_laws(type, strategy, neg, binding);
+        }
+}
+
 }  // namespace
 }  // namespace ibrsim
