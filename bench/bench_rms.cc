@@ -84,6 +84,25 @@ void BM_Case4(benchmark::State& state, const char* engine, const char* strategy)
   }
   state.counters["peak_rss_mb"] = bench::cli_peak_rss_mb(args);
 }
+// Issue #26: Case 1's circuit (cases/examples/case1_slg.toml, 1 s) with its fault balanced
+// ("abc") and line to ground ("ag"), the converter with balanced currents ("none") and with the
+// negative-sequence law ("vde4120": the RMS engine's negative-sequence rows). Goals: the
+// line-to-ground run at most 2x the balanced one in RMS, 1.2x in EMT.
+void BM_Unbalanced(benchmark::State& state, const char* engine, const char* type, const char* law) {
+  const Scenario s =
+      load_scenario(std::string(IBRSIM_SOURCE_DIR) + "/cases/examples/case1_slg.toml",
+                    {std::string("fault.f1.type=") + type,
+                     std::string("converter.gfl.lvrt.negative_sequence=") + law});
+  const bool emt = std::string(engine) == "emt";
+  long steps = 0;
+  for (auto _ : state) {
+    const SimulationResult r = emt ? simulate_emt(s) : simulate_rms(s);
+    steps = r.steps;
+    benchmark::DoNotOptimize(r.summary);
+  }
+  state.counters["steps"] = static_cast<double>(steps);
+}
+
 BENCHMARK_CAPTURE(BM_Case4, rms_traditional, "rms", "traditional")->Apply(bench::in_ms_with_min);
 BENCHMARK_CAPTURE(BM_Case4, rms_decoupled, "rms", "decoupled")->Apply(bench::in_ms_with_min);
 BENCHMARK_CAPTURE(BM_Case4, emt_traditional, "emt", "traditional")->Apply(bench::in_ms_with_min);
@@ -131,5 +150,14 @@ BENCHMARK_CAPTURE(BM_Analyze, case1, "case1")->Apply(bench::in_ms_with_min);
 BENCHMARK_CAPTURE(BM_Analyze, case3, "case3")->Apply(bench::in_ms_with_min);
 
 }  // namespace
+
+BENCHMARK_CAPTURE(BM_Unbalanced, rms_abc, "rms", "abc", "none")->Apply(bench::in_ms_with_min);
+BENCHMARK_CAPTURE(BM_Unbalanced, rms_ag, "rms", "ag", "none")->Apply(bench::in_ms_with_min);
+BENCHMARK_CAPTURE(BM_Unbalanced, rms_ag_vde4120, "rms", "ag", "vde4120")
+    ->Apply(bench::in_ms_with_min);
+BENCHMARK_CAPTURE(BM_Unbalanced, emt_abc, "emt", "abc", "none")->Apply(bench::in_ms_with_min);
+BENCHMARK_CAPTURE(BM_Unbalanced, emt_ag, "emt", "ag", "none")->Apply(bench::in_ms_with_min);
+BENCHMARK_CAPTURE(BM_Unbalanced, emt_ag_vde4120, "emt", "ag", "vde4120")
+    ->Apply(bench::in_ms_with_min);
 
 BENCHMARK_MAIN();

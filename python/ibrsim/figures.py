@@ -324,6 +324,51 @@ def fig17(cases, out_dir):
     return _save(fig, out_dir, "fig17")
 
 
+def unbalanced_case1_slg(cases, out_dir):
+    """Case 1's circuit, a-g fault at the load bus (cases/examples/case1_slg.toml), the converter
+    with the VDE-AR-N 4120 negative-sequence law: the PCC's phase voltages (EMT), its sequence
+    voltages and the converter's sequence currents, RMS (solid) over EMT (dashed)."""
+    examples = os.path.join(os.path.dirname(os.path.abspath(cases)), "examples")
+    s = load(os.path.join(examples, "case1_slg.toml"))
+    s.set("converter.gfl.lvrt.negative_sequence", "vde4120")
+    s.set("simulation.t_end_s", 0.4)
+    r = s.simulate()
+    e = s.simulate(engine="emt", waveforms=True)
+    w = e.waveforms
+    fig, axes = plt.subplots(3, 1, figsize=(9, 8), sharex=True)
+    ax = axes[0]
+    for ph, color in (("a", "tab:blue"), ("b", "tab:orange"), ("c", "tab:green")):
+        ax.plot(w["t_s"], w["v_%s_pu" % ph], color=color, lw=0.7, label="v_%s (EMT)" % ph)
+    ax.set_ylabel("PCC phase voltage (pu)")
+    ax.set_title("(a) PCC phase voltages (EMT)", fontsize=9)
+    ax.legend(fontsize=7, loc="lower right", ncol=3)
+    ax = axes[1]
+    for ch, color, label in (("gfl.u1_pu", "tab:blue", "U1"), ("gfl.u2_pu", "tab:red", "U2"),
+                             ("gfl.u0_pu", "tab:grey", "U0")):
+        ax.plot(r["t_s"], r[ch], color=color, lw=1.4, label=label + " RMS")
+        ax.plot(e["t_s"], e[ch], color=color, lw=1.0, ls="--", label=label + " EMT")
+    ax.set_ylabel("sequence voltage (pu)")
+    ax.set_title("(b) PCC sequence voltages", fontsize=9)
+    ax.legend(fontsize=7, loc="center right", ncol=3)
+    ax = axes[2]
+    for ch, color, label in (("gfl.i1_pu", "tab:blue", "I1"), ("gfl.i2_pu", "tab:red", "I2"),
+                             ("gfl.i_peak_pu", "black", "largest phase")):
+        ax.plot(r["t_s"], r[ch], color=color, lw=1.4, label=label + " RMS")
+        ax.plot(e["t_s"], e[ch], color=color, lw=1.0, ls="--", label=label + " EMT")
+    ax.set_ylabel("converter current (pu, S_c)")
+    ax.set_xlabel("t (s)")
+    ax.set_title("(c) converter sequence currents (I2 = k2·U2 leading by 90°, the largest phase "
+                 "held at I_max)", fontsize=9)
+    ax.legend(fontsize=7, loc="center right", ncol=3)
+    for a in axes:
+        a.axvspan(0.1, 0.25, color="grey", alpha=0.1)
+        a.grid(alpha=0.3)
+    fig.suptitle("Case 1 circuit, a-g fault at the load bus, negative-sequence law vde4120 "
+                 "(k2 = K_q): RMS solid, EMT dashed (docs/MODEL.md §16)", fontsize=10)
+    fig.tight_layout()
+    return _save(fig, out_dir, "unbalanced_case1_slg")
+
+
 # ---------------------------------------------------------------- sweeps (issue #13)
 
 
@@ -501,6 +546,7 @@ FIGURES = {
     "fig14": fig14,
     "fig15": fig15,
     "fig17": fig17,
+    "unbalanced_case1_slg": unbalanced_case1_slg,
     "sweep_case2_cct": sweep_case2_cct,
     "sweep_case1_peak": sweep_case1_peak,
     "smallsignal_root_locus": smallsignal_root_locus,

@@ -252,6 +252,7 @@ class EmtRun {
   std::vector<double> seq_row_, seq_base_;
   std::vector<std::size_t> seq_cols_;
   std::optional<Meters> seq_meters_;
+  void prime_sequence_meters();
   long k_out_ = 0;  // the next output instant: k_out_·output_step_s
 
   struct Switching {
@@ -395,6 +396,34 @@ void EmtRun::set_up_outputs() {
     for (std::size_t i = 0; i < devices_.all.size(); ++i)
       for (const GflConverter* c : devices_.converters)
         if (c == devices_.all[i].get()) seq_base_[i] = c->params().s_mva / s_.base.s_base_mva;
+    prime_sequence_meters();
+  }
+}
+
+// The sequence meters' last cycle before t = 0: the steady state's sinusoids (the network's
+// phasors, the devices' operating currents), so that the one-cycle DFT holds the pre-fault
+// sequences from the first sample instead of a partial cycle's (a U2 of 1 pu at t = 0).
+void EmtRun::prime_sequence_meters() {
+  const Eigen::VectorXcd v0 = network_phasors(s_, devices_);
+  const auto steps = static_cast<long>(std::ceil(period_ / h_ - 1e-9));
+  std::vector<double> scratch(seq_row_.size());
+  for (long n = steps; n >= 1; --n) {
+    const double t = -static_cast<double>(n) * h_;
+    const Complex back = unit_phasor(-w0_ * t);
+    for (std::size_t i = 0; i < devices_.all.size(); ++i) {
+      const Device& d = *devices_.all[i];
+      const Complex v = v0(static_cast<Eigen::Index>(d.bus())), cur = d.operating_injection();
+      double* x = &scratch[kSequenceMeters * i];
+      for (int k = 0; k < 3; ++k, x += 5) {
+        const double vk = phase_value(v, w0_ * t, k), ik = phase_value(cur, w0_ * t, k);
+        x[0] = (vk * back).real();
+        x[1] = (vk * back).imag();
+        x[2] = (ik * back).real();
+        x[3] = (ik * back).imag();
+        x[4] = ik * ik;
+      }
+    }
+    seq_meters_->add(h_, scratch, seq_cols_, period_);
   }
 }
 
