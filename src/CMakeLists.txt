@@ -35,6 +35,7 @@ configure_file("${CMAKE_CURRENT_BINARY_DIR}/compliance_codes_data.cc.new"
                "${CMAKE_CURRENT_BINARY_DIR}/compliance_codes_data.cc" COPYONLY)
 add_library(ibrsim_model STATIC
   network/network.cc
+  network/windings.cc
   network/case_network.cc
   network/thevenin.cc
   network/sequence_network.cc

@@ -41,6 +41,7 @@ add_executable(ibrsim_reference_tests reference/test_rms_reference.cc reference/
                                       reference/test_taps.cc
                                       reference/test_smallsignal_reference.cc
                                       reference/test_unbalanced_rms.cc
+                                      reference/test_windings.cc
                                       reference/test_smallsignal_large.cc
                                       reference/test_smallsignal_boundary.cc)
 target_link_libraries(ibrsim_reference_tests PRIVATE ibrsim_lib GTest::gtest_main)
@@ -66,6 +67,7 @@ add_executable(ibrsim_cli_tests cli/test_cli.cc cli/test_hostile_input.cc cli/te
                                cli/test_comply_cli.cc
                                cli/test_unbalanced_faults_cli.cc
                                cli/test_unbalanced_rms_cli.cc
+                               cli/test_windings_cli.cc
                                cli/test_smallsignal_cli.cc)
 target_link_libraries(ibrsim_cli_tests PRIVATE GTest::gtest_main nlohmann_json::nlohmann_json)
 target_compile_definitions(ibrsim_cli_tests PRIVATE

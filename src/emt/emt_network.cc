@@ -17,6 +17,25 @@ namespace ibrsim {
 namespace {
 
 constexpr double kSmallR = kIdealSourceR_pu;  // an ideal source or a bolted switch
+// A transformer's delta side and a floating neutral (an ungrounded wye winding, a wye load's
+// star point is not one: its three impedances fix it) have no path to ground in the zero
+// sequence: each such node takes this resistance to ground, so that the nodal matrix stays
+// regular (docs/MODEL.md §16): 1e-6 pu of conductance, 0.5 GΩ on 230 kV / 100 MVA.
+constexpr double kFloatingGroundR = 1e6;
+
+// The nodes a transformer's windings add: a neutral for each wye winding that is not solidly
+// grounded (an ungrounded one, or one through z_ground).
+int winding_nodes(const Branch& br) {
+  if (!has_windings(br)) return 0;
+  int n = 0;
+  for (Winding w : {br.windings.from, br.windings.to})
+    if (w == Winding::kWye || (w == Winding::kGroundedWye && br.z_ground_pu != Complex(0.0))) ++n;
+  return n;
+}
+// The node a load adds: a wye's star point.
+int load_nodes(const Shunt& sh) {
+  return sh.connection == LoadConnection::kWye ? 1 : 0;
+}
 
 // A three-phase phase shifter's voltage ratio: v_secondary = T·v_primary/t rotates the space
 // vector by −θ (the positive sequence by −θ, the negative by +θ) and keeps the zero sequence,
@@ -146,13 +165,14 @@ std::optional<ZeroSequence> branch_zero_sequence(const Scenario& s, const Branch
                                                  std::vector<std::string>& defaulted) {
   const bool given = br.z0_pu || br.b0_pu;
   const std::string key = "branch." + br.name + (br.z0_pu ? ".z0_pu" : ".b0_pu");
-  if (has_tap(br)) {
-    // A transformer: its windings (YNd, ...) are not modelled yet; without them z0 = z.
+  if (is_transformer(br)) {
+    // A transformer: three single-phase units (z0 = z through a YNyn, add_windings otherwise).
     if (given)
       throw InputError(s.where(key), key,
-                       "zero-sequence data on a branch with a tap or a phase shift (a "
-                       "transformer) is not represented by the EMT engine yet (its windings, "
-                       "issue #26): leave z0_pu and b0_pu out (z0 = z)");
+                       "zero-sequence data on a transformer (a tap, a phase shift or "
+                       "transformer = true) is not represented by the EMT engine: its three "
+                       "single-phase units have z0 = z and their windings set the zero-sequence "
+                       "path (connection, z_ground_pu); leave z0_pu and b0_pu out");
     return std::nullopt;
   }
   if (!unbalanced && !given) return std::nullopt;
@@ -201,6 +221,13 @@ class NetworkBuilder {
                                    double ratio = 1.0);
   void add_branches();
   void add_branch(std::size_t bi, const std::vector<bool>& breakered, int& next_node);
+  // A transformer's windings between the three-phase nodes a (from) and b (to).
+  void add_windings(const Branch& br, int a, int b, int& next_node);
+  // One phase's impedance from node a to node b (−1: ground): R-L, R-C or R.
+  int add_phase_impedance(int a, int b, Complex z);
+  // The loads: a grounded wye's impedances to ground, a wye's to its star point (a node of its
+  // own), a delta's 3·z between the phases.
+  void add_loads();
   // A line's charging b/2 at one end (scale: 1/t² at a tapped from end), with its zero-sequence
   // b0/2 when coupled (b0 not null): C0 = b0/2 from each phase to ground and (b − b0)/6 between
   // the phases.
@@ -219,6 +246,7 @@ class NetworkBuilder {
   EmtCircuit& circuit_;
   EmtNetwork en_;
   bool unbalanced_ = false;
+  int next_node_ = 0;                   // the next of the nodes that branches and loads add
   std::vector<std::string> defaulted_;  // lines on the default zero-sequence data
   struct Charging {
     int node;
@@ -228,6 +256,12 @@ class NetworkBuilder {
   std::vector<Charging> charging_;          // in the order the nodes first appear
   std::map<int, std::size_t> charging_at_;  // node -> index in charging_
 };
+
+int NetworkBuilder::add_phase_impedance(int a, int b, Complex z) {
+  if (z.imag() > 0.0) return circuit_.add_series_rl(a, b, z.real(), z.imag() / w0_);
+  if (z.imag() < 0.0) return circuit_.add_series_rc(a, b, z.real(), -1.0 / (w0_ * z.imag()));
+  return circuit_.add_resistor(a, b, std::max(z.real(), kSmallR));
+}
 
 std::array<int, 3> NetworkBuilder::add_impedance(int a_base, int b_base, Complex z, Complex i0,
                                                  double ratio) {
@@ -269,8 +303,7 @@ EmtNetwork NetworkBuilder::build() {
   for (std::size_t b = 0; b < net_.buses.size(); ++b)
     for (int k = 0; k < 3; ++k) en_.v_init[bus_node(b, k)] = phase_value(vbus(b), 0.0, k);
   add_branches();
-  for (const auto& sh : net_.shunts)
-    add_impedance(bus_node(sh.bus, 0), -1, sh.z_pu, vbus(sh.bus) / sh.z_pu);
+  add_loads();
   add_sources();
   add_faults(s_, w0_, circuit_, en_);
   if (!defaulted_.empty()) {
@@ -294,9 +327,9 @@ void NetworkBuilder::add_branches() {
   for (const auto& f : s_.faults)
     for (std::size_t b : f.trip_branches) breakered[b] = true;
   en_.breaker_switch.resize(net_.branches.size());
-  int next_node = static_cast<int>(3 * net_.buses.size());
-  for (const auto& f : s_.faults) next_node += fault_nodes(f);
-  for (std::size_t bi = 0; bi < net_.branches.size(); ++bi) add_branch(bi, breakered, next_node);
+  next_node_ = static_cast<int>(3 * net_.buses.size());
+  for (const auto& f : s_.faults) next_node_ += fault_nodes(f);
+  for (std::size_t bi = 0; bi < net_.branches.size(); ++bi) add_branch(bi, breakered, next_node_);
   stamp_charging();
 }
 
@@ -333,7 +366,9 @@ void NetworkBuilder::add_branch(std::size_t bi, const std::vector<bool>& breaker
     b = next_node + 3;
     next_node += 6;
   }
-  if (zs) {
+  if (has_windings(br)) {
+    add_windings(br, a, b, next_node);
+  } else if (zs) {
     // A line's phases coupled through its zero-sequence impedance (no tap here).
     const CoupledRl m = coupled_rl(br.z_pu, zs->z0, w0_);
     const int g = circuit_.add_coupled_rl({a, a + 1, a + 2}, {b, b + 1, b + 2}, m.r, m.l);
@@ -350,6 +385,94 @@ void NetworkBuilder::add_branch(std::size_t bi, const std::vector<bool>& breaker
     const double* b0 = zs ? &zs->b0 : nullptr;
     add_charging(a, br.from, br.b_pu, b0, 1.0 / (t * t));
     add_charging(b, br.to, br.b_pu, b0, 1.0);
+  }
+}
+
+// Three single-phase units k = 0, 1, 2, each an R-L on the to side's winding k (from node
+// b + k to its partner: the to winding's neutral, or the next phase of a delta) whose primary
+// is the from side's winding k scaled by α (EmtCircuit::set_primary). A winding's voltage is
+// g·V of its phase's positive-sequence phasor: g = 1 for a wye (phase to neutral), √3·e^{+j30°}
+// for a delta winding from phase k to k + 1, √3·e^{−j30°} from k to k + 2. The unit's relation
+// α·w_from − w_to = z_w·i then equals the phasor model (Branch, τ = t·e^{jN·30°}) in the positive
+// sequence when α = |g_to|/(|g_from|·t) and z_w = |g_to|²·z (a delta's winding impedance is 3·z,
+// its line current √3 times its winding current); the pairing of the delta's phases gives the
+// clock: YNd1 to k + 1, YNd11 to k + 2, Dyn1 from k + 2, Dyn11 from k + 1, Dd0 both to k + 1.
+// The negative sequence then turns the other way and the zero sequence follows the windings.
+void NetworkBuilder::add_windings(const Branch& br, int a, int b, int& next_node) {
+  const WindingConnection& w = br.windings;
+  const std::string key = "branch." + br.name + ".connection";
+  if (br.shift_deg != 0.0)
+    throw InputError(s_.where(key), key,
+                     "a phase shift (shift_deg) together with a winding connection other than "
+                     "YNyn0 is not represented by the EMT engine: give shift_deg = 0");
+  if (br.z_pu.imag() < 0.0)
+    throw InputError(s_.where(key), key,
+                     "a transformer's windings need a resistive or inductive z_pu");
+  // A wye's neutral: ground when solidly grounded, else a node of its own (through z_ground,
+  // or floating with the high resistance).
+  auto neutral = [&](Winding wd) {
+    if (wd == Winding::kGroundedWye && br.z_ground_pu == Complex(0.0)) return -1;
+    const int n = next_node++;
+    en_.v_init[static_cast<std::size_t>(n)] = 0.0;
+    if (wd == Winding::kGroundedWye)
+      add_phase_impedance(n, -1, br.z_ground_pu);
+    else
+      circuit_.add_resistor(n, -1, kFloatingGroundR);
+    return n;
+  };
+  const int nf = w.from == Winding::kDelta ? -1 : neutral(w.from);
+  const int nt = w.to == Winding::kDelta ? -1 : neutral(w.to);
+  for (auto [delta, base] : {std::pair{w.from, a}, std::pair{w.to, b}})
+    if (delta == Winding::kDelta)
+      for (int k = 0; k < 3; ++k) circuit_.add_resistor(base + k, -1, kFloatingGroundR);
+  // The partner of phase k in each winding (−1: none, a wye's neutral is taken instead), and
+  // the winding's g (of phase a).
+  const int from_step = w.from == Winding::kDelta ? (w.clock == 1 ? 2 : 1) : 0;
+  const int to_step = w.to == Winding::kDelta ? (w.clock == 11 ? 2 : 1) : 0;
+  auto g = [](int step) { return step == 0 ? Complex(1.0) : 1.0 - kPhaseShift[step]; };
+  const double sqrt3 = std::sqrt(3.0);
+  const double alpha = (to_step ? sqrt3 : 1.0) / ((from_step ? sqrt3 : 1.0) * br.tap_ratio);
+  const Complex zw = (to_step ? 3.0 : 1.0) * br.z_pu;
+  const Complex i_unit = (alpha * g(from_step) * vbus(br.from) - g(to_step) * vbus(br.to)) / zw;
+  for (int k = 0; k < 3; ++k) {
+    const int to_node = b + k;
+    const int to_partner = to_step ? b + (k + to_step) % 3 : nt;
+    const int from_partner = from_step ? a + (k + from_step) % 3 : nf;
+    // (Its a side is the primary below: the node given here is not used.)
+    const int el = add_phase_impedance(a + k, to_node, zw);
+    // α·(v_from,k − v_from partner) + v_to partner − v_to,k.
+    circuit_.set_primary(el, {a + k, from_partner, to_partner}, {alpha, -alpha, 1.0});
+    circuit_.set_initial_current(el, phase_value(i_unit, 0.0, k));
+  }
+}
+
+void NetworkBuilder::add_loads() {
+  for (const auto& sh : net_.shunts) {
+    const int a = bus_node(sh.bus, 0);
+    const Complex v = vbus(sh.bus);
+    switch (sh.connection) {
+      case LoadConnection::kWyeGrounded:
+        add_impedance(a, -1, sh.z_pu, v / sh.z_pu);
+        break;
+      case LoadConnection::kWye: {
+        const int star = next_node_++;
+        en_.v_init[static_cast<std::size_t>(star)] = 0.0;
+        for (int k = 0; k < 3; ++k) {
+          const int el = add_phase_impedance(a + k, star, sh.z_pu);
+          circuit_.set_initial_current(el, phase_value(v / sh.z_pu, 0.0, k));
+        }
+        break;
+      }
+      case LoadConnection::kDelta: {
+        // 3·z from phase k to k + 1: the current (V_k − V_k+1)/(3z).
+        const Complex i = v * (1.0 - kPhaseShift[1]) / (3.0 * sh.z_pu);
+        for (int k = 0; k < 3; ++k) {
+          const int el = add_phase_impedance(a + k, a + (k + 1) % 3, 3.0 * sh.z_pu);
+          circuit_.set_initial_current(el, phase_value(i, 0.0, k));
+        }
+        break;
+      }
+    }
   }
 }
 
@@ -440,7 +563,10 @@ int network_nodes(const Scenario& s) {
   std::vector<bool> breakered(s.network.branches.size(), false);
   for (const auto& f : s.faults)
     for (std::size_t b : f.trip_branches) breakered[b] = true;
-  return nodes + 6 * static_cast<int>(std::count(breakered.begin(), breakered.end(), true));
+  nodes += 6 * static_cast<int>(std::count(breakered.begin(), breakered.end(), true));
+  for (const auto& br : s.network.branches) nodes += winding_nodes(br);
+  for (const auto& sh : s.network.shunts) nodes += load_nodes(sh);
+  return nodes;
 }
 
 }  // namespace ibrsim

@@ -151,6 +151,38 @@ void check_time_constant(TableReader& t, const char* key, double v, double hi,
                             zero_allowed ? "0 or " : "", kShortest, hi, v));
 }
 
+// A transformer's windings (network.h Branch, docs/MODEL.md §16): `connection` (IEC notation)
+// and the neutrals' `z_ground_pu` / `z_ground_ohm`, refused on a branch that is no transformer
+// (`transformer`: whether it is one) and on a connection without a grounded neutral.
+void read_windings(TableReader& t, const SystemBase& base, bool transformer, WindingConnection& w,
+                   Complex& z_ground) {
+  const bool has_connection = t.has("connection");
+  const bool has_ground = t.has("z_ground_pu") || t.has("z_ground_ohm");
+  if ((has_connection || has_ground) && !transformer)
+    t.fail(has_connection ? "connection" : (t.has("z_ground_pu") ? "z_ground_pu" : "z_ground_ohm"),
+           "a winding connection and its neutral grounding are a transformer's: this branch is "
+           "a line (give it a tap: tap_ratio, or ratio in [network.branch.F-T]; a shift_deg; or "
+           "transformer = true)");
+  const std::vector<std::string>& names = winding_connection_names();
+  const std::string name = t.choice("connection", names, winding_connection_name(w));
+  w = *parse_winding_connection(name);
+  if (!has_ground) {
+    t.accept("z_ground_pu");
+    t.accept("z_ground_ohm");
+    return;
+  }
+  const std::string key = t.has("z_ground_pu") ? "z_ground_pu" : "z_ground_ohm";
+  z_ground = read_impedance(t, base, "z_ground", /*allow_zero=*/true);
+  if (z_ground.imag() < 0.0)
+    t.fail(key,
+           "expected a non-negative reactance (second element): a neutral's grounding is "
+           "resistive or inductive");
+  if (w.from != Winding::kGroundedWye && w.to != Winding::kGroundedWye && z_ground != Complex(0.0))
+    t.fail(key, fmt::format("connection {} has no grounded neutral (YN or yn) for z_ground to "
+                            "ground",
+                            name));
+}
+
 class ScenarioReader {
  public:
   ScenarioReader(const toml::table& root, std::shared_ptr<const ReadContext> ctx)
@@ -306,7 +338,7 @@ class ScenarioReader {
     }
     edit_buses(c, t);
     edit_generators(c, t);
-    edit_branches(c, t);
+    edit_branches(c, t, s.base);
     read_motor_load(s, t);
     if (t.has("default_machine")) {
       TableReader d = t.table("default_machine");
@@ -430,7 +462,7 @@ class ScenarioReader {
     }
   }
 
-  void edit_branches(PowerSystemCase& c, TableReader& network) {
+  void edit_branches(PowerSystemCase& c, TableReader& network, const SystemBase& base) {
     for (auto& [name, t] : group_of(network, "branch")) {
       const auto parts = split_dash(name);
       if (parts.size() < 2 || parts.size() > 3)
@@ -454,6 +486,10 @@ class ScenarioReader {
       br.b_pu = t.number_or("b_pu", br.b_pu);
       br.ratio = t.non_negative_or("ratio", br.ratio);
       br.shift_deg = t.number_or("shift_deg", br.shift_deg);
+      // MATPOWER's TAP ≠ 0 or SHIFT ≠ 0 is a transformer, TAP = 0 a line unless declared one.
+      br.transformer = t.boolean_or("transformer", br.transformer);
+      read_windings(t, base, br.transformer || br.ratio != 0.0 || br.shift_deg != 0.0, br.windings,
+                    br.z_ground_pu);
       if (br.in_service && std::abs(br.r_pu) + std::abs(br.x_pu) < 1e-12)
         t.fail(t.has("x_pu") ? "x_pu" : "r_pu", "a branch in service needs an impedance");
       t.finish();
@@ -595,6 +631,8 @@ class ScenarioReader {
       if (std::fabs(br.shift_deg) > 90.0)
         t.fail("shift_deg",
                fmt::format("expected between -90 and 90 degrees, got {}", br.shift_deg));
+      br.transformer = t.boolean_or("transformer", false);
+      read_windings(t, s.base, is_transformer(br), br.windings, br.z_ground_pu);
       t.finish();
       s.network.branches.push_back(br);
     }
@@ -624,6 +662,10 @@ class ScenarioReader {
         t.accept("u_pu");
         sh.z_pu = read_impedance(t, s.base, "z", /*allow_zero=*/false);
       }
+      static const std::vector<std::string> connections{"wye_grounded", "wye", "delta"};
+      const std::string c = t.choice("connection", connections, connections[0]);
+      sh.connection = static_cast<LoadConnection>(
+          std::find(connections.begin(), connections.end(), c) - connections.begin());
       t.finish();
       s.network.shunts.push_back(sh);
     }
@@ -902,6 +944,22 @@ class ScenarioReader {
       m.td02_s = t.positive("td02_s");
       m.tq02_s = t.positive("tq02_s");
     }
+    // Sequence data (docs/MODEL.md §16).
+    if (t.has("x2_pu")) {
+      m.x2_pu = t.positive("x2_pu");
+      check_range(t, "x2_pu", m.x2_pu, 1e-4, 100.0, "pu");
+    }
+    m.grounded = t.boolean_or("grounded", false);
+    if (t.has("x0_pu")) {
+      m.x0_pu = t.non_negative_or("x0_pu", 0.0);
+      check_range(t, "x0_pu", m.x0_pu, 0.0, 100.0, "pu");
+    } else if (m.grounded) {
+      t.fail("x0_pu",
+             "a grounded machine (grounded = true) needs its zero-sequence reactance "
+             "x0_pu");
+    }
+    if (m.grounded && m.ra_pu == 0.0 && m.x0_pu == 0.0)
+      t.fail("x0_pu", "a solidly grounded machine needs r_a + j·x0 ≠ 0 (give x0_pu > 0)");
     fail_on_refusal(t, [&] { check_machine_params(m, ""); });
     if (m.h_s > 1000.0)
       t.fail("h_s", fmt::format("expected an inertia constant up to 1000 s, got {} s", m.h_s));

@@ -44,6 +44,13 @@ Network network_of_case(const PowerSystemCase& c) {
     br.b_pu = pb.b_pu;
     br.tap_ratio = pb.ratio == 0.0 ? 1.0 : pb.ratio;  // MATPOWER's 0: a line
     br.shift_deg = pb.shift_deg;
+    // The scenario's `transformer = true`, a connection or a grounding make it a transformer (the
+    // scenario reader took the last two only on one: TAP ≠ 0, SHIFT ≠ 0 or `transformer`);
+    // otherwise a TAP of exactly 1 keeps a line's zero-sequence defaults, as it always has.
+    br.transformer =
+        pb.transformer || pb.windings != WindingConnection{} || pb.z_ground_pu != Complex(0.0);
+    br.windings = pb.windings;
+    br.z_ground_pu = pb.z_ground_pu;
     net.branches.push_back(br);
   }
   for (std::size_t i = 0; i < c.buses.size(); ++i) {

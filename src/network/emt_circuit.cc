@@ -70,12 +70,16 @@ void EmtCircuit::set_primary(int k, const std::array<int, 3>& nodes,
   Element& e = el_[k];
   IBRSIM_CHECK(e.kind == Kind::kR || e.kind == Kind::kRL || e.kind == Kind::kRC,
                "only an R, R-L or R-C element has a primary");
-  for (int n : nodes) IBRSIM_CHECK(n >= 0 && n < n_, "a primary node must be a node");
+  for (int n : nodes) IBRSIM_CHECK(n >= -1 && n < n_, "a primary node must be a node or ground");
   e.coupled = true;
   hot_[k].coupled = true;
   grouped_ = 0;  // its stamp in scatter_
   e.pn = nodes;
   e.pc = c;
+  // Ground (−1) adds nothing to the element's voltage: a zero coefficient on node 0 stamps
+  // nothing either.
+  for (int m = 0; m < 3; ++m)
+    if (e.pn[m] < 0) e.pn[m] = 0, e.pc[m] = 0.0;
   last_ = nullptr;
   lu_.clear();
 }

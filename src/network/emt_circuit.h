@@ -39,8 +39,9 @@ class EmtCircuit {
   // transformer with several primary windings: the element sees Σ_m c_m·v(n_m) − v_b and node
   // n_m draws c_m·i, so that the element stamps g·c_m·c_j between n_m and n_j, −g·c_m between
   // n_m and b, and −c_m·hist at n_m (the ratio's case is the one node a with c = 1/t). A
-  // three-phase phase shifter is three such elements, row k of T(θ)/t each (three_phase.h).
-  // Call before the first step.
+  // three-phase phase shifter is three such elements, row k of T(θ)/t each (three_phase.h); a
+  // transformer's winding unit one with its windings' nodes (emt_network.cc). A node −1
+  // (ground) adds nothing. Call before the first step.
   void set_primary(int element, const std::array<int, 3>& nodes, const std::array<double, 3>& c);
   // An ideal voltage e(t) behind a series R-L from ground to node a (e on the ground side).
   int add_source(int a, double r, double l, std::function<double(double)> e);

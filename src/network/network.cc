@@ -59,7 +59,7 @@ BranchAdmittance branch_admittance(const Branch& br) {
   const Complex ys = 1.0 / br.z_pu;
   const Complex yss = ys + Complex(0.0, br.b_pu / 2.0);
   if (!has_tap(br)) return {yss, -ys, -ys, yss};
-  const Complex tau = std::polar(br.tap_ratio, deg_to_rad(br.shift_deg));
+  const Complex tau = std::polar(br.tap_ratio, deg_to_rad(positive_sequence_shift_deg(br)));
   return {yss / (br.tap_ratio * br.tap_ratio), -ys / std::conj(tau), -ys / tau, yss};
 }
 

@@ -12,6 +12,7 @@
 #include <Eigen/Sparse>
 
 #include "core/complex.h"
+#include "network/windings.h"
 
 namespace ibrsim {
 
@@ -37,6 +38,14 @@ struct Branch {
   // EMT engine's defaults for a line are 3·z and 0.6·b (docs/MODEL.md §16).
   std::optional<Complex> z0_pu{};
   std::optional<double> b0_pu{};
+  // A transformer's windings (docs/MODEL.md §16): `transformer` marks a branch at nominal ratio
+  // without shift as one (a tap or a shift makes any branch one); the connection's clock adds
+  // clock·30° to the positive sequence's from-end shift (the negative sequence takes the
+  // opposite), its windings set the zero-sequence path, and z_ground_pu grounds the neutral of
+  // each grounded wye (N, n) winding. The default YNyn0 with z_ground_pu = 0 is the model above.
+  bool transformer = false;
+  WindingConnection windings{};
+  Complex z_ground_pu{0.0, 0.0};
 };
 
 // The four entries of a branch's admittance block (see Branch).
@@ -47,14 +56,36 @@ BranchAdmittance branch_admittance(const Branch& br);
 
 // Whether a branch has an off-nominal tap or a phase shift (anything but a plain pi section).
 inline bool has_tap(const Branch& br) {
-  return br.tap_ratio != 1.0 || br.shift_deg != 0.0;
+  return br.tap_ratio != 1.0 || br.shift_deg != 0.0 || br.windings.clock != 0;
+}
+// Whether a branch is a transformer (a tap, a shift, or `transformer = true`): only these take
+// a winding connection.
+inline bool is_transformer(const Branch& br) {
+  return has_tap(br) || br.transformer;
+}
+// Whether a branch's windings differ from the default YNyn0 solidly grounded (the pi section
+// with z0 = z of a transformer).
+inline bool has_windings(const Branch& br) {
+  return br.windings != WindingConnection{} || br.z_ground_pu != Complex(0.0);
+}
+// The positive-sequence phase shift of the from-end tap: shift_deg and the windings' clock.
+inline double positive_sequence_shift_deg(const Branch& br) {
+  return br.shift_deg + clock_shift_deg(br.windings);
 }
 
-// A constant shunt impedance to ground (impedance load, fault, capacitor bank).
+// How a three-phase load's impedances are connected (docs/MODEL.md §16): a grounded wye (z from
+// each phase to ground), a wye with a floating star point, or a delta (3·z between each pair of
+// phases, the same in the positive and negative sequences). The last two are open in the zero
+// sequence.
+enum class LoadConnection { kWyeGrounded, kWye, kDelta };
+
+// A constant shunt impedance to ground (impedance load, fault, capacitor bank): z_pu is the
+// per-phase (wye-equivalent) impedance whatever the connection.
 struct Shunt {
   std::string name;
   std::size_t bus = 0;
   Complex z_pu;
+  LoadConnection connection = LoadConnection::kWyeGrounded;
 };
 
 // An ideal voltage u_pu behind z_pu. z_pu == 0 makes the bus voltage fixed (an infinite bus).

@@ -36,7 +36,7 @@ struct BranchAdmittance {
 BranchAdmittance branch_admittance(const PfBranch& br) {
   const Complex ys = 1.0 / Complex(br.r_pu, br.x_pu);
   const double tap = br.ratio == 0.0 ? 1.0 : br.ratio;
-  const Complex t = std::polar(tap, deg_to_rad(br.shift_deg));
+  const Complex t = std::polar(tap, deg_to_rad(br.shift_deg + clock_shift_deg(br.windings)));
   const Complex ytt = ys + Complex(0.0, br.b_pu / 2.0);
   return {ytt / (tap * tap), -ys / std::conj(t), -ys / t, ytt, t};
 }

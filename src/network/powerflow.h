@@ -11,7 +11,9 @@
 #include <string>
 #include <vector>
 
+#include "core/complex.h"
 #include "core/text.h"
+#include "network/windings.h"
 
 namespace ibrsim {
 
@@ -52,6 +54,11 @@ struct PfBranch {
   double b_pu = 0.0;       // total line charging
   double ratio = 0.0;      // off-nominal tap at the from end; 0 = a line (ratio 1)
   double shift_deg = 0.0;  // phase shift of the from-end tap
+  // A scenario's [network.branch.F-T] connection and z_ground_pu (network.h Branch): the clock
+  // adds clock·30° to the from-end shift.
+  WindingConnection windings{};
+  Complex z_ground_pu{0.0, 0.0};
+  bool transformer = false;  // the scenario's `transformer = true` (a TAP of 0 is a line)
   bool in_service = true;
   double rate_a_mva = 0.0;
   int line = 0;

@@ -38,24 +38,31 @@ SequenceMatrix assemble(const Network& net, Sequence seq, const DeviceSequenceSh
   std::vector<Eigen::Triplet<Complex>> t;
   t.reserve(4 * net.branches.size() + net.shunts.size() + net.sources.size() + n);
   for (const Branch& br : net.branches) {
-    Branch b = br;
+    BranchAdmittance y;
     if (seq == Sequence::kNegative) {
-      // A phase shifter turns the negative sequence the other way (emt_network.cc's ratio).
-      b.shift_deg = -br.shift_deg;
+      // A phase shifter and the windings' clock turn the negative sequence the other way
+      // (emt_network.cc's ratio).
+      Branch b = br;
+      b.shift_deg = -positive_sequence_shift_deg(br);
+      b.windings.clock = 0;
+      y = branch_admittance(b);
     } else {
-      // The zero sequence passes the tap's ratio and no shift.
-      const BranchZeroSequence zs = branch_zero_sequence_data(br);
-      b.z_pu = zs.z0;
-      b.b_pu = zs.b0;
-      b.shift_deg = 0.0;
+      y = zero_sequence_admittance(br);
     }
-    const BranchAdmittance y = branch_admittance(b);
-    const auto f = static_cast<Eigen::Index>(b.from), k = static_cast<Eigen::Index>(b.to);
+    const auto f = static_cast<Eigen::Index>(br.from), k = static_cast<Eigen::Index>(br.to);
     t.emplace_back(f, f, y.ff);
     t.emplace_back(f, k, y.ft);
     t.emplace_back(k, f, y.tf);
     t.emplace_back(k, k, y.tt);
-    if (b.b_pu != 0.0) m.to_ground[b.from] = m.to_ground[b.to] = true;
+    // Its elements to ground: the charging, and in the zero sequence a grounded wye facing a
+    // delta.
+    const double b = seq == Sequence::kNegative ? br.b_pu : branch_zero_sequence_data(br).b0;
+    const WindingConnection& w = br.windings;
+    const bool zero = seq == Sequence::kZero;
+    if (b != 0.0 || (zero && w.from == Winding::kGroundedWye && w.to == Winding::kDelta))
+      m.to_ground[br.from] = true;
+    if (b != 0.0 || (zero && w.from == Winding::kDelta && w.to == Winding::kGroundedWye))
+      m.to_ground[br.to] = true;
   }
   auto shunt = [&](std::size_t bus, Complex z) {
     if (std::abs(z) <= kZeroImpedancePu) {
@@ -66,8 +73,11 @@ SequenceMatrix assemble(const Network& net, Sequence seq, const DeviceSequenceSh
     t.emplace_back(i, i, 1.0 / z);
     m.to_ground[bus] = true;
   };
-  // Loads and fixed shunts are grounded wye: the same impedance in every sequence.
-  for (const Shunt& sh : net.shunts) shunt(sh.bus, sh.z_pu);
+  // Loads and fixed shunts: the same impedance in the negative sequence (a delta of 3·z is a
+  // wye of z there); in the zero sequence a grounded wye's, open for a wye or a delta.
+  for (const Shunt& sh : net.shunts)
+    if (seq == Sequence::kNegative || sh.connection == LoadConnection::kWyeGrounded)
+      shunt(sh.bus, sh.z_pu);
   for (const Shunt& sh : extra) shunt(sh.bus, sh.z_pu);
   for (const Source& src : net.sources)
     shunt(src.bus,
@@ -89,12 +99,38 @@ SequenceMatrix assemble(const Network& net, Sequence seq, const DeviceSequenceSh
 }  // namespace
 
 BranchZeroSequence branch_zero_sequence_data(const Branch& br) {
-  const bool line = !has_tap(br) && br.z_pu.imag() >= 0.0;
+  const bool line = !is_transformer(br) && br.z_pu.imag() >= 0.0;
   BranchZeroSequence zs;
   zs.z0 = br.z0_pu.value_or(line ? 3.0 * br.z_pu : br.z_pu);
   zs.b0 = br.b0_pu.value_or(line && br.b_pu >= 0.0 ? 0.6 * br.b_pu : br.b_pu);
   zs.defaulted = line && (!br.z0_pu || !br.b0_pu);
   return zs;
+}
+
+bool passes_zero_sequence(const Branch& br) {
+  return br.windings.from == Winding::kGroundedWye && br.windings.to == Winding::kGroundedWye;
+}
+
+BranchAdmittance zero_sequence_admittance(const Branch& br) {
+  const BranchZeroSequence zs = branch_zero_sequence_data(br);
+  const double t = br.tap_ratio, t2 = t * t;
+  const Complex yc(0.0, zs.b0 / 2.0);  // the charging, at both ends as in every sequence
+  const Winding wf = br.windings.from, wt = br.windings.to;
+  // The neutrals' 3·z_g referred to the secondary (the pi section's side): 3·z_g/t² for the
+  // from winding's, 3·z_g for the to winding's.
+  const Complex zg_from = 3.0 * br.z_ground_pu / t2, zg_to = 3.0 * br.z_ground_pu;
+  BranchAdmittance y{yc / t2, 0.0, 0.0, yc};
+  if (wf == Winding::kGroundedWye && wt == Winding::kGroundedWye) {
+    // YNyn: through, the tap's ratio and no shift.
+    const Complex ys = 1.0 / (zs.z0 + zg_from + zg_to);
+    return {(ys + yc) / t2, -ys / t, -ys / t, ys + yc};
+  }
+  if (wf == Winding::kGroundedWye && wt == Winding::kDelta)
+    y.ff += 1.0 / (zs.z0 + zg_from) / t2;  // YNd: the delta shorts the zero sequence
+  else if (wf == Winding::kDelta && wt == Winding::kGroundedWye)
+    y.tt += 1.0 / (zs.z0 + zg_to);  // Dyn
+  // Yy, Dd (and any ungrounded wye): no zero-sequence path through.
+  return y;
 }
 
 Complex SequenceColumn::driving_point() const {
@@ -118,7 +154,10 @@ SequenceColumn sequence_column(const Network& net, Sequence seq, std::size_t bus
     while (parent[x] != x) x = parent[x] = parent[parent[x]];
     return x;
   };
-  for (const Branch& br : net.branches) parent[find(br.from)] = find(br.to);
+  // (In the zero sequence only the branches that pass it join their ends: a YNd, Dyn, Yy or Dd
+  // transformer separates them.)
+  for (const Branch& br : net.branches)
+    if (seq == Sequence::kNegative || passes_zero_sequence(br)) parent[find(br.from)] = find(br.to);
   std::vector<bool> island_grounded(n, false);
   for (std::size_t i = 0; i < n; ++i)
     if (m.grounded[i] || m.to_ground[i]) island_grounded[find(i)] = true;

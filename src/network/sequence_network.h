@@ -32,14 +32,27 @@ enum class Sequence { kNegative, kZero };
 
 // A branch's zero-sequence series impedance and total charging in the phasor model: the given
 // z0_pu / b0_pu, else for a line (no tap, no phase shift, X ≥ 0) 3·z and 0.6·b (b ≥ 0; an
-// inductive b keeps b), the EMT engine's defaults (docs/MODEL.md §16); a transformer (a tap or a
-// shift) and a series capacitor keep z0 = z and b0 = b (YNyn0: windings not modelled).
+// inductive b keeps b), the EMT engine's defaults (docs/MODEL.md §16); a transformer (a tap, a
+// shift, a clock or `transformer = true`) and a series capacitor keep z0 = z and b0 = b (their
+// windings then act through zero_sequence_admittance).
 struct BranchZeroSequence {
   Complex z0;
   double b0 = 0.0;
   bool defaulted = false;  // a line that took a default
 };
 BranchZeroSequence branch_zero_sequence_data(const Branch& br);
+
+// A branch's block in the zero-sequence admittance matrix (the Branch convention), by its
+// windings (docs/MODEL.md §16), with z0, b0 of branch_zero_sequence_data and the neutrals'
+// grounding z_g (3·z_g each, the from winding's referred through the tap as 3·z_g/t²):
+//   YNyn  z0 + 3z_g/t² + 3z_g through the tap's ratio, no shift (z_g = 0: today's pi section);
+//   YNd   from side (z0 + 3z_g/t²) to ground (its block y_ff = 1/(t²·z0 + 3z_g)), to side open;
+//   Dyn   to side z0 + 3z_g to ground, from side open;
+//   Yy, Dd no path through.
+// The charging j·b0/2 stays at both ends (as a pi section's, from end scaled by 1/t²).
+BranchAdmittance zero_sequence_admittance(const Branch& br);
+// Whether a branch joins its ends in the zero sequence (a line, a YNyn transformer).
+bool passes_zero_sequence(const Branch& br);
 
 // The admittances to ground that the devices add to a sequence network, per bus (system pu; 0:
 // open). A converter injecting positive-sequence current only adds nothing.

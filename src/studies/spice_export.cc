@@ -160,7 +160,17 @@ void check_expressible(const Scenario& s) {
       refuse(s, "branch." + br.name + ".tap_ratio", "an off-nominal tap (tap_ratio = 1 only)");
     if (br.shift_deg != 0.0)
       refuse(s, "branch." + br.name + ".shift_deg", "a phase shifter (shift_deg = 0 only)");
+    // The windings' units are ideal transformers with several primaries (the EMT engine's
+    // EmtCircuit::set_primary), which the netlist does not write.
+    if (has_windings(br))
+      refuse(s, "branch." + br.name + ".connection",
+             "transformer windings other than YNyn0 solidly grounded (connection, z_ground_pu)");
   }
+  // A wye load's star point floats: with a capacitive load it has no DC path in ngspice.
+  for (const Shunt& sh : s.network.shunts)
+    if (sh.connection == LoadConnection::kWye && sh.z_pu.imag() < 0.0)
+      refuse(s, "load." + sh.name + ".connection",
+             "a capacitive wye load (no DC path to its star)");
   for (const FaultParams& f : s.faults) {
     require_balanced(f, "the ngspice export writes");
     if (!f.trip_branches.empty())
@@ -215,9 +225,15 @@ std::string spice_netlist(const Scenario& s, const SpiceExportOptions& o) {
   for (std::size_t si = 0; si < net.shunts.size(); ++si) {
     const Shunt& sh = net.shunts[si];
     n.comment(fmt::format("shunt {} = sh{}a sh{}b sh{}c", sh.name, si, si, si));
+    // A grounded wye to ground, a wye to its star point sh<i>n, a delta 3·z from phase k to k+1.
+    const bool delta = sh.connection == LoadConnection::kDelta;
+    const std::string star =
+        sh.connection == LoadConnection::kWye ? fmt::format("sh{}n", si) : std::string();
+    const Complex z = delta ? 3.0 * sh.z_pu : sh.z_pu;
+    const Complex i0 = vbus(sh.bus) * (delta ? 1.0 - kPhaseShift[1] : Complex(1.0)) / z;
     for (int ph = 0; ph < 3; ++ph)
-      n.impedance(fmt::format("sh{}{}", si, kPhase[ph]), node(sh.bus, ph), "", sh.z_pu,
-                  vbus(sh.bus) / sh.z_pu, w0, ph);
+      n.impedance(fmt::format("sh{}{}", si, kPhase[ph]), node(sh.bus, ph),
+                  delta ? node(sh.bus, (ph + 1) % 3) : star, z, i0, w0, ph);
   }
   for (std::size_t si = 0; si < net.sources.size(); ++si) {
     const Source& src = net.sources[si];

@@ -241,6 +241,24 @@ std::string SyncMachine::rms_describe(Complex v, const double* y) const {
 
 // ---- EMT face: a voltage behind the source reactance ------------------------------------------
 
+void SyncMachine::emt_validate(const EmtAttachment& /*a*/) const {
+  const SyncMachineParams& m = p_.machine;
+  const double x_src = m.model == MachineModel::kSubtransient ? m.xd2_pu : m.xd1_pu;
+  const std::string key = "machine." + name();
+  if (m.x2_pu > 0.0 && m.x2_pu != x_src)
+    throw InputError({}, key + ".x2_pu",
+                     fmt::format("the EMT engine's machine is its phases behind x_src = {} pu "
+                                 "(x″_d or x′_d): its negative-sequence reactance is x_src; leave "
+                                 "x2_pu out or give {}",
+                                 x_src, x_src));
+  if (m.grounded && m.x0_pu != x_src)
+    throw InputError({}, key + ".x0_pu",
+                     fmt::format("the EMT engine's machine is its phases behind x_src = {} pu "
+                                 "from ground: a grounded machine's zero-sequence reactance is "
+                                 "x_src there; give x0_pu = {} or use the RMS engine",
+                                 x_src, x_src));
+}
+
 std::vector<EmtStepLimit> SyncMachine::emt_step_limits(const EmtAttachment& /*a*/) const {
   // The rotor, exciter and governor states are integrated explicitly (RK2) at the EMT step:
   // ten steps per their shortest time constant.

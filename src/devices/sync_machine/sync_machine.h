@@ -57,15 +57,21 @@ class SyncMachine final : public Device {
   void rms_outputs(double t, Complex v, const double* y, double* out) const override;
   std::string rms_describe(Complex v, const double* y) const override;
   std::string rms_check(Complex v, const double* y) const override;
-  // Negative sequence: r_a + j·x2 with x2 = x″_d (subtransient model) or x′_d (the others), on
-  // the system base. Zero sequence: open (the machine's neutral is taken as ungrounded; x0 and a
-  // grounding impedance are not modelled).
+  // Negative sequence: r_a + j·x2 with x2 = x2_pu, by default x″_d (subtransient model) or x′_d
+  // (the others), on the system base. Zero sequence: r_a + j·x0 with a solidly grounded neutral
+  // (grounded = true), else open (the default: an ungrounded neutral).
   Complex rms_negative_sequence_admittance() const override {
-    const double x2 =
-        p_.machine.model == MachineModel::kSubtransient ? p_.machine.xd2_pu : p_.machine.xd1_pu;
-    return k_ / Complex(p_.machine.ra_pu, x2);
+    return k_ / Complex(p_.machine.ra_pu, p_.machine.negative_sequence_x());
+  }
+  Complex rms_zero_sequence_admittance() const override {
+    if (!p_.machine.grounded) return 0.0;
+    return k_ / Complex(p_.machine.ra_pu, p_.machine.x0_pu);
   }
 
+  // The EMT face is three voltage sources from ground behind r_a + j·x_src (x″_d or x′_d): its
+  // negative and zero sequences are that impedance, the neutral grounded. An x2_pu other than
+  // x_src, or grounded = true with an x0_pu other than x_src, is refused (InputError, the key).
+  void emt_validate(const EmtAttachment& a) const override;
   std::vector<EmtStepLimit> emt_step_limits(const EmtAttachment& a) const override;
   void emt_attach(const EmtAttachment& a) override;
   void emt_before_step(double t_next) override;

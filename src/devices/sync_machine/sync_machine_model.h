@@ -37,6 +37,17 @@ struct SyncMachineParams {
   double tq01_s = 0.5;
   double td02_s = 0.03;
   double tq02_s = 0.05;
+  // Sequence data (the RMS engine's sequence networks, docs/MODEL.md §16): x2 (0: the model's
+  // x″_d, subtransient, or x′_d, the others), x0 and whether the neutral is solidly grounded
+  // (default: not, the usual generator behind a delta-wound step-up transformer).
+  double x2_pu = 0.0;
+  double x0_pu = 0.0;
+  bool grounded = false;
+  // The negative-sequence reactance in force.
+  double negative_sequence_x() const {
+    if (x2_pu > 0.0) return x2_pu;
+    return model == MachineModel::kSubtransient ? xd2_pu : xd1_pu;
+  }
 };
 
 // Throws InputError (key `key_prefix` + the field) for parameters the model cannot use:
