@@ -19,6 +19,7 @@ add_executable(ibrsim_unit_tests
   unit/test_compliance.cc
   unit/test_emt_unbalanced.cc
   unit/test_sequence_network.cc
+  unit/test_open_conductor.cc
   unit/test_smallsignal.cc
   unit/test_smallsignal_sparse.cc
   unit/test_sweep_smallsignal.cc
@@ -41,6 +42,7 @@ add_executable(ibrsim_reference_tests reference/test_rms_reference.cc reference/
                                       reference/test_taps.cc
                                       reference/test_smallsignal_reference.cc
                                       reference/test_unbalanced_rms.cc
+                                      reference/test_open_conductor.cc
                                       reference/test_smallsignal_large.cc
                                       reference/test_smallsignal_boundary.cc)
 target_link_libraries(ibrsim_reference_tests PRIVATE ibrsim_lib GTest::gtest_main)

@@ -2,7 +2,9 @@
 // fault to ground of the paper (type "abc"), or an unbalanced one (line to ground, line to line,
 // two lines to ground). Each faulted phase joins the fault point through z_pu; a grounded type's
 // fault point goes to ground through z_ground_pu, a line-to-line fault's floats (so 2·z_pu lies
-// between its two phases).
+// between its two phases). Or a series unbalance, an open conductor (types "open_a" ...
+// "open_ca"): one or two poles of a branch open at its from end from start_s to the clearing,
+// where they reclose (docs/MODEL.md §16, "Open conductors").
 #pragma once
 
 #include <array>
@@ -17,15 +19,41 @@
 
 namespace ibrsim {
 
-enum class FaultType { kAbc, kAg, kBg, kCg, kAb, kBc, kCa, kAbg, kBcg, kCag };
+enum class FaultType {
+  kAbc,
+  kAg,
+  kBg,
+  kCg,
+  kAb,
+  kBc,
+  kCa,
+  kAbg,
+  kBcg,
+  kCag,
+  kOpenA,
+  kOpenB,
+  kOpenC,
+  kOpenAb,
+  kOpenBc,
+  kOpenCa
+};
 
 // The names of `[fault.NAME] type`, in FaultType's order.
-inline constexpr std::array<std::string_view, 10> kFaultTypeNames = {
-    "abc", "ag", "bg", "cg", "ab", "bc", "ca", "abg", "bcg", "cag"};
+inline constexpr std::array<std::string_view, 16> kFaultTypeNames = {
+    "abc", "ag",  "bg",     "cg",     "ab",     "bc",      "ca",      "abg",
+    "bcg", "cag", "open_a", "open_b", "open_c", "open_ab", "open_bc", "open_ca"};
+
+// Whether a type is an open conductor (a series unbalance on a branch).
+inline bool is_open_conductor(FaultType type) {
+  return type >= FaultType::kOpenA;
+}
 
 struct FaultParams {
   std::string name;
+  // A shunt fault's bus; an open conductor's: its branch's from bus (where the break is).
   std::size_t bus = 0;
+  // An open conductor's branch (index into Network::branches); unused by a shunt fault.
+  std::size_t branch = 0;
   FaultType type = FaultType::kAbc;
   Complex z_pu;              // Z_f in each faulted phase, system base; 0 = bolted
   Complex z_ground_pu{0.0};  // Z_g from the fault point to ground (grounded types)
@@ -42,13 +70,26 @@ struct FaultParams {
 
   double clearing_s() const { return start_s + duration_s; }
   bool balanced() const { return type == FaultType::kAbc; }
+  bool open_conductor() const { return is_open_conductor(type); }
   // The three-phase fault as the phasor model sees it: Z_f in each phase to a grounded common
   // point (no zero-sequence current flows, so Z_g does not enter). Only for balanced faults.
   Shunt as_shunt() const { return {"fault " + name, bus, z_pu}; }
   std::string_view type_name() const { return kFaultTypeNames[static_cast<std::size_t>(type)]; }
-  // Which phases (a, b, c) the fault touches.
+  // Which phases (a, b, c) the fault touches (an open conductor: its open poles).
   std::array<bool, 3> phases() const {
     switch (type) {
+      case FaultType::kOpenA:
+        return {true, false, false};
+      case FaultType::kOpenB:
+        return {false, true, false};
+      case FaultType::kOpenC:
+        return {false, false, true};
+      case FaultType::kOpenAb:
+        return {true, true, false};
+      case FaultType::kOpenBc:
+        return {false, true, true};
+      case FaultType::kOpenCa:
+        return {true, false, true};
       case FaultType::kAg:
         return {true, false, false};
       case FaultType::kBg:
@@ -69,9 +110,11 @@ struct FaultParams {
     }
     return {true, true, true};
   }
-  // Whether the fault point is grounded (every type but line to line).
+  // Whether the fault point is grounded (every shunt type but line to line; an open conductor
+  // has no fault point).
   bool grounded() const {
-    return type != FaultType::kAb && type != FaultType::kBc && type != FaultType::kCa;
+    return type != FaultType::kAb && type != FaultType::kBc && type != FaultType::kCa &&
+           !open_conductor();
   }
 };
 
@@ -88,6 +131,14 @@ inline std::string_view fault_type_words(FaultType type) {
     case FaultType::kBc:
     case FaultType::kCa:
       return "line-to-line";
+    case FaultType::kOpenA:
+    case FaultType::kOpenB:
+    case FaultType::kOpenC:
+      return "one-pole-open";
+    case FaultType::kOpenAb:
+    case FaultType::kOpenBc:
+    case FaultType::kOpenCa:
+      return "two-poles-open";
     default:
       return "two-lines-to-ground";
   }

@@ -40,7 +40,11 @@ std::vector<TopologyView> topology_views(const Scenario& s, std::size_t bus) {
     // An unbalanced fault's positive-sequence shunt needs the sequence networks (issue #26): its
     // faulted view is the pre-fault network, whose Thevenin impedance bounds the faulted one from
     // above (a shunt only lowers it), with the faulted topology's slope of the converter's law.
-    add(s.network, f.balanced() ? std::vector<Shunt>{f.as_shunt()} : std::vector<Shunt>{}, true);
+    // An open conductor's is the branch open (its series Z_s1 lies between none and infinity).
+    if (f.open_conductor())
+      add(without_branches(s.network, {f.branch}), {}, true);
+    else
+      add(s.network, f.balanced() ? std::vector<Shunt>{f.as_shunt()} : std::vector<Shunt>{}, true);
     if (!f.trip_branches.empty()) add(s.network_after(f), {}, false);
   }
   return out;
@@ -213,6 +217,9 @@ class EmtRun {
   bool open_at_zeros(int landed);
   // A fault's last phase has opened: its interruption, and the devices told of the clearing.
   void fault_interrupted(std::size_t f);
+  // An open conductor's poles: opening at the start (each at its current's zero, or instant),
+  // reclosing at the clearing instant, when its trips (if any) start to open.
+  void switch_open_conductor(std::size_t f, bool apply);
   // The switchings due at the circuit's time: faults applied, clearing commands.
   bool switch_now();
   // Critical damping adjustment: two backward-Euler half steps after a switching.
@@ -262,7 +269,8 @@ class EmtRun {
     int el;
     std::size_t fault;
     double t_cmd;
-    bool instant;  // fault.NAME.emt_interruption = "instant"
+    bool instant;           // fault.NAME.emt_interruption = "instant"
+    bool applying = false;  // an open conductor's poles opening at its start
   };
   std::vector<Opening> opening_;
   std::vector<double> interrupted_;
@@ -456,14 +464,14 @@ void EmtRun::fill_row(double dt) {
   // amplitude I is the rms phasor I here), on the system base.
   if (layout_.has_fault_channels())
     for (std::size_t f = 0; f < s_.faults.size(); ++f)
-      for (int k = 0; k < 3; ++k) {
+      for (int k = 0; k < 3 && layout_.has_fault_column(f); ++k) {
         const double i = fault_current(f, k);
         row_now_[layout_.fault_column(f) + k] = 2.0 * i * i;
       }
   meters_->add(dt, row_now_, metered_, period_);
   if (layout_.has_fault_channels())
     for (std::size_t f = 0; f < s_.faults.size(); ++f)
-      for (int k = 0; k < 3; ++k) {
+      for (int k = 0; k < 3 && layout_.has_fault_column(f); ++k) {
         double& x = row_now_[layout_.fault_column(f) + k];
         x = std::sqrt(std::max(x, 0.0));
       }
@@ -592,15 +600,17 @@ bool EmtRun::open_at_zeros(int landed) {
     }
     if (overdue)
       res_.warnings.push_back(fmt::format(
-          "fault {}: a switch current had no zero for {:.0f} ms after the clearing command (DC "
+          "fault {}: a switch current had no zero for {:.0f} ms after the {} command (DC "
           "offset); opened at t = {:.6f} s with {:.3g} pu",
-          s_.faults[opening_[k].fault].name, 1e3 * max_wait_s_, circuit_.t(), i));
+          s_.faults[opening_[k].fault].name, 1e3 * max_wait_s_,
+          opening_[k].applying ? "opening" : "clearing", circuit_.t(), i));
     circuit_.set_switch(el, false);
     const std::size_t f = opening_[k].fault;
+    const bool applying = opening_[k].applying;
     opening_.erase(opening_.begin() + static_cast<long>(k));
     any = true;
-    if (std::none_of(opening_.begin(), opening_.end(),
-                     [&](const Opening& o) { return o.fault == f; }))
+    if (!applying && std::none_of(opening_.begin(), opening_.end(),
+                                  [&](const Opening& o) { return o.fault == f && !o.applying; }))
       fault_interrupted(f);
   }
   return any;
@@ -630,6 +640,12 @@ bool EmtRun::switch_now() {
   while (next_sw_ < sw_.size() && sw_[next_sw_].t <= circuit_.t() + eps_) {
     const Switching& e = sw_[next_sw_++];
     const FaultParams& fp = s_.faults[e.fault];
+    if (fp.open_conductor()) {
+      res_.events.push_back(event_text(circuit_.t(), fault_event_text(s_, fp, e.close)));
+      switch_open_conductor(e.fault, e.close);
+      any = true;
+      continue;
+    }
     if (e.close) {
       for (int el : net_.fault_switch[e.fault]) circuit_.set_switch(el, true);
     } else {
@@ -646,6 +662,23 @@ bool EmtRun::switch_now() {
   }
   if (any) open_at_zeros(-1);  // the instant openings
   return any;
+}
+
+void EmtRun::switch_open_conductor(std::size_t f, bool apply) {
+  const FaultParams& fp = s_.faults[f];
+  const bool instant = !fp.emt_interrupt_at_current_zero;
+  if (apply) {
+    for (int el : net_.fault_switch[f]) opening_.push_back({el, f, circuit_.t(), instant, true});
+    return;
+  }
+  // Reclosing: every pole at the clearing instant (one still waiting for its zero stays closed).
+  opening_.erase(std::remove_if(opening_.begin(), opening_.end(),
+                                [&](const Opening& o) { return o.fault == f && o.applying; }),
+                 opening_.end());
+  for (int el : net_.fault_switch[f]) circuit_.set_switch(el, true);
+  for (std::size_t b : fp.trip_branches)
+    for (int el : net_.breaker_switch[b]) opening_.push_back({el, f, circuit_.t(), instant});
+  if (fp.trip_branches.empty()) fault_interrupted(f);
 }
 
 void EmtRun::damp() {

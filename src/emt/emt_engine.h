@@ -30,7 +30,8 @@ struct EmtOptions {
   // Called after every step (also the shortened and the damping ones) with its time and, per
   // fault in the scenario's order, the instantaneous current from the network into the fault in
   // phases a, b, c (pu of the peak phase base: a 1 pu rms phasor is a sinusoid of amplitude 1;
-  // 0 in a phase the fault does not touch or while it is open).
+  // 0 in a phase the fault does not touch or while it is open). An open conductor's: the current
+  // through each pole of its branch, from its from bus into the branch.
   std::function<void(double t, const std::vector<std::array<double, 3>>& fault_currents)> on_step;
 };
 

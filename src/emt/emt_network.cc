@@ -14,6 +14,21 @@
 
 namespace ibrsim {
 
+std::vector<FaultLeg> fault_legs(const FaultParams& f) {
+  const auto ph = f.phases();
+  std::vector<int> p;
+  for (int k = 0; k < 3; ++k)
+    if (ph[k]) p.push_back(k);
+  // "ca" is c and a: its current leaves phase c (the first letter) into phase a.
+  if (f.type == FaultType::kCa) std::swap(p[0], p[1]);
+  if (!f.grounded()) return {{p[0], p[1], 2.0 * f.z_pu}};
+  if (p.size() == 1) return {{p[0], -1, f.z_pu + f.z_ground_pu}};
+  const bool point = std::abs(f.z_ground_pu) > 0.0;
+  std::vector<FaultLeg> legs;
+  for (int k : p) legs.push_back({k, point ? 3 : -1, f.z_pu});
+  return legs;
+}
+
 namespace {
 
 constexpr double kSmallR = kIdealSourceR_pu;  // an ideal source or a bolted switch
@@ -31,38 +46,16 @@ std::array<std::array<double, 3>, 3> phase_shifter_ratio(double tap, double shif
   return a;
 }
 
-// A fault's legs (SPEC.md §2b): each a switch from a bus phase (phase) to its target, in series
-// with the leg's impedance. A line-to-line fault is one leg from its first phase to the second
-// (2·z: the two phases carry one current); a line-to-ground fault one leg to ground (z + z_g);
-// the other types a leg per faulted phase, to ground when z_g = 0 (the three-phase fault as the
-// engine has always stamped it), else to a fault point that z_g grounds.
-struct FaultLeg {
-  int phase;  // 0, 1, 2: a, b, c
-  int to;     // -1: ground; 0..2: that phase of the bus (line to line); 3: the fault point
-  Complex z;
-};
-std::vector<FaultLeg> fault_legs(const FaultParams& f) {
-  const auto ph = f.phases();
-  std::vector<int> p;
-  for (int k = 0; k < 3; ++k)
-    if (ph[k]) p.push_back(k);
-  // "ca" is c and a: its current leaves phase c (the first letter) into phase a.
-  if (f.type == FaultType::kCa) std::swap(p[0], p[1]);
-  if (!f.grounded()) return {{p[0], p[1], 2.0 * f.z_pu}};
-  if (p.size() == 1) return {{p[0], -1, f.z_pu + f.z_ground_pu}};
-  const bool point = std::abs(f.z_ground_pu) > 0.0;
-  std::vector<FaultLeg> legs;
-  for (int k : p) legs.push_back({k, point ? 3 : -1, f.z_pu});
-  return legs;
-}
 // Whether a fault's point is a node of its own (several grounded legs through z_g).
 bool has_fault_point(const FaultParams& f) {
   const auto ph = f.phases();
   return f.grounded() && std::count(ph.begin(), ph.end(), true) > 1 &&
          std::abs(f.z_ground_pu) > 0.0;
 }
-// The nodes a fault adds: one between the switch and the R-L of each reactive leg, and its point.
+// The nodes a fault adds: one between the switch and the R-L of each reactive leg, and its point;
+// an open conductor three, between its poles and the branch.
 int fault_nodes(const FaultParams& f) {
+  if (f.open_conductor()) return 3;
   int n = has_fault_point(f) ? 1 : 0;
   for (const FaultLeg& leg : fault_legs(f))
     if (std::fabs(leg.z.imag()) > 0.0) ++n;
@@ -73,7 +66,12 @@ int fault_nodes(const FaultParams& f) {
 // fault point's z_g to ground. The extra nodes follow the buses' in the faults' order.
 void add_faults(const Scenario& s, double w0, EmtCircuit& circuit, EmtNetwork& en) {
   int extra = static_cast<int>(3 * s.network.buses.size());
-  for (const auto& f : s.faults) {
+  for (std::size_t fi = 0; fi < s.faults.size(); ++fi) {
+    const FaultParams& f = s.faults[fi];
+    if (f.open_conductor()) {  // its poles are in its branch (add_branch)
+      extra += fault_nodes(f);
+      continue;
+    }
     const std::vector<FaultLeg> legs = fault_legs(f);
     int reactive = 0;
     for (const FaultLeg& leg : legs) reactive += std::fabs(leg.z.imag()) > 0.0 ? 1 : 0;
@@ -109,9 +107,9 @@ void add_faults(const Scenario& s, double w0, EmtCircuit& circuit, EmtNetwork& e
     extra += fault_nodes(f);
     for (int& k : phase_sw)
       if (k >= 0) k = sw[k];
-    en.fault_switch.push_back(sw);
-    en.phase_switch.push_back(phase_sw);
-    en.phase_sign.push_back(sign);
+    en.fault_switch[fi] = sw;
+    en.phase_switch[fi] = phase_sw;
+    en.phase_sign[fi] = sign;
   }
 }
 
@@ -201,6 +199,9 @@ class NetworkBuilder {
                                    double ratio = 1.0);
   void add_branches();
   void add_branch(std::size_t bi, const std::vector<bool>& breakered, int& next_node);
+  // The poles of the open conductors on branch bi in series at its from end (node a, moved to
+  // the branch side of the last), closed, carrying the branch's current i_from.
+  void add_poles(std::size_t bi, Complex i_from, int& a);
   // A line's charging b/2 at one end (scale: 1/t² at a tapped from end), with its zero-sequence
   // b0/2 when coupled (b0 not null): C0 = b0/2 from each phase to ground and (b − b0)/6 between
   // the phases.
@@ -220,6 +221,7 @@ class NetworkBuilder {
   EmtNetwork en_;
   bool unbalanced_ = false;
   std::vector<std::string> defaulted_;  // lines on the default zero-sequence data
+  std::vector<int> pole_node_;          // per fault: an open conductor's first node, or −1
   struct Charging {
     int node;
     std::size_t bus;
@@ -266,6 +268,16 @@ void NetworkBuilder::check_passive() const {
 EmtNetwork NetworkBuilder::build() {
   check_passive();
   en_.v_init.assign(circuit_.nodes(), 0.0);
+  const std::size_t nf = s_.faults.size();
+  en_.fault_switch.assign(nf, {});
+  en_.phase_switch.assign(nf, {-1, -1, -1});
+  en_.phase_sign.assign(nf, {1.0, 1.0, 1.0});
+  pole_node_.assign(nf, -1);
+  int node = static_cast<int>(3 * net_.buses.size());
+  for (std::size_t f = 0; f < nf; ++f) {
+    if (s_.faults[f].open_conductor()) pole_node_[f] = node;
+    node += fault_nodes(s_.faults[f]);
+  }
   for (std::size_t b = 0; b < net_.buses.size(); ++b)
     for (int k = 0; k < 3; ++k) en_.v_init[bus_node(b, k)] = phase_value(vbus(b), 0.0, k);
   add_branches();
@@ -317,6 +329,7 @@ void NetworkBuilder::add_branch(std::size_t bi, const std::vector<bool>& breaker
   const Complex i_from = y.ff * vbus(br.from) + y.ft * vbus(br.to);
   const Complex i_to = y.tf * vbus(br.from) + y.tt * vbus(br.to);
   int a = bus_node(br.from, 0), b = bus_node(br.to, 0);
+  add_poles(bi, i_from, a);
   if (breakered[bi]) {
     for (auto [bus_n, line_n, bus] :
          {std::tuple{a, next_node, br.from}, std::tuple{b, next_node + 3, br.to}}) {
@@ -350,6 +363,24 @@ void NetworkBuilder::add_branch(std::size_t bi, const std::vector<bool>& breaker
     const double* b0 = zs ? &zs->b0 : nullptr;
     add_charging(a, br.from, br.b_pu, b0, 1.0 / (t * t));
     add_charging(b, br.to, br.b_pu, b0, 1.0);
+  }
+}
+
+void NetworkBuilder::add_poles(std::size_t bi, Complex i_from, int& a) {
+  for (std::size_t f = 0; f < s_.faults.size(); ++f) {
+    const FaultParams& fp = s_.faults[f];
+    if (!fp.open_conductor() || fp.branch != bi) continue;
+    const int n = pole_node_[f];
+    const auto open = fp.phases();
+    int sw[3];
+    for (int k = 0; k < 3; ++k) {
+      sw[k] = circuit_.add_switch(a + k, n + k, kSmallR, true);
+      if (open[static_cast<std::size_t>(k)]) en_.fault_switch[f].push_back(sw[k]);
+      en_.phase_switch[f][static_cast<std::size_t>(k)] = sw[k];  // the pole's current
+      en_.v_init[n + k] = en_.v_init[a + k];
+    }
+    init(sw, i_from);
+    a = n;
   }
 }
 
@@ -432,6 +463,15 @@ void NetworkBuilder::add_sources() {
 EmtNetwork build_network(const Scenario& s, const Eigen::VectorXcd& v0, double w0,
                          EmtCircuit& circuit) {
   return NetworkBuilder(s, v0, w0, circuit).build();
+}
+
+std::optional<EmtBranchZeroSequence> emt_branch_zero_sequence(const Scenario& s, const Branch& br) {
+  const bool unbalanced =
+      std::any_of(s.faults.begin(), s.faults.end(), [](const auto& f) { return !f.balanced(); });
+  std::vector<std::string> defaulted;
+  const std::optional<ZeroSequence> zs = branch_zero_sequence(s, br, unbalanced, defaulted);
+  if (!zs) return std::nullopt;
+  return EmtBranchZeroSequence{zs->z0, zs->b0};
 }
 
 int network_nodes(const Scenario& s) {

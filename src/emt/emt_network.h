@@ -7,6 +7,7 @@
 
 #include <array>
 #include <cstddef>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -27,7 +28,8 @@ struct EmtNetwork {
   std::vector<std::vector<int>> fault_switch;  // per fault: one switch per leg (fault_legs)
   // Per fault and phase, the switch whose current (a -> b) is that phase's current into the
   // fault, and its sign (−1 for a line-to-line fault's second phase); −1: the phase is not
-  // faulted.
+  // faulted. An open conductor's: its branch's three poles (the current from its from bus into
+  // the branch); fault_switch holds only the poles it opens.
   std::vector<std::array<int, 3>> phase_switch;
   std::vector<std::array<double, 3>> phase_sign;
   std::vector<std::vector<int>> breaker_switch;  // per branch: 6 switches (both ends) or none
@@ -44,6 +46,27 @@ struct EmtNetwork {
 inline int bus_node(std::size_t bus, int phase) {
   return static_cast<int>(3 * bus) + phase;
 }
+
+// A shunt fault's legs (SPEC.md §2b): each a switch from a bus phase (phase) to its target, in
+// series with the leg's impedance. A line-to-line fault is one leg from its first phase to the
+// second (2·z: the two phases carry one current); a line-to-ground fault one leg to ground
+// (z + z_g); the other types a leg per faulted phase, to ground when z_g = 0 (the three-phase
+// fault as the engine has always stamped it), else to a fault point that z_g grounds.
+struct FaultLeg {
+  int phase;  // 0, 1, 2: a, b, c
+  int to;     // -1: ground; 0..2: that phase of the bus (line to line); 3: the fault point
+  Complex z;
+};
+std::vector<FaultLeg> fault_legs(const FaultParams& f);
+
+// A branch's zero-sequence series impedance and total charging as the EMT engine stamps its
+// phases coupled (docs/MODEL.md §16), or nullopt when it stamps them uncoupled (z0 = z, b0 = b):
+// for the ngspice export, which writes the same circuit. Throws InputError as build_network.
+struct EmtBranchZeroSequence {
+  Complex z0;
+  double b0 = 0.0;
+};
+std::optional<EmtBranchZeroSequence> emt_branch_zero_sequence(const Scenario& s, const Branch& br);
 
 // The circuit's nodes for the network: three per bus, then the faults' own (a reactive leg's,
 // a fault point), then the breakers' line-side nodes.

@@ -1051,8 +1051,14 @@ class ScenarioReader {
     for (auto& [name, t] : group("fault")) {
       FaultParams f;
       f.name = name;
-      f.bus = lookup_bus(s, t, "bus");
       read_fault_type(t, f);
+      read_fault_place(t, s, f);
+      if (f.open_conductor()) {
+        read_fault_times(t, s, f);
+        t.finish();
+        s.faults.push_back(f);
+        continue;
+      }
       // Without z_pu / z_ohm: a bolted fault.
       f.z_pu = read_impedance(t, s.base, "z", /*allow_zero=*/true, Complex{0.0, 0.0});
       if (f.z_pu.imag() < 0.0)
@@ -1074,28 +1080,63 @@ class ScenarioReader {
                    fmt::format("a bolted fault at bus '{}' short-circuits the ideal source '{}' "
                                "(infinite current): give the fault or the source an impedance",
                                s.network.buses[f.bus].name, src.name));
-      f.start_s = t.non_negative_or("start_s", f.start_s);
-      f.duration_s = t.positive_or("duration_s", f.duration_s);
-      if (f.duration_s < 1e-4)
-        t.fail("duration_s", fmt::format("expected at least 0.1 ms, got {} s", f.duration_s));
-      if (f.duration_s > 100.0)
-        t.fail("duration_s", fmt::format("expected at most 100 s, got {} s (a fault that never "
-                                         "clears: a duration beyond simulation.t_end_s)",
-                                         f.duration_s));
-      if (f.start_s >= s.simulation.t_end_s)
-        t.fail("start_s", fmt::format("expected a fault start before simulation.t_end_s = {} s",
-                                      s.simulation.t_end_s));
-      f.emt_interrupt_at_current_zero = t.choice("emt_interruption", {"current_zero", "instant"},
-                                                 "current_zero") == "current_zero";
-      if (t.has("trip_branches")) {
-        for (const std::string& b : t.string_array("trip_branches"))
-          f.trip_branches.push_back(lookup_branch(s, t, "trip_branches", b));
-        check_trip_keeps_connected(s, f, t);
-      } else {
-        t.accept("trip_branches");
-      }
+      read_fault_times(t, s, f);
       t.finish();
       s.faults.push_back(f);
+    }
+  }
+
+  // `bus` (a shunt fault) or `branch` (an open conductor: the break is at its from bus).
+  void read_fault_place(TableReader& t, const Scenario& s, FaultParams& f) {
+    const std::string type = "type = \"" + std::string(f.type_name()) + "\"";
+    if (f.open_conductor()) {
+      if (t.has("bus"))
+        t.fail("bus", fmt::format("an open conductor ({}) is on a branch: give branch = "
+                                  "\"NAME\" instead of bus",
+                                  type));
+      if (!t.has("branch"))
+        t.fail_table(
+            fmt::format("an open conductor ({}) needs branch = \"NAME\", the branch "
+                        "whose poles open (at its from end)",
+                        type));
+      f.branch = lookup_branch(s, t, "branch", t.string("branch"));
+      f.bus = s.network.branches[f.branch].from;
+      // The break has no impedance of its own: the poles are open or closed.
+      for (const char* key : {"z_pu", "z_ohm", "z_ground_pu", "z_ground_ohm"})
+        if (t.has(key))
+          t.fail(key, fmt::format("an open conductor ({}) has no fault impedance: leave {} out",
+                                  type, key));
+      return;
+    }
+    if (t.has("branch"))
+      t.fail("branch", fmt::format("a shunt fault ({}) is at a bus: give bus = \"NAME\" instead "
+                                   "of branch (a branch takes the open-conductor types "
+                                   "\"open_a\" ... \"open_ca\")",
+                                   type));
+    f.bus = lookup_bus(s, t, "bus");
+  }
+
+  // start_s, duration_s, emt_interruption, trip_branches.
+  void read_fault_times(TableReader& t, const Scenario& s, FaultParams& f) {
+    f.start_s = t.non_negative_or("start_s", f.start_s);
+    f.duration_s = t.positive_or("duration_s", f.duration_s);
+    if (f.duration_s < 1e-4)
+      t.fail("duration_s", fmt::format("expected at least 0.1 ms, got {} s", f.duration_s));
+    if (f.duration_s > 100.0)
+      t.fail("duration_s", fmt::format("expected at most 100 s, got {} s (a fault that never "
+                                       "clears: a duration beyond simulation.t_end_s)",
+                                       f.duration_s));
+    if (f.start_s >= s.simulation.t_end_s)
+      t.fail("start_s", fmt::format("expected a fault start before simulation.t_end_s = {} s",
+                                    s.simulation.t_end_s));
+    f.emt_interrupt_at_current_zero =
+        t.choice("emt_interruption", {"current_zero", "instant"}, "current_zero") == "current_zero";
+    if (t.has("trip_branches")) {
+      for (const std::string& b : t.string_array("trip_branches"))
+        f.trip_branches.push_back(lookup_branch(s, t, "trip_branches", b));
+      check_trip_keeps_connected(s, f, t);
+    } else {
+      t.accept("trip_branches");
     }
   }
 

@@ -101,15 +101,23 @@ Complex SequenceColumn::driving_point() const {
   return open ? infinite() : z[bus];
 }
 
-SequenceColumn sequence_column(const Network& net, Sequence seq, std::size_t bus,
-                               const DeviceSequenceShunts& devices,
-                               const std::vector<Shunt>& extra) {
+namespace {
+
+constexpr std::size_t kNone = static_cast<std::size_t>(-1);
+
+// The column of a unit current injected at `plus` and, when `minus` is not kNone, drawn at
+// `minus` (a series break's Thevenin view), with the island rules of SequenceColumn. Across a
+// break (`minus` given) in two islands of which one floats, the impedance is infinite: `open`,
+// and z is −1 on the floating island of `plus`, +1 on the floating island of `minus` (the
+// voltages per unit break voltage, the other side carrying no current).
+SequenceColumn solve_column(const Network& net, Sequence seq, std::size_t plus, std::size_t minus,
+                            const DeviceSequenceShunts& devices, const std::vector<Shunt>& extra) {
   const std::size_t n = net.buses.size();
   const SequenceMatrix m = assemble(net, seq, devices, extra);
   SequenceColumn col;
-  col.bus = bus;
+  col.bus = plus;
   col.z.assign(n, 0.0);
-  if (m.grounded[bus]) return col;  // Z(·, bus) = 0: the bus is held at zero in this sequence
+  if (minus == kNone && m.grounded[plus]) return col;  // Z(·, bus) = 0: the bus is held at zero
 
   // Islands (connected by branches): one with no element to ground floats in this sequence.
   std::vector<std::size_t> parent(n);
@@ -124,13 +132,28 @@ SequenceColumn sequence_column(const Network& net, Sequence seq, std::size_t bus
     if (m.grounded[i] || m.to_ground[i]) island_grounded[find(i)] = true;
   // Each floating island's voltage is pinned at one bus (its anchor): to 0 for the islands that
   // do not hold `bus` (no current reaches them), and for the island that holds it, at `bus`
-  // itself, to 1: the solution is then the island's null vector, its common mode.
+  // itself, to 1: the solution is then the island's null vector, its common mode. Across a
+  // break within one floating island the injections cancel: it is pinned to 0 at `minus`.
   std::vector<bool> anchor(n, false);
   std::vector<bool> anchored(n, false);
-  const std::size_t own = find(bus);
-  col.open = !island_grounded[own];
+  const std::size_t own = find(plus);
+  if (minus != kNone && find(minus) != own &&
+      (!island_grounded[own] || !island_grounded[find(minus)])) {
+    col.open = true;
+    const std::size_t other = find(minus);
+    for (std::size_t i = 0; i < n; ++i) {
+      if (find(i) == own && !island_grounded[own]) col.z[i] = -1.0;
+      if (find(i) == other && !island_grounded[other] && island_grounded[own]) col.z[i] = 1.0;
+    }
+    return col;
+  }
+  if (minus != kNone && find(minus) == own && !island_grounded[own]) {
+    anchor[minus] = true;
+    anchored[own] = true;
+  }
+  col.open = minus == kNone && !island_grounded[own];
   if (col.open) {
-    anchor[bus] = true;
+    anchor[plus] = true;
     anchored[own] = true;
   }
   for (std::size_t i = 0; i < n; ++i) {
@@ -162,12 +185,13 @@ SequenceColumn sequence_column(const Network& net, Sequence seq, std::size_t bus
   a.setFromTriplets(t.begin(), t.end());
   a.makeCompressed();
   Eigen::VectorXcd rhs = Eigen::VectorXcd::Zero(nf);
-  rhs(free_index[bus]) = 1.0;
+  if (free_index[plus] >= 0) rhs(free_index[plus]) = 1.0;
+  if (minus != kNone && free_index[minus] >= 0 && !anchor[minus]) rhs(free_index[minus]) = -1.0;
   const auto singular = [&] {
-    return InputError(
-        {}, "",
-        fmt::format("the {}-sequence network seen from bus '{}' cannot be solved",
-                    seq == Sequence::kNegative ? "negative" : "zero", net.buses[bus].name));
+    return InputError({}, "",
+                      fmt::format("the {}-sequence network seen from bus '{}' cannot be solved",
+                                  seq == Sequence::kNegative ? "negative" : "zero",
+                                  net.buses[minus == kNone ? plus : minus].name));
   };
   Eigen::SparseLU<Eigen::SparseMatrix<Complex>, Eigen::COLAMDOrdering<int>> lu;
   lu.compute(a);
@@ -181,6 +205,14 @@ SequenceColumn sequence_column(const Network& net, Sequence seq, std::size_t bus
   for (std::size_t i = 0; i < n; ++i)
     if (free_index[i] >= 0) col.z[i] = x(free_index[i]);
   return col;
+}
+
+}  // namespace
+
+SequenceColumn sequence_column(const Network& net, Sequence seq, std::size_t bus,
+                               const DeviceSequenceShunts& devices,
+                               const std::vector<Shunt>& extra) {
+  return solve_column(net, seq, bus, kNone, devices, extra);
 }
 
 std::optional<Complex> positive_sequence_shunt(const UnbalancedFaultShape& f, Complex z2,
@@ -279,6 +311,129 @@ Complex negative_sequence_voltage(const FaultSequenceEquivalent& eq,
 Complex zero_sequence_voltage(const FaultSequenceEquivalent& eq, const FaultSequenceSolution& sol,
                               std::size_t b) {
   return eq.zero.open ? sol.v0 * eq.zero.z[b] : -eq.zero.z[b] * sol.i0;
+}
+
+Network with_break(const Network& net, std::size_t branch, std::optional<Complex> z_series) {
+  Network out = net;
+  const std::size_t from = net.branches[branch].from, internal = net.buses.size();
+  out.buses.push_back({net.branches[branch].name + "'"});
+  out.branches[branch].from = internal;
+  if (z_series) {
+    Branch s;
+    s.name = "break of " + net.branches[branch].name;
+    s.from = from;
+    s.to = internal;
+    s.z_pu = *z_series;
+    out.branches.push_back(s);
+  }
+  return out;
+}
+
+std::optional<Complex> open_conductor_series_impedance(const OpenConductorShape& shape, Complex z2,
+                                                       Complex z0) {
+  const bool i2 = is_infinite(z2), i0 = is_infinite(z0);
+  if (shape.two_poles) {
+    if (i2 || i0) return std::nullopt;
+    return z2 + z0;
+  }
+  if (i2 && i0) return std::nullopt;
+  if (i2) return z0;
+  if (i0) return z2;
+  if (std::abs(z2 + z0) == 0.0) return std::nullopt;  // a resonance: no current
+  return z2 * z0 / (z2 + z0);
+}
+
+Complex BreakSequenceEquivalent::z2() const {
+  return neg.open ? infinite() : neg.z[internal] - neg.z[from];
+}
+Complex BreakSequenceEquivalent::z0() const {
+  return zero.open ? infinite() : zero.z[internal] - zero.z[from];
+}
+
+BreakSequenceEquivalent break_sequence_equivalent(const Network& broken, std::size_t from,
+                                                  std::size_t internal,
+                                                  const OpenConductorShape& shape,
+                                                  const DeviceSequenceShunts& devices,
+                                                  const std::vector<Shunt>& extra_neg,
+                                                  const std::vector<Shunt>& extra_zero) {
+  BreakSequenceEquivalent eq;
+  eq.from = from;
+  eq.internal = internal;
+  eq.shape = shape;
+  eq.neg = solve_column(broken, Sequence::kNegative, internal, from, devices, extra_neg);
+  eq.zero = solve_column(broken, Sequence::kZero, internal, from, devices, extra_zero);
+  eq.z_s1 = open_conductor_series_impedance(shape, eq.z2(), eq.z0());
+  return eq;
+}
+
+BreakPositiveSequence break_positive_sequence(const Branch& br, std::optional<Complex> z_s1,
+                                              Complex v_from, Complex v_to) {
+  const BranchAdmittance y = branch_admittance(br);
+  BreakPositiveSequence p;
+  if (!z_s1) {
+    // No current through the break: F' floats on the branch, y_ff·V(F') + y_ft·V(T) = 0.
+    p.i1 = 0.0;
+    p.v1 = v_from + y.ft * v_to / y.ff;
+    return p;
+  }
+  if (std::abs(*z_s1) <= kZeroImpedancePu) {
+    p.i1 = y.ff * v_from + y.ft * v_to;
+    p.v1 = *z_s1 * p.i1;
+    return p;
+  }
+  // F' between Z_s1 and the branch: (y_s + y_ff)·V(F') = y_s·V(F) − y_ft·V(T).
+  const Complex ys = 1.0 / *z_s1;
+  const Complex v_internal = (ys * v_from - y.ft * v_to) / (ys + y.ff);
+  p.v1 = v_from - v_internal;
+  p.i1 = ys * p.v1;
+  return p;
+}
+
+BreakSequenceSolution solve_break_sequences(const BreakSequenceEquivalent& eq,
+                                            const BreakPositiveSequence& p) {
+  // Referred to the symmetric phase k as in solve_fault_sequences.
+  const Complex r = std::pow(kA, eq.shape.phase);
+  const Complex i1r = std::conj(r) * p.i1, v1r = std::conj(r) * p.v1;
+  const Complex z2 = eq.z2(), z0 = eq.z0();
+  const bool inf2 = is_infinite(z2), inf0 = is_infinite(z0);
+  Complex i2r = 0.0, i0r = 0.0, v2r = 0.0, v0r = 0.0;
+  if (!eq.shape.two_poles) {
+    // The open pole carries nothing, the closed ones no voltage: v1 = v2 = v0, ΣI = 0.
+    v2r = v0r = v1r;
+    i2r = inf2 ? Complex(0.0) : -v1r / z2;
+    i0r = inf0 ? Complex(0.0) : -v1r / z0;
+  } else {
+    // The open poles carry nothing, the closed one no voltage: I1 = I2 = I0, Σv = 0.
+    i2r = i0r = i1r;
+    if (!inf2) {
+      v2r = -z2 * i2r;
+      v0r = -v1r - v2r;
+    } else if (!inf0) {
+      v0r = -z0 * i0r;
+      v2r = -v1r - v0r;
+    } else {
+      v0r = -v1r;
+    }
+  }
+  BreakSequenceSolution s;
+  s.i1 = p.i1;
+  s.v1 = p.v1;
+  s.i2 = std::conj(r) * i2r;
+  s.v2 = std::conj(r) * v2r;
+  s.i0 = i0r;
+  s.v0 = v0r;
+  s.i_abc = phases_of_sequences(s.i0, s.i1, s.i2);
+  return s;
+}
+
+Complex negative_sequence_voltage(const BreakSequenceEquivalent& eq,
+                                  const BreakSequenceSolution& sol, std::size_t b) {
+  return eq.neg.open ? eq.neg.z[b] * sol.v2 : eq.neg.z[b] * sol.i2;
+}
+
+Complex zero_sequence_voltage(const BreakSequenceEquivalent& eq, const BreakSequenceSolution& sol,
+                              std::size_t b) {
+  return eq.zero.open ? eq.zero.z[b] * sol.v0 : eq.zero.z[b] * sol.i0;
 }
 
 }  // namespace ibrsim

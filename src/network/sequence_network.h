@@ -123,6 +123,68 @@ Complex negative_sequence_voltage(const FaultSequenceEquivalent& eq,
 Complex zero_sequence_voltage(const FaultSequenceEquivalent& eq, const FaultSequenceSolution& sol,
                               std::size_t b);
 
+// An open conductor (docs/MODEL.md §16 "Open conductors"; Anderson, "Analysis of Faulted Power
+// Systems", ch. 4): one or two poles of a branch open at its from end F. The break lies between
+// F and an internal node F' that takes the branch's from end. Seen across the break (F to F',
+// the break open) the negative- and zero-sequence networks are their Thevenin impedances Z2',
+// Z0' (the branch in place, the devices' shunts), and the positive-sequence network sees, in
+// series between F and F', the impedance
+//   one pole open         Z_s1 = Z2' ∥ Z0'      (I1 + I2 + I0 = 0, v1 = v2 = v0)
+//   two poles open        Z_s1 = Z2' + Z0'      (I1 = I2 = I0, v1 + v2 + v0 = 0)
+// about the symmetric phase (the open pole, or the closed one of two); I through the break from
+// F to F', v = V(F) − V(F') across it.
+struct OpenConductorShape {
+  bool two_poles = false;
+  int phase = 0;  // 0, 1, 2: a, b, c
+};
+// The network with branch `branch`'s from end moved to a new bus F' (appended, named after the
+// branch) and, when `z_series` is given, a branch of that impedance from F to F' (appended): the
+// positive-sequence network of an open conductor (nullopt: infinite, the break open). Bus and
+// branch indices of `net` keep their meaning.
+Network with_break(const Network& net, std::size_t branch, std::optional<Complex> z_series);
+// Z_s1 of the formulas above (z2, z0 may be infinite); nullopt when it is infinite.
+std::optional<Complex> open_conductor_series_impedance(const OpenConductorShape& shape, Complex z2,
+                                                       Complex z0);
+struct BreakSequenceEquivalent {
+  std::size_t from = 0, internal = 0;  // F and F' (with_break's bus)
+  OpenConductorShape shape;
+  // Per unit current injected at F' and drawn at F: every bus's voltage (z[F'] − z[F] = Z');
+  // `open` (the break separates an island without a path to ground in that sequence: Z'
+  // infinite): z is the voltage per unit break voltage v (−1 on F''s floating side, +1 on F's).
+  SequenceColumn neg, zero;
+  std::optional<Complex> z_s1;  // nullopt: infinite (no positive-sequence current)
+  Complex z2() const;
+  Complex z0() const;
+};
+// `broken`: the topology's network with the break open (with_break(·, branch, nullopt), the
+// tripped branches out); `extra_*` as for fault_sequence_equivalent.
+BreakSequenceEquivalent break_sequence_equivalent(const Network& broken, std::size_t from,
+                                                  std::size_t internal,
+                                                  const OpenConductorShape& shape,
+                                                  const DeviceSequenceShunts& devices,
+                                                  const std::vector<Shunt>& extra_neg = {},
+                                                  const std::vector<Shunt>& extra_zero = {});
+// The positive-sequence current through the break (F to F') and the voltage across it, from the
+// bus voltages at the branch's ends in the faulted network: `br` is the branch (F' to its to
+// bus), Z_s1 in series at its from end (nullopt: open).
+struct BreakPositiveSequence {
+  Complex i1, v1;
+};
+BreakPositiveSequence break_positive_sequence(const Branch& br, std::optional<Complex> z_s1,
+                                              Complex v_from, Complex v_to);
+// The break's sequence currents (F to F'), voltages across it (V(F) − V(F')) and phase currents.
+struct BreakSequenceSolution {
+  Complex i1, i2, i0, v1, v2, v0;
+  std::array<Complex, 3> i_abc{};
+};
+BreakSequenceSolution solve_break_sequences(const BreakSequenceEquivalent& eq,
+                                            const BreakPositiveSequence& p);
+// The negative- and zero-sequence voltages at bus b with the break's currents.
+Complex negative_sequence_voltage(const BreakSequenceEquivalent& eq,
+                                  const BreakSequenceSolution& sol, std::size_t b);
+Complex zero_sequence_voltage(const BreakSequenceEquivalent& eq, const BreakSequenceSolution& sol,
+                              std::size_t b);
+
 // The phase a b c of the symmetrical components (x0, x1, x2), SPEC.md §2b:
 // X_a = X0 + X1 + X2, X_b = X0 + a²X1 + aX2, X_c = X0 + aX1 + a²X2, a = e^{j2π/3}.
 std::array<Complex, 3> phases_of_sequences(Complex x0, Complex x1, Complex x2);

@@ -9,9 +9,13 @@
 namespace ibrsim {
 
 namespace {
+// The devices' buses, each fault's bus (an open conductor's from bus), then each open
+// conductor's to bus (open_conductor_to_port).
 std::vector<std::size_t> device_and_fault_buses(const Scenario& s, const DeviceSet& d) {
   std::vector<std::size_t> buses = d.buses();
   for (const FaultParams& f : s.faults) buses.push_back(f.bus);
+  for (const FaultParams& f : s.faults)
+    if (f.open_conductor()) buses.push_back(s.network.branches[f.branch].to);
   return buses;
 }
 }  // namespace
@@ -35,8 +39,12 @@ void RmsSequenceChannels::fill(const RmsModel& model, double t, const double* y,
   const std::vector<bool>& tripped = model.tripped();
   const FaultSequenceEquivalent* eq = net_->unbalanced(active, tripped);
   FaultSequenceSolution sol;
+  const BreakSequenceEquivalent* oc = net_->open_conductor(active, tripped);
+  const BreakSequenceSolution oc_sol =
+      oc ? open_conductor(current, active, tripped, *oc) : BreakSequenceSolution{};
   for (std::size_t f = 0; f < s_->faults.size(); ++f) {
     const FaultParams& fp = s_->faults[f];
+    if (!layout_->has_fault_column(f)) continue;  // an open conductor
     double* out = row.data() + layout_->fault_column(f);
     out[0] = out[1] = out[2] = 0.0;
     if (!active[f]) continue;
@@ -63,9 +71,43 @@ void RmsSequenceChannels::fill(const RmsModel& model, double t, const double* y,
     double* out = row.data() + layout_->sequence_column(i);
     const std::size_t bus = model.devices().all[i]->bus();
     out[0] = std::abs(model.device_voltage(i, y));
-    out[1] = eq ? std::abs(negative_sequence_voltage(*eq, sol, bus)) : 0.0;
-    out[2] = eq ? std::abs(zero_sequence_voltage(*eq, sol, bus)) : 0.0;
+    out[1] = eq   ? std::abs(negative_sequence_voltage(*eq, sol, bus))
+             : oc ? std::abs(negative_sequence_voltage(*oc, oc_sol, bus))
+                  : 0.0;
+    out[2] = eq   ? std::abs(zero_sequence_voltage(*eq, sol, bus))
+             : oc ? std::abs(zero_sequence_voltage(*oc, oc_sol, bus))
+                  : 0.0;
   }
+}
+
+BreakSequenceSolution RmsSequenceChannels::open_conductor(const std::vector<Complex>& current,
+                                                          const std::vector<bool>& active,
+                                                          const std::vector<bool>& tripped,
+                                                          const BreakSequenceEquivalent& oc) const {
+  // The applied open conductor and its ports: its from bus (the fault's), its to bus (after
+  // every fault's).
+  std::size_t f = 0, j = 0;
+  for (std::size_t k = 0; k < s_->faults.size(); ++k)
+    if (s_->faults[k].open_conductor()) {
+      if (active[k]) {
+        f = k;
+        break;
+      }
+      ++j;
+    }
+  const PortEquivalent& e = net_->equivalent(active, tripped);
+  auto voltage = [&](std::size_t port) {
+    const auto p = static_cast<Eigen::Index>(port);
+    Complex v = e.u_open(p);
+    for (std::size_t q = 0; q < current.size(); ++q)
+      v += e.z(p, static_cast<Eigen::Index>(q)) * current[q];
+    return v;
+  };
+  const Complex v_from = voltage(net_->port_of_device(devices_ + f));
+  const Complex v_to = voltage(net_->port_of_device(devices_ + s_->faults.size() + j));
+  return solve_break_sequences(
+      oc,
+      break_positive_sequence(s_->network.branches[s_->faults[f].branch], oc.z_s1, v_from, v_to));
 }
 
 std::vector<std::string> RmsSequenceChannels::notes() const {

@@ -28,6 +28,12 @@ class RmsSequenceChannels {
   std::vector<std::string> notes() const;
 
  private:
+  // The applied open conductor's break solution from the ports' voltages (the devices'
+  // injections `current` by port).
+  BreakSequenceSolution open_conductor(const std::vector<Complex>& current,
+                                       const std::vector<bool>& active,
+                                       const std::vector<bool>& tripped,
+                                       const BreakSequenceEquivalent& oc) const;
   const Scenario* s_;
   const OutputLayout* layout_;
   std::size_t devices_;

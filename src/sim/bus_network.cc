@@ -2,8 +2,10 @@
 
 #include <algorithm>
 #include <cmath>
+#include <tuple>
 
 #include <fmt/format.h>
+#include <Eigen/Dense>
 #include <Eigen/SparseLU>
 
 #include "core/error.h"
@@ -14,8 +16,41 @@ namespace ibrsim {
 
 namespace {
 
-BusTopology build(const Network& net, const std::vector<Shunt>& extra) {
-  const std::size_t n = net.buses.size();
+// Y with the buses from `n` on (an open conductor's internal node, which no device or source
+// touches) eliminated exactly: Y_AA − Y_AB·Y_BB⁻¹·Y_BA.
+Eigen::SparseMatrix<Complex> eliminate_internal_buses(const Eigen::SparseMatrix<Complex>& y,
+                                                      std::size_t n) {
+  const auto nn = static_cast<Eigen::Index>(n), k = y.rows() - nn;
+  if (k == 0) return y;
+  Eigen::MatrixXcd ybb = Eigen::MatrixXcd::Zero(k, k);
+  std::vector<std::tuple<Eigen::Index, Eigen::Index, Complex>> ab, ba;  // (A row, B col), (B, A)
+  std::vector<Eigen::Triplet<Complex>> t;
+  for (Eigen::Index c = 0; c < y.outerSize(); ++c)
+    for (Eigen::SparseMatrix<Complex>::InnerIterator e(y, c); e; ++e) {
+      const Eigen::Index r = e.row();
+      if (r < nn && c < nn)
+        t.emplace_back(r, c, e.value());
+      else if (r >= nn && c >= nn)
+        ybb(r - nn, c - nn) = e.value();
+      else if (r < nn)
+        ab.emplace_back(r, c - nn, e.value());
+      else
+        ba.emplace_back(r - nn, c, e.value());
+    }
+  const Eigen::PartialPivLU<Eigen::MatrixXcd> lu(ybb);
+  const Eigen::MatrixXcd inv = lu.inverse();
+  if (!inv.allFinite())
+    throw InputError({}, "", "an open conductor's break leaves its branch end without a path");
+  for (const auto& [r, i, yri] : ab)
+    for (const auto& [j, c, yjc] : ba) t.emplace_back(r, c, -yri * inv(i, j) * yjc);
+  Eigen::SparseMatrix<Complex> out(nn, nn);
+  out.setFromTriplets(t.begin(), t.end());
+  out.makeCompressed();
+  return out;
+}
+
+// `n`: the scenario's buses (a topology's network may have internal buses after them).
+BusTopology build(const Network& net, const std::vector<Shunt>& extra, std::size_t n) {
   BusTopology top;
   top.fixed.assign(n, false);
   top.v_fixed.assign(n, 0.0);
@@ -28,7 +63,7 @@ BusTopology build(const Network& net, const std::vector<Shunt>& extra) {
     if (std::abs(src.z_pu) > kZeroImpedancePu && !top.fixed[src.bus])
       top.i_src[src.bus] += src.u_pu / src.z_pu;
 
-  const Eigen::SparseMatrix<Complex> y = admittance_matrix(net, extra);
+  const Eigen::SparseMatrix<Complex> y = eliminate_internal_buses(admittance_matrix(net, extra), n);
   std::vector<Eigen::Triplet<Complex>> t, m;  // Y without the fixed rows; the solvable matrix
   t.reserve(static_cast<std::size_t>(y.nonZeros()));
   m.reserve(static_cast<std::size_t>(y.nonZeros()) + n);
@@ -97,7 +132,10 @@ const BusTopology& BusNetwork::topology(const std::vector<bool>& active,
   auto it = cache_.find(key);
   if (it != cache_.end()) return it->second;
   FaultedTopology t = faulted_topology(*scenario_, active, trip, seq_ ? &*seq_ : nullptr);
-  BusTopology top = build_topology(*scenario_, t, build);
+  BusTopology top =
+      build_topology(*scenario_, t, [&](const Network& net, const std::vector<Shunt>& extra) {
+        return build(net, extra, scenario_->network.buses.size());
+      });
   top.unbalanced = std::move(t.unbalanced);
   top.unbalanced_fault = t.unbalanced_fault;
   return cache_.emplace(key, std::move(top)).first->second;

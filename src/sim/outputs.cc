@@ -44,8 +44,9 @@ OutputLayout::OutputLayout(const Scenario& s, const DeviceSet& d, const std::str
     }
   }
   if (std::any_of(s.faults.begin(), s.faults.end(), [](const auto& f) { return !f.balanced(); })) {
-    fault_col_ = columns_.size();
     for (const FaultParams& f : s.faults) {
+      fault_col_.push_back(f.open_conductor() ? 0 : columns_.size());
+      if (f.open_conductor()) continue;
       for (const auto& dev : d.all)
         if (dev->name() == f.name)
           throw InputError(s.where("fault." + f.name), "fault." + f.name,
@@ -147,8 +148,9 @@ void OutputLayout::choose(const Scenario& s, const DeviceSet& d) {
       written[static_cast<std::size_t>(it - columns_.begin())] = false;
     }
     for (const auto& [col, src] : unprefixed_) written[col] = columns_[col].rfind("motor_", 0) != 0;
-    if (fault_col_ != 0)
-      for (std::size_t c = fault_col_; c < fault_col_ + 3 * s.faults.size(); ++c) written[c] = true;
+    for (std::size_t c : fault_col_)
+      if (c != 0)
+        for (std::size_t k = c; k < c + 3; ++k) written[k] = true;
   } else {
     written.assign(n_base, true);
   }
@@ -267,6 +269,7 @@ nlohmann::json summarize(const Scenario& s, const DeviceSet& d, const OutputLayo
               {"start_s", f.start_s},
               {"clearing_s", f.clearing_s()},
               {"cleared", f.clearing_s() <= t_end + 1e-12}};
+    if (f.open_conductor()) j["branch"] = s.network.branches[f.branch].name;
     if (fi < interrupted_s.size() && !std::isnan(interrupted_s[fi]))
       j["interrupted_s"] = interrupted_s[fi];
     faults[f.name] = j;

@@ -45,8 +45,11 @@ class OutputLayout {
   // In a scenario with an unbalanced fault, every fault's phase currents FAULT.i_a_pu, i_b_pu,
   // i_c_pu (system base: one-cycle rms in EMT, the phasor magnitude in RMS), after the devices'
   // channels; fault f's three start at fault_column(f). None otherwise.
-  bool has_fault_channels() const { return fault_col_ != 0; }
-  std::size_t fault_column(std::size_t f) const { return fault_col_ + 3 * f; }
+  // An open conductor has none (a series break: no current into a fault point), and its
+  // fault_column is not defined.
+  bool has_fault_channels() const { return !fault_col_.empty(); }
+  bool has_fault_column(std::size_t f) const { return f < fault_col_.size() && fault_col_[f] != 0; }
+  std::size_t fault_column(std::size_t f) const { return fault_col_[f]; }
   // With sequence_channels and an unbalanced fault: device i's |V1|, |V2|, |V0| at its bus (pu)
   // start at sequence_column(i), after the faults' channels.
   bool has_sequence_channels() const { return seq_col_ != 0; }
@@ -87,8 +90,8 @@ class OutputLayout {
   std::vector<bool> discrete_, metered_;
   std::vector<std::size_t> buses_;
   std::size_t bus_col_ = 0;
-  std::size_t fault_col_ = 0;  // 0: no fault channels
-  std::size_t seq_col_ = 0;    // 0: no sequence channels
+  std::vector<std::size_t> fault_col_;  // per fault (0: none); empty: no fault channels
+  std::size_t seq_col_ = 0;             // 0: no sequence channels
   std::vector<std::size_t> recorded_, written_;
   std::size_t selected_ = kNone;
   std::string selected_name_;

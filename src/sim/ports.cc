@@ -71,6 +71,23 @@ UnbalancedFaultShape fault_shape(const FaultParams& f) {
 }
 
 namespace {
+// An applied open conductor in topology t (the other faults' shunts neg, zero in the other
+// sequences): the break's sequence equivalent and the positive-sequence network with Z_s1 at
+// the break. A branch the protection has opened has no break left.
+void apply_open_conductor(const Scenario& s, const FaultParams& fp, const DeviceSequenceShunts& seq,
+                          const std::vector<Shunt>& neg, const std::vector<Shunt>& zero,
+                          FaultedTopology& t) {
+  if (std::find(t.open.begin(), t.open.end(), fp.branch) != t.open.end()) return;
+  const auto ph = fp.phases();
+  OpenConductorShape shape;
+  shape.two_poles = std::count(ph.begin(), ph.end(), true) == 2;
+  for (int k = 0; k < 3; ++k)
+    if (ph[static_cast<std::size_t>(k)] != shape.two_poles) shape.phase = k;
+  const Network broken = without_branches(with_break(s.network, fp.branch, std::nullopt), t.open);
+  t.open_conductor =
+      break_sequence_equivalent(broken, fp.bus, s.network.buses.size(), shape, seq, neg, zero);
+  t.network = with_break(s.network, fp.branch, t.open_conductor->z_s1);
+}
 InputError two_unbalanced(const FaultParams& f, const FaultParams& g) {
   return InputError(g.type_where, "fault." + g.name + ".type",
                     fmt::format("the unbalanced faults '{}' ({}) and '{}' ({}) are applied at the "
@@ -116,7 +133,12 @@ FaultedTopology faulted_topology(const Scenario& s, const std::vector<bool>& act
   if (!unbalanced) return t;
   IBRSIM_CHECK(seq != nullptr, "an unbalanced topology without the devices' sequence shunts");
   const FaultParams& fp = s.faults[*unbalanced];
+  t.unbalanced_fault = *unbalanced;
   try {
+    if (fp.open_conductor()) {
+      apply_open_conductor(s, fp, *seq, neg, zero, t);
+      return t;
+    }
     const Network net = t.open.empty() ? s.network : without_branches(s.network, t.open);
     t.unbalanced = fault_sequence_equivalent(net, fp.bus, fault_shape(fp), *seq, neg, zero);
   } catch (const InputError& e) {
@@ -124,7 +146,6 @@ FaultedTopology faulted_topology(const Scenario& s, const std::vector<bool>& act
                      fmt::format("network with fault(s) [{}] applied{}: {}", t.names,
                                  t.open.empty() ? "" : " and tripped branches open", e.message()));
   }
-  t.unbalanced_fault = *unbalanced;
   // Its positive-sequence shunt, in the faults' order; none when it draws no current.
   if (t.unbalanced->z_f1)
     t.extra.push_back(
@@ -144,7 +165,7 @@ const PortNetwork::Entry& PortNetwork::entry(const std::vector<bool>& active,
                          [&](const Network& net, const std::vector<Shunt>& extra) {
                            return reduce_to_ports(net, buses_, extra);
                          }),
-          std::move(t.unbalanced)};
+          std::move(t.unbalanced), std::move(t.open_conductor)};
   return cache_.emplace(key, std::move(e)).first->second;
 }
 
@@ -157,6 +178,12 @@ const FaultSequenceEquivalent* PortNetwork::unbalanced(const std::vector<bool>& 
                                                        const std::vector<bool>& tripped) {
   const Entry& e = entry(active, tripped);
   return e.unbalanced ? &*e.unbalanced : nullptr;
+}
+
+const BreakSequenceEquivalent* PortNetwork::open_conductor(const std::vector<bool>& active,
+                                                           const std::vector<bool>& tripped) {
+  const Entry& e = entry(active, tripped);
+  return e.open_conductor ? &*e.open_conductor : nullptr;
 }
 
 }  // namespace ibrsim

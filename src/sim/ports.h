@@ -41,6 +41,11 @@ struct FaultedTopology {
   std::string names;
   std::optional<FaultSequenceEquivalent> unbalanced;
   std::size_t unbalanced_fault = 0;  // its index in Scenario::faults
+  // An applied open conductor (an unbalanced fault too, of a branch not tripped): its break's
+  // sequence equivalent, and the positive-sequence network with the break (with_break: one bus
+  // more than the scenario's, the branch's from end moved to it, Z_s1 from its from bus).
+  std::optional<BreakSequenceEquivalent> open_conductor;
+  std::optional<Network> network;
 };
 // Throws InputError when two unbalanced faults are applied, or when the sequence networks of
 // the topology cannot be solved. `seq` may be null only when no unbalanced fault is applied.
@@ -52,8 +57,8 @@ FaultedTopology faulted_topology(const Scenario& s, const std::vector<bool>& act
 template <class Build>
 auto build_topology(const Scenario& s, const FaultedTopology& t, const Build& build) {
   try {
-    return t.open.empty() ? build(s.network, t.extra)
-                          : build(without_branches(s.network, t.open), t.extra);
+    const Network& net = t.network ? *t.network : s.network;
+    return t.open.empty() ? build(net, t.extra) : build(without_branches(net, t.open), t.extra);
   } catch (const InputError& e) {
     throw InputError({s.file, 0, {}}, "",
                      fmt::format("network with fault(s) [{}] applied{}: {}", t.names,
@@ -80,6 +85,9 @@ class PortNetwork {
   // The applied unbalanced fault's sequence equivalent in that topology (nullptr: none).
   const FaultSequenceEquivalent* unbalanced(const std::vector<bool>& active,
                                             const std::vector<bool>& tripped = {});
+  // The applied open conductor's break in that topology (nullptr: none).
+  const BreakSequenceEquivalent* open_conductor(const std::vector<bool>& active,
+                                                const std::vector<bool>& tripped = {});
 
   // The devices' sequence shunts at their operating points: needed before any topology with an
   // unbalanced fault (after the steady state, which is pre-fault).
@@ -89,6 +97,7 @@ class PortNetwork {
   struct Entry {
     PortEquivalent eq;
     std::optional<FaultSequenceEquivalent> unbalanced;
+    std::optional<BreakSequenceEquivalent> open_conductor;
   };
   const Entry& entry(const std::vector<bool>& active, const std::vector<bool>& tripped);
 

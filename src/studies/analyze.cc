@@ -212,6 +212,12 @@ AnalysisResult analyze(const Scenario& scenario, const AnalyzeOptions& opt) {
     std::vector<Shunt> on_shunts = {fault->as_shunt()};
     Complex z_class = fault->z_pu;
     json sequence = nullptr;
+    if (fault->open_conductor())
+      throw InputError(fault->type_where, "fault." + fault->name + ".type",
+                       fmt::format("analyze classifies shunt faults (Section III): fault '{}' is "
+                                   "an open conductor (type = \"{}\"), a series unbalance; "
+                                   "simulate it (either engine)",
+                                   fault->name, fault->type_name()));
     if (!fault->balanced()) {
       std::vector<bool> active(s.faults.size(), false);
       active[static_cast<std::size_t>(fault - s.faults.data())] = true;

@@ -1,6 +1,7 @@
 #include "studies/spice_export.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <string_view>
 
@@ -8,6 +9,7 @@
 
 #include "core/error.h"
 #include "core/text.h"
+#include "emt/emt_network.h"
 #include "network/three_phase.h"
 #include "sim/device_set.h"
 #include "sim/ports.h"
@@ -26,6 +28,11 @@ const char kPhase[3] = {'a', 'b', 'c'};
 // the indices to the names.
 std::string node(std::size_t bus, int k) {
   return fmt::format("n{}{}", bus, kPhase[k]);
+}
+
+// An open conductor's node between pole k and its branch.
+std::string pole_node(std::size_t fault, int k) {
+  return fmt::format("o{}{}", fault, kPhase[k]);
 }
 
 // The data file as one argument of the control block's `wrdata`, single-quoted. Inside single
@@ -89,6 +96,52 @@ class Netlist {
                        number_text(phase_value(i0 * Complex(0.0, z.imag()), 0.0, k))));
     }
   }
+  // A symmetric three-phase series element with sequence impedances z1 (= z2) and z0 from a[k]
+  // to b[k], with the balanced phasor current i0 (a -> b) at t = 0: the EMT engine's coupled
+  // R-L (SPEC.md §2b: self (z0 + 2·z1)/3, mutual (z0 − z1)/3), exactly. Per phase a sense
+  // source, R_self − R_mutual = R1, a B source R_mutual·(i_a + i_b + i_c) and L_self; the three
+  // inductors coupled by K = L_mutual/L_self. Needs X1 > 0.
+  void coupled(const std::string& name, const std::array<std::string, 3>& a,
+               const std::array<std::string, 3>& b, Complex z1, Complex z0, Complex i0, double w0) {
+    const Complex self = (z0 + 2.0 * z1) / 3.0, mutual = (z0 - z1) / 3.0;
+    std::string sum;
+    for (int k = 0; k < 3; ++k) sum += fmt::format("{}i(Vk{}{})", k ? "+" : "", name, kPhase[k]);
+    for (int k = 0; k < 3; ++k) {
+      const std::string id = name + kPhase[k];
+      std::string at = "k" + id;
+      line(fmt::format("Vk{} {} {} 0", id, a[static_cast<std::size_t>(k)], at));
+      if (z1.real() > 0.0) {
+        line(fmt::format("R{} {} r{} {}", id, at, id, number_text(z1.real())));
+        at = "r" + id;
+      }
+      if (mutual.real() != 0.0) {
+        line(fmt::format("B{} {} q{} V={}*({})", id, at, id, number_text(mutual.real()), sum));
+        at = "q" + id;
+      }
+      line(fmt::format("L{} {} {} {} IC={}", id, at, b[static_cast<std::size_t>(k)],
+                       number_text(self.imag() / w0), number_text(phase_value(i0, 0.0, k))));
+    }
+    if (mutual.imag() != 0.0)
+      for (int k = 0; k < 3; ++k)
+        line(fmt::format("K{}{} L{}{} L{}{} {}", name, k, name, kPhase[k], name,
+                         kPhase[(k + 1) % 3], number_text(mutual.imag() / self.imag())));
+  }
+  // A line end's charging at the nodes of bus v: b0/2 from each phase to ground and (b − b0)/6
+  // between each pair of phases (the nodal capacitance matrix of self (b0 + 2b)/3, mutual
+  // (b0 − b)/3), with their voltages at t = 0.
+  void coupled_charging(const std::string& name, const std::array<std::string, 3>& at, Complex v,
+                        double b, double b0, double w0) {
+    for (int k = 0; k < 3; ++k) {
+      const std::size_t i = static_cast<std::size_t>(k), j = static_cast<std::size_t>((k + 1) % 3);
+      if (b0 > 0.0)
+        line(fmt::format("C{}{} {} 0 {} IC={}", name, kPhase[k], at[i], number_text(b0 / 2.0 / w0),
+                         number_text(phase_value(v, 0.0, k))));
+      if (b > b0)
+        line(fmt::format("C{}{}{} {} {} {} IC={}", name, kPhase[k], kPhase[(k + 1) % 3], at[i],
+                         at[j], number_text((b - b0) / 6.0 / w0),
+                         number_text(phase_value(v, 0.0, k) - phase_value(v, 0.0, (k + 1) % 3))));
+    }
+  }
   // A control state x (a 1 F capacitor to ground charged by the current `rate`), dx/dt = rate.
   void state(const std::string& name, const std::string& rate, double x0) {
     line(fmt::format("B{} 0 {} I={}", name, name, rate));
@@ -150,7 +203,7 @@ void check_expressible(const Scenario& s) {
   if (c.lvrt.strategy == LvrtStrategy::kDecoupled &&
       c.lvrt.activation == DecoupledActivation::kAtClearing)
     for (const FaultParams& f : s.faults)
-      if (f.emt_interrupt_at_current_zero)
+      if (f.emt_interrupt_at_current_zero && !f.open_conductor())
         refuse(s, "fault." + f.name + ".emt_interruption",
                "the decoupled law's activation at clearing after interruption at current zero; "
                "use --set fault." +
@@ -161,10 +214,112 @@ void check_expressible(const Scenario& s) {
     if (br.shift_deg != 0.0)
       refuse(s, "branch." + br.name + ".shift_deg", "a phase shifter (shift_deg = 0 only)");
   }
+  for (const Source& src : s.network.sources)
+    if (src.z2_pu && *src.z2_pu != src.z_pu)
+      refuse(s, "source." + src.name + ".z2_pu",
+             "a negative-sequence impedance other than z_pu (as the EMT engine)");
+  // Coupled phases (a line's zero-sequence data in force, a source's z0) need X1 > 0.
+  for (const Branch& br : s.network.branches)
+    if (emt_branch_zero_sequence(s, br) && !(br.z_pu.imag() > 0.0))
+      refuse(s, "branch." + br.name + ".z0_pu",
+             "coupled phases on a branch without series reactance (X > 0 only)");
+  for (const Source& src : s.network.sources)
+    if (src.z0_pu && *src.z0_pu != src.z_pu && !(src.z_pu.imag() > 0.0))
+      refuse(s, "source." + src.name + ".z0_pu",
+             "a zero-sequence impedance of its own on a source without reactance (X > 0 only)");
   for (const FaultParams& f : s.faults) {
-    require_balanced(f, "the ngspice export writes");
     if (!f.trip_branches.empty())
       refuse(s, "fault." + f.name + ".trip_branches", "breakers (trip_branches)");
+  }
+}
+
+// A shunt fault: a switch per leg (emt/emt_network.h fault_legs: a faulted phase to ground, to
+// the other phase of a line-to-line fault, or to the fault point that z_g grounds) with R_f (at
+// least kIdealSourceR_pu) as its on-resistance and an R-L for X_f in series, closed from start_s
+// (the control `fault_NAME` ramps to 1 in 1 ns at both instants: breakpoints for ngspice).
+// Opened at the clearing instant, or at the leg's next current zero after it: a sample-and-hold
+// keeps the sign of the current while the fault is on, and after clearing the switch's control
+// stays above its hysteresis band while the current keeps that sign and falls below it once the
+// sign changes (the switch is then open for good: no current, control 0.2).
+void write_shunt_fault(Netlist& n, const Scenario& s, std::size_t fi, double w0) {
+  const FaultParams& f = s.faults[fi];
+  if (f.balanced())
+    n.comment(
+        fmt::format("fault {} = flt{} (its control), swf{} (the switches' model), f{}a f{}b f{}c",
+                    f.name, fi, fi, fi, fi, fi));
+  else
+    n.comment(
+        fmt::format("fault {} ({}) = flt{} (its control), swf{} (the switches' model), "
+                    "legs f{}*",
+                    f.name, f.type_name(), fi, fi, fi));
+  const std::vector<FaultLeg> legs = fault_legs(f);
+  const std::string ctl = fmt::format("flt{}", fi), model = fmt::format("swf{}", fi);
+  const double t1 = f.start_s, t2 = f.clearing_s();
+  const Complex z = legs.front().z;  // every leg of a fault has the same impedance
+  const bool reactive = std::fabs(z.imag()) > 0.0;
+  n.line(fmt::format(".model {} sw vt=0.5 vh=0.25 ron={} roff=1e12", model,
+                     number_text(std::max(reactive ? 0.0 : z.real(), kIdealSourceR_pu))));
+  n.line(fmt::format("V{} {} 0 PWL(0 0 {} 0 {} 1 {} 1 {} 0)", ctl, ctl, number_text(t1),
+                     number_text(t1 + 1e-9), number_text(t2), number_text(t2 + 1e-9)));
+  const std::string point = fmt::format("fp{}", fi);
+  for (const FaultLeg& leg : legs) {
+    const int ph = leg.phase;
+    const std::string id = fmt::format("f{}{}", fi, kPhase[ph]);
+    const std::string target = leg.to < 0 ? "0" : leg.to == 3 ? point : node(f.bus, leg.to);
+    const std::string sw_ctl = "c" + id, sense = "i" + id, to = reactive ? "s" + id : target;
+    n.line(fmt::format("V{} {} {} 0", sense, node(f.bus, ph), sense));  // measures i
+    std::string ctl_expr = fmt::format("v({})", ctl);
+    if (f.emt_interrupt_at_current_zero) {
+      const std::string sign = "g" + id;
+      n.state(sign, fmt::format("v({})*(sgn(i(V{}))-v({}))/1e-6", ctl, sense, sign), 0.0);
+      ctl_expr = fmt::format("v({0})>0.5 ? 1 : (time>{1} ? 0.2+1e6*i(V{2})*v({3}) : 0)", ctl,
+                             number_text(t2), sense, sign);
+    }
+    n.signal(sw_ctl, ctl_expr);
+    n.line(fmt::format("S{} {} {} {} 0 {}", id, sense, to, sw_ctl, model));
+    if (reactive) n.impedance(id, to, target == "0" ? "" : target, z, 0.0, w0, ph);
+  }
+  if (std::any_of(legs.begin(), legs.end(), [](const FaultLeg& l) { return l.to == 3; }))
+    n.impedance(fmt::format("fg{}", fi), point, "", f.z_ground_pu, 0.0, w0, 0);
+}
+
+// An open conductor: its branch's three poles in series at the from end (after the poles of an
+// earlier open conductor of the same branch), each kIdealSourceR_pu closed as in the EMT engine;
+// the open ones are switches, opened from start_s (at once, or at the pole's next current zero:
+// the sign held while the pole is closed, as for a shunt fault's clearing) and reclosed at the
+// clearing instant.
+void write_open_conductor(Netlist& n, const Scenario& s, std::size_t fi) {
+  const FaultParams& f = s.faults[fi];
+  n.comment(fmt::format("fault {} ({}) on branch {} = flt{} (its control), poles p{}*", f.name,
+                        f.type_name(), s.network.branches[f.branch].name, fi, fi));
+  std::array<std::string, 3> at{node(f.bus, 0), node(f.bus, 1), node(f.bus, 2)};
+  for (std::size_t g = 0; g < fi; ++g)
+    if (s.faults[g].open_conductor() && s.faults[g].branch == f.branch)
+      for (int ph = 0; ph < 3; ++ph) at[static_cast<std::size_t>(ph)] = pole_node(g, ph);
+  const std::string ctl = fmt::format("flt{}", fi), model = fmt::format("swf{}", fi);
+  n.line(fmt::format(".model {} sw vt=0.5 vh=0.25 ron={} roff=1e12", model,
+                     number_text(kIdealSourceR_pu)));
+  n.line(fmt::format("V{} {} 0 PWL(0 0 {} 0 {} 1 {} 1 {} 0)", ctl, ctl, number_text(f.start_s),
+                     number_text(f.start_s + 1e-9), number_text(f.clearing_s()),
+                     number_text(f.clearing_s() + 1e-9)));
+  const auto open = f.phases();
+  for (int ph = 0; ph < 3; ++ph) {
+    const std::string id = fmt::format("p{}{}", fi, kPhase[ph]);
+    const std::string& a = at[static_cast<std::size_t>(ph)];
+    if (!open[static_cast<std::size_t>(ph)]) {
+      n.line(fmt::format("R{} {} {} {}", id, a, pole_node(fi, ph), number_text(kIdealSourceR_pu)));
+      continue;
+    }
+    const std::string sense = "i" + id, sw_ctl = "c" + id;
+    n.line(fmt::format("V{} {} {} 0", sense, a, sense));
+    std::string ctl_expr = fmt::format("v({})>0.5 ? 0 : 1", ctl);
+    if (f.emt_interrupt_at_current_zero) {
+      const std::string sign = "g" + id;
+      n.state(sign, fmt::format("(1-v({}))*(sgn(i(V{}))-v({}))/1e-6", ctl, sense, sign), 0.0);
+      ctl_expr = fmt::format("v({0})>0.5 ? 0.2+1e6*i(V{1})*v({2}) : 1", ctl, sense, sign);
+    }
+    n.signal(sw_ctl, ctl_expr);
+    n.line(fmt::format("S{} {} {} {} 0 {}", id, sense, pole_node(fi, ph), sw_ctl, model));
   }
 }
 
@@ -202,13 +357,31 @@ std::string spice_netlist(const Scenario& s, const SpiceExportOptions& o) {
     const Branch& br = net.branches[bi];
     n.comment(fmt::format("branch {} = br{}a br{}b br{}c", br.name, bi, bi, bi));
     const Complex i0 = (vbus(br.from) - vbus(br.to)) / br.z_pu;
+    // The from end: the bus, or the branch side of its open conductors' poles.
+    std::array<std::string, 3> from{node(br.from, 0), node(br.from, 1), node(br.from, 2)};
+    for (std::size_t fi = 0; fi < s.faults.size(); ++fi)
+      if (s.faults[fi].open_conductor() && s.faults[fi].branch == bi)
+        for (int ph = 0; ph < 3; ++ph) from[static_cast<std::size_t>(ph)] = pole_node(fi, ph);
+    const std::array<std::string, 3> to{node(br.to, 0), node(br.to, 1), node(br.to, 2)};
+    if (const auto zs = emt_branch_zero_sequence(s, br)) {
+      n.comment(fmt::format("  its phases coupled: z0 = {}{:+}j, b0 = {}",
+                            number_text(zs->z0.real()), zs->z0.imag(), number_text(zs->b0)));
+      const std::string id = fmt::format("br{}", bi);
+      n.coupled(id, from, to, br.z_pu, zs->z0, i0, w0);
+      if (br.b_pu > 0.0) {
+        n.coupled_charging(id + "f", from, vbus(br.from), br.b_pu, zs->b0, w0);
+        n.coupled_charging(id + "t", to, vbus(br.to), br.b_pu, zs->b0, w0);
+      }
+      continue;
+    }
     for (int ph = 0; ph < 3; ++ph) {
       const std::string id = fmt::format("br{}{}", bi, kPhase[ph]);
-      n.impedance(id, node(br.from, ph), node(br.to, ph), br.z_pu, i0, w0, ph);
+      const auto p = static_cast<std::size_t>(ph);
+      n.impedance(id, from[p], to[p], br.z_pu, i0, w0, ph);
       if (br.b_pu > 0.0)
-        for (auto [end, bus] : {std::pair{"f", br.from}, std::pair{"t", br.to}})
-          n.line(fmt::format("C{}{} {} 0 {} IC={}", id, end, node(bus, ph),
-                             number_text(br.b_pu / 2.0 / w0),
+        for (auto [end, at, bus] :
+             {std::tuple{"f", from[p], br.from}, std::tuple{"t", to[p], br.to}})
+          n.line(fmt::format("C{}{} {} 0 {} IC={}", id, end, at, number_text(br.b_pu / 2.0 / w0),
                              number_text(phase_value(vbus(bus), 0.0, ph))));
     }
   }
@@ -226,48 +399,25 @@ std::string spice_netlist(const Scenario& s, const SpiceExportOptions& o) {
     const Complex z =
         std::abs(src.z_pu) > kZeroImpedancePu ? src.z_pu : Complex(kIdealSourceR_pu, 0.0);
     const Complex i0 = (src.u_pu - vbus(src.bus)) / z;  // into the bus
+    const bool coupled = src.z0_pu && *src.z0_pu != src.z_pu;
+    std::array<std::string, 3> e_nodes, bus_nodes;
     for (int ph = 0; ph < 3; ++ph) {
       const std::string e = fmt::format("e{}{}", si, kPhase[ph]);
+      e_nodes[static_cast<std::size_t>(ph)] = e;
+      bus_nodes[static_cast<std::size_t>(ph)] = node(src.bus, ph);
       n.line(fmt::format("V{} {} 0 SIN(0 {} {} 0 0 {})", e, e, number_text(std::abs(src.u_pu)),
                          number_text(s.base.f_hz),
                          number_text(rad_to_deg(std::arg(src.u_pu) - ph * kTwoPiThird) + 90.0)));
-      n.impedance(fmt::format("src{}{}", si, kPhase[ph]), e, node(src.bus, ph), z, i0, w0, ph);
+      if (!coupled)
+        n.impedance(fmt::format("src{}{}", si, kPhase[ph]), e, node(src.bus, ph), z, i0, w0, ph);
     }
+    if (coupled) n.coupled(fmt::format("src{}", si), e_nodes, bus_nodes, z, *src.z0_pu, i0, w0);
   }
   for (std::size_t fi = 0; fi < s.faults.size(); ++fi) {
-    const FaultParams& f = s.faults[fi];
-    // A switch per phase with R_f (at least kIdealSourceR_pu) as its on-resistance and an R-L
-    // for X_f in series, closed from start_s (the control `fault_NAME` ramps to 1 in 1 ns at
-    // both instants: breakpoints for ngspice). Opened at the clearing instant, or at the
-    // phase's next current zero after it: a sample-and-hold keeps the sign of the current
-    // while the fault is on, and after clearing the switch's control stays above its
-    // hysteresis band while the current keeps that sign and falls below it once the sign
-    // changes (the switch is then open for good: no current, control 0.2).
-    n.comment(
-        fmt::format("fault {} = flt{} (its control), swf{} (the switches' model), f{}a f{}b f{}c",
-                    f.name, fi, fi, fi, fi, fi));
-    const std::string ctl = fmt::format("flt{}", fi), model = fmt::format("swf{}", fi);
-    const double t1 = f.start_s, t2 = f.clearing_s();
-    const bool reactive = std::fabs(f.z_pu.imag()) > 0.0;
-    n.line(fmt::format(".model {} sw vt=0.5 vh=0.25 ron={} roff=1e12", model,
-                       number_text(std::max(reactive ? 0.0 : f.z_pu.real(), kIdealSourceR_pu))));
-    n.line(fmt::format("V{} {} 0 PWL(0 0 {} 0 {} 1 {} 1 {} 0)", ctl, ctl, number_text(t1),
-                       number_text(t1 + 1e-9), number_text(t2), number_text(t2 + 1e-9)));
-    for (int ph = 0; ph < 3; ++ph) {
-      const std::string id = fmt::format("f{}{}", fi, kPhase[ph]);
-      const std::string sw_ctl = "c" + id, sense = "i" + id, to = reactive ? "s" + id : "0";
-      n.line(fmt::format("V{} {} {} 0", sense, node(f.bus, ph), sense));  // measures i
-      std::string ctl_expr = fmt::format("v({})", ctl);
-      if (f.emt_interrupt_at_current_zero) {
-        const std::string sign = "g" + id;
-        n.state(sign, fmt::format("v({})*(sgn(i(V{}))-v({}))/1e-6", ctl, sense, sign), 0.0);
-        ctl_expr = fmt::format("v({0})>0.5 ? 1 : (time>{1} ? 0.2+1e6*i(V{2})*v({3}) : 0)", ctl,
-                               number_text(t2), sense, sign);
-      }
-      n.signal(sw_ctl, ctl_expr);
-      n.line(fmt::format("S{} {} {} {} 0 {}", id, sense, to, sw_ctl, model));
-      if (reactive) n.impedance(id, to, "", f.z_pu, 0.0, w0, ph);
-    }
+    if (s.faults[fi].open_conductor())
+      write_open_conductor(n, s, fi);
+    else
+      write_shunt_fault(n, s, fi, w0);
   }
 
   // The converter.

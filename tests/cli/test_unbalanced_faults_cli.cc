@@ -3,6 +3,8 @@
 // analysis that sees a fault as a balanced shunt (the RMS engine solves them by sequence
 // networks now).
 #include <algorithm>
+#include <fstream>
+#include <sstream>
 #include <string>
 #include <tuple>
 #include <vector>
@@ -72,16 +74,19 @@ TEST(UnbalancedFaultsCli, ALineToLineFaultHasNoGroundImpedance) {
 TEST(UnbalancedFaultsCli, ThePhasorAnalysesWithoutSequenceNetworksRefuseAnUnbalancedFault) {
   const std::string set = " --set fault.f1.type=bcg";
   const std::string why = "balanced faults only until the sequence networks land (issue #26)";
-  // The RMS engine (simulate, cct) and analyze solve them now (test_unbalanced_rms_cli.cc).
+  // The RMS engine (simulate, cct) and analyze solve them now (test_unbalanced_rms_cli.cc), and
+  // the ngspice export writes them (tests/peers/test_ngspice.py).
   for (const std::string& cmd :
        {"domain " + paper("case1") + set,
-        "export " + paper("case1") + set +
-            " --set converter.gfl.emt_model=ideal_current_source -o " + out_dir("x.cir")}) {
+        "domain '" + std::string(IBRSIM_SOURCE_DIR) + "/cases/examples/case1_open_a.toml'"}) {
     const CliRun r = ibrsim(cmd);
     EXPECT_EQ(r.code, 2) << cmd << "\n" << r.err;
     EXPECT_NE(r.err.find("fault.f1.type"), std::string::npos) << r.err;
     EXPECT_NE(r.err.find(why), std::string::npos) << r.err;
-    EXPECT_NE(r.err.find("two-lines-to-ground"), std::string::npos) << r.err;
+    EXPECT_NE(
+        r.err.find(cmd.find("open") == std::string::npos ? "two-lines-to-ground" : "one-pole-open"),
+        std::string::npos)
+        << r.err;
   }
 }
 
@@ -178,6 +183,62 @@ TEST(UnbalancedFaultsCli, TheCase1LineToGroundExampleRunsInEmtWithItsFaultChanne
   EXPECT_EQ(only.substr(0, only.find('\n')), "t_s,f1.i_a_pu,f1.i_b_pu,f1.i_c_pu");
   // The RMS engine runs it too (test_unbalanced_rms_cli.cc).
   EXPECT_EQ(ibrsim("simulate " + example + " --out " + out_dir("slg_rms")).code, 0);
+}
+
+// Open conductors (issue #26 item 1): `branch` instead of `bus`, no fault impedance.
+std::string open_conductor_case(const std::string& fault) {
+  std::string text;
+  {
+    std::ifstream in(std::string(IBRSIM_SOURCE_DIR) + "/cases/examples/case1_open_a.toml");
+    std::stringstream ss;
+    ss << in.rdbuf();
+    text = ss.str();
+  }
+  const auto at = text.find("[fault.f1]");
+  const auto end = text.find("[simulation]");
+  return text.substr(0, at) + "[fault.f1]\n" + fault + "\n" + text.substr(end);
+}
+
+TEST(UnbalancedFaultsCli, OpenConductorKeysAreCheckedWithTheKey) {
+  for (const auto& [fault, key, what] : {
+           std::tuple{std::string("type = \"open_a\"\nbus = \"load\""), std::string("fault.f1.bus"),
+                      std::string("give branch")},
+           std::tuple{std::string("type = \"open_a\"\nbus = \"load\"\nbranch = \"zc1\""),
+                      std::string("fault.f1.bus"), std::string("give branch")},
+           std::tuple{std::string("type = \"open_bc\""), std::string("fault.f1"),
+                      std::string("needs branch")},
+           std::tuple{std::string("type = \"ag\"\nbranch = \"zc1\""),
+                      std::string("fault.f1.branch"), std::string("shunt fault")},
+           std::tuple{std::string("type = \"ag\"\nbus = \"load\"\nbranch = \"zc1\""),
+                      std::string("fault.f1.branch"), std::string("shunt fault")},
+           std::tuple{std::string("type = \"ag\""), std::string("fault.f1.bus"), std::string("")},
+           std::tuple{std::string("type = \"open_ab\"\nbranch = \"zc3\""),
+                      std::string("fault.f1.branch"), std::string("unknown branch \"zc3\"")},
+           std::tuple{std::string("type = \"open_a\"\nbranch = \"zc1\"\nz_pu = [0.0, 0.1]"),
+                      std::string("fault.f1.z_pu"), std::string("no fault impedance")},
+           std::tuple{
+               std::string("type = \"open_ca\"\nbranch = \"zc1\"\nz_ground_ohm = [1.0, 0.0]"),
+               std::string("fault.f1.z_ground_ohm"), std::string("no fault impedance")},
+           std::tuple{std::string("type = \"open_a\"\nbranch = 3"), std::string("fault.f1.branch"),
+                      std::string("")},
+       }) {
+    const auto file = write_scenario("oc_bad.toml", open_conductor_case(fault));
+    for (const std::string engine : {"rms", "emt"}) {
+      const CliRun r = ibrsim("simulate '" + file.string() + "' --engine " + engine + " --out " +
+                              out_dir("oc_bad"));
+      EXPECT_EQ(r.code, 2) << fault << "\n" << r.err;
+      EXPECT_NE(r.err.find(key), std::string::npos) << fault << "\n" << r.err;
+      EXPECT_NE(r.err.find(what), std::string::npos) << fault << "\n" << r.err;
+    }
+  }
+}
+
+TEST(UnbalancedFaultsCli, AnalyzeRefusesAnOpenConductor) {
+  const CliRun r =
+      ibrsim("analyze '" + std::string(IBRSIM_SOURCE_DIR) + "/cases/examples/case1_open_a.toml'");
+  EXPECT_EQ(r.code, 2) << r.err;
+  EXPECT_NE(r.err.find("fault.f1.type"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("open conductor"), std::string::npos) << r.err;
 }
 
 }  // namespace

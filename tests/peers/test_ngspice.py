@@ -28,7 +28,7 @@ REL_TOL = 0.005
 
 
 def both(name, overrides, workdir):
-    scenario = peers.case(name)
+    scenario = name if name.endswith(".toml") else peers.case(name)
     spice, _ = peers.run_ngspice(scenario, overrides, str(workdir))
     sets = [a for o in overrides for a in ("--set", o)]
     peers.ibrsim("simulate", scenario, "--engine", "emt", *sets, "--out", str(workdir / "emt"))
@@ -122,6 +122,24 @@ def test_case2_traditional_at_its_cct_on_fault(tmp_path):
 
 
 EXAMPLES = os.path.join(peers.SOURCE, "cases", "examples")
+
+
+# Unbalanced faults (issue #26 item 8): Case 1's circuit with the grid's and the line's
+# zero-sequence data (cases/examples/case1_slg.toml): the fault legs per type, the source and the
+# line as coupled phases (K-coupled inductors, the mutual resistance as a B source); and an open
+# conductor (cases/examples/case1_open_a.toml: poles in series, opening at their current zeros).
+@pytest.mark.parametrize("scenario, overrides", [
+    (os.path.join(EXAMPLES, "case1_slg.toml"), ["fault.f1.type=ag"]),
+    (os.path.join(EXAMPLES, "case1_slg.toml"), ["fault.f1.type=bc"]),
+    (os.path.join(EXAMPLES, "case1_slg.toml"), ["fault.f1.type=bcg", "fault.f1.z_ground_ohm=[5, 0]",
+                                                "branch.zc.b_pu=0.05", "branch.zc.b0_pu=0.03"]),
+    (os.path.join(EXAMPLES, "case1_open_a.toml"), []),
+    (os.path.join(EXAMPLES, "case1_open_a.toml"), ["fault.f1.type=open_bc"]),
+])
+def test_unbalanced(scenario, overrides, tmp_path):
+    spice, emt, summary = both(scenario, [ICS, *overrides], tmp_path)
+    change = compare(spice, emt, summary, scenario)
+    print(scenario, overrides, "delta change ngspice / EMT", change)
 
 
 @pytest.mark.parametrize("scenario, overrides, key, why", [

@@ -135,5 +135,33 @@ TEST(UnbalancedCrossEngine, Case1CircuitWithTheTraditionalLawAveraged) {
   for (const std::string type : {"ag", "bc", "bcg"}) compare(type, Mode::kLawAveraged);
 }
 
+// An open conductor (cases/examples/case1_open_a.toml: phase a of one of two parallel
+// circuits open): the converter's on-fault δ_c change within 3°, its U1 and U2 on the last
+// on-fault cycle within 3 %, the traditional law and EMT's ideal current source.
+TEST(UnbalancedCrossEngine, Case1CircuitWithAnOpenConductor) {
+  for (const std::string type : {"open_a", "open_bc"}) {
+    const Scenario s =
+        load_scenario(std::string(IBRSIM_SOURCE_DIR) + "/cases/examples/case1_open_a.toml",
+                      {"fault.f1.type=" + type, "simulation.t_end_s=0.3",
+                       "converter.gfl.emt_model=ideal_current_source"});
+    const SimulationResult rms = simulate_rms(s);
+    EmtOptions o;
+    o.waveforms = true;
+    const SimulationResult emt = simulate_emt(s, o);
+    const auto [u1, u2] = emt_sequences(emt.waveforms, kOnFault, s.base.f_hz);
+    const double r1 = at(rms.series, "gfl.u1_pu", kOnFault),
+                 r2 = at(rms.series, "gfl.u2_pu", kOnFault);
+    const double d_rms = rms.summary["delta_change_on_fault_deg"].get<double>(),
+                 d_emt = emt.summary["delta_change_on_fault_deg"].get<double>();
+    std::printf(
+        "%s U1: RMS %.4f EMT %.4f  U2: RMS %.4f EMT %.4f  delta change: RMS %.3f EMT %.3f\n",
+        type.c_str(), r1, u1, r2, u2, d_rms, d_emt);
+    EXPECT_NEAR(u1, r1, 0.03 * r1) << type;
+    EXPECT_NEAR(u2, r2, 0.03 * r2) << type;
+    EXPECT_GT(r2, 0.005) << type;  // the unbalance is seen
+    EXPECT_NEAR(d_emt, d_rms, 3.0) << type;
+  }
+}
+
 }  // namespace
 }  // namespace ibrsim
