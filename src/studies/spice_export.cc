@@ -30,11 +30,6 @@ std::string node(std::size_t bus, int k) {
   return fmt::format("n{}{}", bus, kPhase[k]);
 }
 
-// An open conductor's node between pole k and its branch.
-std::string pole_node(std::size_t fault, int k) {
-  return fmt::format("o{}{}", fault, kPhase[k]);
-}
-
 // The data file as one argument of the control block's `wrdata`, single-quoted. Inside single
 // quotes ngspice's command parser still splits at ';', substitutes `$name`, runs a backquoted
 // command, expands `{a,b}`, `!` (history) and a leading '~': a file name with one of these (or a
@@ -203,7 +198,7 @@ void check_expressible(const Scenario& s) {
   if (c.lvrt.strategy == LvrtStrategy::kDecoupled &&
       c.lvrt.activation == DecoupledActivation::kAtClearing)
     for (const FaultParams& f : s.faults)
-      if (f.emt_interrupt_at_current_zero && !f.open_conductor())
+      if (f.emt_interrupt_at_current_zero)
         refuse(s, "fault." + f.name + ".emt_interruption",
                "the decoupled law's activation at clearing after interruption at current zero; "
                "use --set fault." +
@@ -228,6 +223,11 @@ void check_expressible(const Scenario& s) {
       refuse(s, "source." + src.name + ".z0_pu",
              "a zero-sequence impedance of its own on a source without reactance (X > 0 only)");
   for (const FaultParams& f : s.faults) {
+    // Poles in series with the coupled lines' inductors: ngspice-39 stops at the start ("timestep
+    // too small") on Case 1's double line; not written until that is understood.
+    if (f.open_conductor())
+      refuse(s, "fault." + f.name + ".type",
+             "an open conductor (poles in series with a branch): not written yet");
     if (!f.trip_branches.empty())
       refuse(s, "fault." + f.name + ".trip_branches", "breakers (trip_branches)");
   }
@@ -283,46 +283,6 @@ void write_shunt_fault(Netlist& n, const Scenario& s, std::size_t fi, double w0)
     n.impedance(fmt::format("fg{}", fi), point, "", f.z_ground_pu, 0.0, w0, 0);
 }
 
-// An open conductor: its branch's three poles in series at the from end (after the poles of an
-// earlier open conductor of the same branch), each kIdealSourceR_pu closed as in the EMT engine;
-// the open ones are switches, opened from start_s (at once, or at the pole's next current zero:
-// the sign held while the pole is closed, as for a shunt fault's clearing) and reclosed at the
-// clearing instant.
-void write_open_conductor(Netlist& n, const Scenario& s, std::size_t fi) {
-  const FaultParams& f = s.faults[fi];
-  n.comment(fmt::format("fault {} ({}) on branch {} = flt{} (its control), poles p{}*", f.name,
-                        f.type_name(), s.network.branches[f.branch].name, fi, fi));
-  std::array<std::string, 3> at{node(f.bus, 0), node(f.bus, 1), node(f.bus, 2)};
-  for (std::size_t g = 0; g < fi; ++g)
-    if (s.faults[g].open_conductor() && s.faults[g].branch == f.branch)
-      for (int ph = 0; ph < 3; ++ph) at[static_cast<std::size_t>(ph)] = pole_node(g, ph);
-  const std::string ctl = fmt::format("flt{}", fi), model = fmt::format("swf{}", fi);
-  n.line(fmt::format(".model {} sw vt=0.5 vh=0.25 ron={} roff=1e12", model,
-                     number_text(kIdealSourceR_pu)));
-  n.line(fmt::format("V{} {} 0 PWL(0 0 {} 0 {} 1 {} 1 {} 0)", ctl, ctl, number_text(f.start_s),
-                     number_text(f.start_s + 1e-9), number_text(f.clearing_s()),
-                     number_text(f.clearing_s() + 1e-9)));
-  const auto open = f.phases();
-  for (int ph = 0; ph < 3; ++ph) {
-    const std::string id = fmt::format("p{}{}", fi, kPhase[ph]);
-    const std::string& a = at[static_cast<std::size_t>(ph)];
-    if (!open[static_cast<std::size_t>(ph)]) {
-      n.line(fmt::format("R{} {} {} {}", id, a, pole_node(fi, ph), number_text(kIdealSourceR_pu)));
-      continue;
-    }
-    const std::string sense = "i" + id, sw_ctl = "c" + id;
-    n.line(fmt::format("V{} {} {} 0", sense, a, sense));
-    std::string ctl_expr = fmt::format("v({})>0.5 ? 0 : 1", ctl);
-    if (f.emt_interrupt_at_current_zero) {
-      const std::string sign = "g" + id;
-      n.state(sign, fmt::format("(1-v({}))*(sgn(i(V{}))-v({}))/1e-6", ctl, sense, sign), 0.0);
-      ctl_expr = fmt::format("v({0})>0.5 ? 0.2+1e6*i(V{1})*v({2}) : 1", ctl, sense, sign);
-    }
-    n.signal(sw_ctl, ctl_expr);
-    n.line(fmt::format("S{} {} {} {} 0 {}", id, sense, pole_node(fi, ph), sw_ctl, model));
-  }
-}
-
 }  // namespace
 
 std::string spice_netlist(const Scenario& s, const SpiceExportOptions& o) {
@@ -357,11 +317,7 @@ std::string spice_netlist(const Scenario& s, const SpiceExportOptions& o) {
     const Branch& br = net.branches[bi];
     n.comment(fmt::format("branch {} = br{}a br{}b br{}c", br.name, bi, bi, bi));
     const Complex i0 = (vbus(br.from) - vbus(br.to)) / br.z_pu;
-    // The from end: the bus, or the branch side of its open conductors' poles.
-    std::array<std::string, 3> from{node(br.from, 0), node(br.from, 1), node(br.from, 2)};
-    for (std::size_t fi = 0; fi < s.faults.size(); ++fi)
-      if (s.faults[fi].open_conductor() && s.faults[fi].branch == bi)
-        for (int ph = 0; ph < 3; ++ph) from[static_cast<std::size_t>(ph)] = pole_node(fi, ph);
+    const std::array<std::string, 3> from{node(br.from, 0), node(br.from, 1), node(br.from, 2)};
     const std::array<std::string, 3> to{node(br.to, 0), node(br.to, 1), node(br.to, 2)};
     if (const auto zs = emt_branch_zero_sequence(s, br)) {
       n.comment(fmt::format("  its phases coupled: z0 = {}{:+}j, b0 = {}",
@@ -413,12 +369,7 @@ std::string spice_netlist(const Scenario& s, const SpiceExportOptions& o) {
     }
     if (coupled) n.coupled(fmt::format("src{}", si), e_nodes, bus_nodes, z, *src.z0_pu, i0, w0);
   }
-  for (std::size_t fi = 0; fi < s.faults.size(); ++fi) {
-    if (s.faults[fi].open_conductor())
-      write_open_conductor(n, s, fi);
-    else
-      write_shunt_fault(n, s, fi, w0);
-  }
+  for (std::size_t fi = 0; fi < s.faults.size(); ++fi) write_shunt_fault(n, s, fi, w0);
 
   // The converter.
   const double delta0 = conv.delta0_rad();

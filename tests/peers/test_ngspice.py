@@ -126,15 +126,12 @@ EXAMPLES = os.path.join(peers.SOURCE, "cases", "examples")
 
 # Unbalanced faults (issue #26 item 8): Case 1's circuit with the grid's and the line's
 # zero-sequence data (cases/examples/case1_slg.toml): the fault legs per type, the source and the
-# line as coupled phases (K-coupled inductors, the mutual resistance as a B source); and an open
-# conductor (cases/examples/case1_open_a.toml: poles in series, opening at their current zeros).
+# line as coupled phases (K-coupled inductors, the mutual resistance as a B source).
 @pytest.mark.parametrize("scenario, overrides", [
     (os.path.join(EXAMPLES, "case1_slg.toml"), ["fault.f1.type=ag"]),
     (os.path.join(EXAMPLES, "case1_slg.toml"), ["fault.f1.type=bc"]),
     (os.path.join(EXAMPLES, "case1_slg.toml"), ["fault.f1.type=bcg", "fault.f1.z_ground_ohm=[5, 0]",
                                                 "branch.zc.b_pu=0.05", "branch.zc.b0_pu=0.03"]),
-    (os.path.join(EXAMPLES, "case1_open_a.toml"), []),
-    (os.path.join(EXAMPLES, "case1_open_a.toml"), ["fault.f1.type=open_bc"]),
 ])
 def test_unbalanced(scenario, overrides, tmp_path):
     spice, emt, summary = both(scenario, [ICS, *overrides], tmp_path)
@@ -151,6 +148,7 @@ def test_unbalanced(scenario, overrides, tmp_path):
     (os.path.join(EXAMPLES, "line_trip.toml"), [ICS], "fault.f1.trip_branches", "breakers"),
     (os.path.join(EXAMPLES, "two_converters.toml"), [], "converter.", "2 converters"),
     (peers.case("case3"), [], "motor.", "induction motor"),
+    (os.path.join(EXAMPLES, "case1_open_a.toml"), [ICS], "fault.f1.type", "open conductor"),
 ])
 def test_export_refuses_what_the_netlist_cannot_express(scenario, overrides, key, why):
     sets = [a for o in overrides for a in ("--set", o)]
