@@ -21,6 +21,7 @@ add_executable(ibrsim_unit_tests
   unit/test_emt_unbalanced.cc
   unit/test_emt_converter_unbalance.cc
   unit/test_sequence_network.cc
+  unit/test_open_conductor.cc
   unit/test_smallsignal.cc
   unit/test_smallsignal_sparse.cc
   unit/test_sweep_smallsignal.cc
@@ -45,6 +46,7 @@ add_executable(ibrsim_reference_tests reference/test_rms_reference.cc reference/
                                       reference/test_unbalanced_rms.cc
                                       reference/test_negative_sequence_rms.cc
                                       reference/test_windings.cc
+                                      reference/test_open_conductor.cc
                                       reference/test_smallsignal_large.cc
                                       reference/test_smallsignal_boundary.cc)
 target_link_libraries(ibrsim_reference_tests PRIVATE ibrsim_lib GTest::gtest_main)

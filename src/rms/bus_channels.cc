@@ -13,7 +13,7 @@ namespace {
 std::vector<std::size_t> unbalanced_fault_buses(const Scenario& s) {
   std::vector<std::size_t> buses;
   for (const FaultParams& f : s.faults)
-    if (!f.balanced()) buses.push_back(f.bus);
+    if (!f.balanced() && !f.open_conductor()) buses.push_back(f.bus);
   return buses;
 }
 // The devices' buses, the recorded ones, then the unbalanced faults' (where negative-sequence

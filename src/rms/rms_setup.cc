@@ -31,6 +31,16 @@ RmsNetwork set_up_rms_network(const Scenario& s, DeviceSet& devices) {
                      "sequence rows yet): set simulation.rms_network = \"ports\", or use "
                      "--engine emt");
   }
+  if (!sources.empty())
+    for (const FaultParams& f : s.faults)
+      if (f.open_conductor()) {
+        const std::string& name = devices.all[sources.front()]->name();
+        throw InputError(s.where("fault." + f.name + ".type"), "fault." + f.name + ".type",
+                         "an open conductor with a converter injecting negative-sequence "
+                         "current (converter." + name + ".lvrt.negative_sequence) is not "
+                         "modelled by the RMS engine (its negative-sequence rows couple shunt "
+                         "faults only): use --engine emt, or negative_sequence = \"none\"");
+      }
   if (!sources.empty()) {
     // The unbalanced faults' buses become ports: the sources' coupling through the fault needs
     // the positive-sequence voltage there (rms/negative_sequence_rows.h).

@@ -12,9 +12,13 @@
 namespace ibrsim {
 
 namespace {
+// The devices' buses, each fault's bus (an open conductor's from bus), then each open
+// conductor's to bus (open_conductor_to_port).
 std::vector<std::size_t> device_and_fault_buses(const Scenario& s, const DeviceSet& d) {
   std::vector<std::size_t> buses = d.buses();
   for (const FaultParams& f : s.faults) buses.push_back(f.bus);
+  for (const FaultParams& f : s.faults)
+    if (f.open_conductor()) buses.push_back(s.network.branches[f.branch].to);
   return buses;
 }
 }  // namespace
@@ -71,8 +75,12 @@ void RmsSequenceChannels::fill(const RmsModel& model, double t, const double* y,
   const std::vector<bool>& tripped = model.tripped();
   const FaultSequenceEquivalent* eq = net_->unbalanced(active, tripped);
   FaultSequenceSolution sol;
+  const BreakSequenceEquivalent* oc = net_->open_conductor(active, tripped);
+  const BreakSequenceSolution oc_sol =
+      oc ? open_conductor(current, active, tripped, *oc) : BreakSequenceSolution{};
   for (std::size_t f = 0; f < s_->faults.size(); ++f) {
     const FaultParams& fp = s_->faults[f];
+    if (!layout_->has_fault_column(f)) continue;  // an open conductor
     double* out = row.data() + layout_->fault_column(f);
     out[0] = out[1] = out[2] = 0.0;
     if (!active[f]) continue;
@@ -98,9 +106,13 @@ void RmsSequenceChannels::fill(const RmsModel& model, double t, const double* y,
   for (std::size_t i = 0; i < devices_; ++i) {
     const Device& dev = *model.devices().all[i];
     const std::size_t bus = dev.bus();
-    put_device(i, dev, model.device_voltage(i, y),
-               eq ? negative_sequence_voltage(*eq, sol, bus) : Complex(0.0),
-               eq ? zero_sequence_voltage(*eq, sol, bus) : Complex(0.0), inj[i], std::nullopt, row);
+    const Complex v2 = eq   ? negative_sequence_voltage(*eq, sol, bus)
+                       : oc ? negative_sequence_voltage(*oc, oc_sol, bus)
+                            : Complex(0.0);
+    const Complex v0 = eq   ? zero_sequence_voltage(*eq, sol, bus)
+                       : oc ? zero_sequence_voltage(*oc, oc_sol, bus)
+                            : Complex(0.0);
+    put_device(i, dev, model.device_voltage(i, y), v2, v0, inj[i], std::nullopt, row);
   }
 }
 
@@ -115,6 +127,7 @@ void RmsSequenceChannels::fill_with_sources(const RmsModel& model, double t, con
   const std::vector<bool>& active = model.faults();
   for (std::size_t f = 0; f < s_->faults.size(); ++f) {
     const FaultParams& fp = s_->faults[f];
+    if (!layout_->has_fault_column(f)) continue;  // an open conductor (refused with sources)
     double* out = row.data() + layout_->fault_column(f);
     out[0] = out[1] = out[2] = 0.0;
     if (!active[f]) continue;
@@ -143,6 +156,36 @@ void RmsSequenceChannels::fill_with_sources(const RmsModel& model, double t, con
                eq ? zero_sequence_voltage(*eq, sol, bus) : Complex(0.0), inj[i],
                m ? std::optional<Complex>(i2[*m]) : std::nullopt, row);
   }
+}
+
+BreakSequenceSolution RmsSequenceChannels::open_conductor(const std::vector<Complex>& current,
+                                                          const std::vector<bool>& active,
+                                                          const std::vector<bool>& tripped,
+                                                          const BreakSequenceEquivalent& oc) const {
+  // The applied open conductor and its ports: its from bus (the fault's), its to bus (after
+  // every fault's).
+  std::size_t f = 0, j = 0;
+  for (std::size_t k = 0; k < s_->faults.size(); ++k)
+    if (s_->faults[k].open_conductor()) {
+      if (active[k]) {
+        f = k;
+        break;
+      }
+      ++j;
+    }
+  const PortEquivalent& e = net_->equivalent(active, tripped);
+  auto voltage = [&](std::size_t port) {
+    const auto p = static_cast<Eigen::Index>(port);
+    Complex v = e.u_open(p);
+    for (std::size_t q = 0; q < current.size(); ++q)
+      v += e.z(p, static_cast<Eigen::Index>(q)) * current[q];
+    return v;
+  };
+  const Complex v_from = voltage(net_->port_of_device(devices_ + f));
+  const Complex v_to = voltage(net_->port_of_device(devices_ + s_->faults.size() + j));
+  return solve_break_sequences(
+      oc,
+      break_positive_sequence(s_->network.branches[s_->faults[f].branch], oc.z_s1, v_from, v_to));
 }
 
 std::vector<std::string> RmsSequenceChannels::notes() const {

@@ -39,6 +39,12 @@ class RmsSequenceChannels {
   void put_device(std::size_t i, const Device& dev, Complex v1, Complex v2, Complex v0, Complex i1,
                   std::optional<Complex> i2_source, std::vector<double>& row) const;
 
+  // The applied open conductor's break solution from the ports' voltages (the devices'
+  // injections `current` by port).
+  BreakSequenceSolution open_conductor(const std::vector<Complex>& current,
+                                       const std::vector<bool>& active,
+                                       const std::vector<bool>& tripped,
+                                       const BreakSequenceEquivalent& oc) const;
   const Scenario* s_;
   const OutputLayout* layout_;
   std::size_t devices_;
