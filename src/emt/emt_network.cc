@@ -486,6 +486,9 @@ void NetworkBuilder::add_loads() {
         break;
       }
     }
+  }
+}
+
 void NetworkBuilder::add_poles(std::size_t bi, Complex i_from, int& a) {
   for (std::size_t f = 0; f < s_.faults.size(); ++f) {
     const FaultParams& fp = s_.faults[f];

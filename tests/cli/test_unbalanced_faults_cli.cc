@@ -220,6 +220,8 @@ TEST(UnbalancedFaultsCli, TheNegativeSequenceKeysAndChannels) {
   // K2 = k_q = 1.5 on U2 ≈ 0.2 pu, within the phase-current limit: a few tenths of a pu.
   EXPECT_GT(s["converters"]["gfl"]["faults"]["f1"]["max_i2_pu"].get<double>(), 0.1);
   EXPECT_LT(s["converters"]["gfl"]["faults"]["f1"]["max_i2_pu"].get<double>(), 1.0);
+}
+
 // Open conductors (issue #26 item 1): `branch` instead of `bus`, no fault impedance.
 std::string open_conductor_case(const std::string& fault) {
   std::string text;
