@@ -1,7 +1,9 @@
 #!/usr/bin/env python3
 """Writes the generated part of docs/COMPLIANCE.md: the paper's Case 1 converter under both LVRT
 laws against VDE-AR-N 4120 and IEEE 2800, in both engines, from `ibrsim comply --json`, so that
-the table can never drift from the program. Hooked into nothing CI runs.
+the table can never drift from the program: the whole battery as the paper's converter is
+(lvrt.negative_sequence = "none"), then the unbalanced tests again with the code's own
+negative-sequence law. Hooked into nothing CI runs.
 
 Usage: compliance_report.py IBRSIM [--out docs/COMPLIANCE.md]
 The text between the markers <!-- generated: begin --> and <!-- generated: end --> is replaced.
@@ -33,15 +35,25 @@ def measured(c):
     return "%.4g %s" % (c["measured"], c["unit"])
 
 
-def table(ibrsim, code):
-    runs = {(law, eng): comply(ibrsim, code, law, eng)
+# The negative-sequence law each code's second table runs (k2 = k_q, the reader's default).
+NEGATIVE_SEQUENCE = {
+    "ieee2800": ["converter.gfl.lvrt.negative_sequence=ieee2800",
+                 "converter.gfl.lvrt.negative_sequence_angle_deg=95"],
+    "vde4120": ["converter.gfl.lvrt.negative_sequence=vde4120"],
+}
+
+
+def table(ibrsim, code, sets=(), heading=None, unbalanced_only=False):
+    runs = {(law, eng): comply(ibrsim, code, law, eng, *sets)
             for law in ("traditional", "decoupled") for eng in ("rms", "emt")}
     first = runs[("traditional", "rms")]
-    lines = ["### %s" % first["title"], "",
+    lines = ["### %s" % (heading or first["title"]), "",
              "| test | criterion | required | traditional RMS | traditional EMT | decoupled RMS "
              "| decoupled EMT |", "|---|---|---|---|---|---|---|"]
     disagreements = []
     for ti, t in enumerate(first["tests"]):
+        if unbalanced_only and t["kind"] == "balanced":
+            continue
         if t["skipped"]:
             lines.append("| %s | (%s, skipped) | | | | | |" % (t["name"], t["kind"]))
             continue
@@ -59,12 +71,19 @@ def table(ibrsim, code):
                 a = runs[(law, "rms")]["tests"][ti]["criteria"]
                 b = runs[(law, "emt")]["tests"][ti]["criteria"]
                 if ci < len(a) and ci < len(b) and a[ci]["pass"] != b[ci]["pass"]:
-                    disagreements.append("%s, %s, %s, %s" % (code, law, t["name"], c["name"]))
+                    disagreements.append("%s%s, %s, %s, %s" % (
+                        code, " (%s)" % sets[0].split("=")[1] if sets else "", law, t["name"],
+                        c["name"]))
             lines.append("| %s | %s | %s | %s |" % (t["name"], c["name"], c["required"],
                                                     " | ".join(cells)))
     lines.append("")
     lines.append("Bench: %s." % first["bench"])
     lines.append("")
+    if not unbalanced_only:
+        for n in first["notes"]:
+            if n.startswith("unbalanced"):
+                lines.append("Note: %s." % n)
+                lines.append("")
     return lines, disagreements
 
 
@@ -78,6 +97,13 @@ def main(argv):
     body, dis = [], []
     for code in ("vde4120", "ieee2800"):
         lines, d = table(ibrsim, code)
+        body += lines
+        dis += d
+        sets = NEGATIVE_SEQUENCE[code]
+        lines, d = table(ibrsim, code, sets, "%s: unbalanced tests with lvrt.negative_sequence = "
+                         "\"%s\"%s" % (code, sets[0].split("=")[1],
+                                        ", angle 95 deg" if len(sets) > 1 else ""
+                                        ) + " (k2 = k_q, its default)", unbalanced_only=True)
         body += lines
         dis += d
     body.append("RMS and EMT verdicts that differ: " + ("none." if not dis else "; ".join(dis) + "."))

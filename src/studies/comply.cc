@@ -3,12 +3,14 @@
 #include <algorithm>
 #include <cmath>
 #include <numbers>
+#include <stdexcept>
 
 #include <fmt/format.h>
 
 #include "analysis/compliance.h"
 #include "core/error.h"
 #include "core/work_pool.h"
+#include "network/sequence_network.h"
 #include "network/thevenin.h"
 #include "studies/simulate.h"
 
@@ -105,10 +107,88 @@ Scenario bench_scenario(const Scenario& base, const GflConverterParams& conv, do
 
 struct Judged {
   Samples u, i_r, p, delta;
+  Samples u2, i2, i2_lead;  // unbalanced tests: |U2|, |I2| (converter pu), I2's lead over U2
 };
 
+// The bus's sequence Thevenin impedances (system pu): Z1 of the positive-sequence equivalent,
+// Z2 and Z0 of the passive negative- and zero-sequence networks (comply refuses machines and
+// motors, so no device adds a shunt; a converter is no shunt). z0 is infinite when the bus has
+// no zero-sequence path to ground.
+struct SequenceThevenin {
+  Thevenin th;
+  Complex z2, z0;
+};
+
+// The negative-sequence criteria of an unbalanced test (docs/COMPLIANCE.md): the lead of I2 over
+// U2 where the code gives a range (IEEE 2800), and a k-factor code's ΔI2 = k·ΔU2 on the
+// reactive part of I2 (VDE-AR-N 4120) with the positive sequence's tolerances.
+void negative_sequence_criteria(ComplyTest& out, const Judged& j, const ComplianceCode& code,
+                                double f_hz, double t0, double tc, double w_a) {
+  double n_a = w_a;  // the window: from the code's I2 settling time after the dip to clearing
+  if (code.i2_settling_time_cycles) {
+    n_a = t0 + code.i2_settling_time_cycles->value / f_hz;
+    if (n_a >= tc - 0.2 * (tc - t0)) n_a = w_a;
+  }
+  const Samples& lead = j.i2_lead;
+  const double i2_mean = window_mean(j.i2, n_a, tc);
+  if (code.i2_phase_min_deg && code.i2_phase_max_deg &&
+      code.i2_phase_max_deg->value > code.i2_phase_min_deg->value) {
+    const double lo = code.i2_phase_min_deg->value, hi = code.i2_phase_max_deg->value;
+    std::vector<std::complex<double>> i2, u2;
+    for (std::size_t k = 0; k < lead.t.size(); ++k) {
+      if (lead.t[k] < n_a || lead.t[k] > tc) continue;
+      i2.push_back(std::polar(j.i2.y[k], lead.y[k] * std::numbers::pi / 180.0));
+      u2.emplace_back(j.u2.y[k], 0.0);  // the lead is relative to U2: U2 as the reference
+    }
+    std::optional<double> m;
+    if (i2_mean > kMinChangePu && !i2.empty()) m = negative_sequence_phase_deg(i2, u2);
+    const std::string why =
+        m ? fmt::format(
+                "angle of the sum of I2*conj(U2) over {:.3f}-{:.3f} s (mean |I2| {:.4f} "
+                "pu); {}",
+                n_a, tc, i2_mean, basis(*code.i2_phase_min_deg))
+          : fmt::format(
+                "no negative-sequence current (mean |I2| {:.4f} pu over {:.3f}-{:.3f} s, "
+                "at most {} pu); {}",
+                i2_mean, n_a, tc, fmt_num(kMinChangePu), basis(*code.i2_phase_min_deg));
+    out.criteria.push_back(
+        criterion("negative-sequence phase",
+                  fmt::format("I2 leads U2 by {} to {} deg", fmt_num(lo), fmt_num(hi)), m, "deg",
+                  m && within_deg(*m, lo, hi), why));
+  }
+  if (code.reactive_rule == ReactiveRule::kKFactor) {
+    // The reactive part of I2 (its component leading U2 by 90°) against k·ΔU2 (U2 is 0 before
+    // the fault), at most the code's limit; the summary's "total current within I_max" bounds
+    // the converter, it is not judged here.
+    Samples iq2 = j.i2;
+    for (std::size_t k = 0; k < iq2.y.size(); ++k)
+      iq2.y[k] = j.i2.y[k] * std::sin(lead.y[k] * std::numbers::pi / 180.0);
+    const double u2_pre = window_mean(j.u2, t0 - kPreWindowS, t0);
+    const double u2_dip = window_mean(j.u2, n_a, tc);
+    const double iq2_dip = window_mean(iq2, n_a, tc);
+    const double limit = code.limit_pu ? code.limit_pu->value : 1e9;
+    const double req = std::min(code.k->value * (u2_dip - u2_pre), limit);
+    const double lo =
+        req - (code.tolerance_minus_pu ? code.tolerance_minus_pu->value : kResolutionPu);
+    const std::optional<double> hi =
+        code.tolerance_plus_pu ? std::optional<double>(req + code.tolerance_plus_pu->value)
+                               : std::nullopt;
+    const bool ok = iq2_dip >= lo && (!hi || iq2_dip <= *hi);
+    const std::string reqs = hi ? fmt::format("{} to {} pu", fmt_num(lo), fmt_num(*hi))
+                                : fmt::format(">= {} pu", fmt_num(lo));
+    out.criteria.push_back(criterion(
+        "negative-sequence current", reqs, iq2_dip, "pu", ok,
+        fmt::format("mean of |I2|*sin(lead over U2) over {:.3f}-{:.3f} s; dI2 = k*dU2, k = {}, "
+                    "dU2 = {:.4f} - {:.4f} pu ({}); {}",
+                    n_a, tc, code.k->value, u2_dip, u2_pre, basis(*code.k),
+                    code.i2_phase_min_deg ? basis(*code.i2_phase_min_deg) : "")));
+  }
+}
+
 ComplyTest run_test(const Scenario& base, const GflConverterParams& conv, const CodeTest& test,
-                    const ComplianceCode& code, const ComplyOptions& o, const Thevenin& th) {
+                    const ComplianceCode& code, const ComplyOptions& o,
+                    const SequenceThevenin& seq) {
+  const Thevenin& th = seq.th;
   ComplyTest out;
   out.name = test.name;
   out.kind = test_kind_name(test.kind);
@@ -117,11 +197,7 @@ ComplyTest run_test(const Scenario& base, const GflConverterParams& conv, const 
   out.curve = test.curve;
   out.start_s = kDipStartS;
   out.clearing_s = kDipStartS + test.duration_s.value;
-  if (test.kind != TestKind::kBalanced) {
-    out.skipped = true;
-    out.note = "needs the unbalanced-fault engine (issue #28, unbalanced part): not run";
-    return out;
-  }
+  const bool unbalanced = test.kind != TestKind::kBalanced;
   // The dip: Z_f = a·Z_th divides U_th to the retained voltage at no load.
   const double u_th = std::abs(th.u_pu);
   const double ratio = test.retained_pu.value / u_th;
@@ -130,7 +206,14 @@ ComplyTest run_test(const Scenario& base, const GflConverterParams& conv, const 
                      fmt::format("test {}: a retained voltage of {} pu is not below the bus's "
                                  "open-circuit voltage {:.4f} pu",
                                  test.name, test.retained_pu.value, u_th));
-  const Complex z_f = th.z_pu * (ratio / (1.0 - ratio));
+  if (test.kind == TestKind::kLineToGround && std::isinf(std::abs(seq.z0)))
+    throw InputError({base.file, 0, {}}, "--code",
+                     fmt::format("test {}: the converter's bus has no zero-sequence path to "
+                                 "ground: a line-to-ground dip draws no current there",
+                                 test.name));
+  const Complex z_f = unbalanced ? unbalanced_dip_impedance(test.kind, test.retained_pu.value, u_th,
+                                                            th.z_pu, seq.z2, seq.z0)
+                                 : th.z_pu * (ratio / (1.0 - ratio));
   out.fault_z_pu = {z_f.real(), z_f.imag()};
 
   Scenario s = base;
@@ -138,6 +221,8 @@ ComplyTest run_test(const Scenario& base, const GflConverterParams& conv, const 
   f.name = "dip";
   f.bus = conv.bus;
   f.z_pu = z_f;
+  if (test.kind == TestKind::kLineToGround) f.type = FaultType::kAg;
+  if (test.kind == TestKind::kLineToLine) f.type = FaultType::kBc;
   f.start_s = out.start_s;
   f.duration_s = test.duration_s.value;
   s.faults = {f};
@@ -165,7 +250,13 @@ ComplyTest run_test(const Scenario& base, const GflConverterParams& conv, const 
   const TimeSeries& ts = r.series;
   const std::vector<double> t = ts.column("t_s");
   Judged j;
-  j.u = {t, ts.column(conv.name + ".u_pu")};
+  // The positive-sequence voltage in an unbalanced test (the codes' rules are on U1).
+  j.u = {t, ts.column(conv.name + (unbalanced ? ".u1_pu" : ".u_pu"))};
+  if (unbalanced) {
+    j.u2 = {t, ts.column(conv.name + ".u2_pu")};
+    j.i2 = {t, ts.column(conv.name + ".i2_pu")};
+    j.i2_lead = {t, ts.column(conv.name + ".i2_lead_deg")};
+  }
   j.i_r = {t, ts.column(conv.name + ".i_q_pu")};
   for (double& v : j.i_r.y) v = -v;  // reactive current: -i_q (SPEC.md §1)
   j.p = {t, ts.column(conv.name + ".p_mw")};
@@ -289,6 +380,8 @@ ComplyTest run_test(const Scenario& base, const GflConverterParams& conv, const 
                       std::min(hi, 99.0), band_basis, basis(n))));
     }
   }
+  // The negative sequence's (unbalanced tests).
+  if (unbalanced) negative_sequence_criteria(out, j, code, f_hz, t0, tc, w_a);
   // Active power recovery after clearing.
   if (code.p_recovery_time_s && code.p_recovery_fraction) {
     const double level = code.p_recovery_fraction->value * p_pre;
@@ -384,6 +477,16 @@ std::string svg_plot(const ComplyTest& t, std::size_t index) {
 
 }  // namespace
 
+Complex unbalanced_dip_impedance(TestKind kind, double retained_pu, double u_th, Complex z1,
+                                 Complex z2, Complex z0) {
+  const double r = retained_pu / u_th;
+  if (kind == TestKind::kBalanced || !(r >= 0.0 && r < 1.0))
+    throw std::invalid_argument("unbalanced dip: a balanced kind, or retained not in [0, u_th)");
+  const double rho = r / (1.0 - r);
+  if (kind == TestKind::kLineToGround) return rho * (z1 + z2 + z0) / 3.0;
+  return rho * (z1 + z2) / 2.0;
+}
+
 bool ComplyTest::pass() const {
   return std::all_of(criteria.begin(), criteria.end(),
                      [](const ComplyCriterion& c) { return c.pass; });
@@ -400,11 +503,20 @@ ComplyResult comply(const Scenario& s, const ComplyOptions& o) {
   const GflConverterParams& chosen = s.select_converter(o.converter);
   const Scenario base = o.scr ? bench_scenario(s, chosen, *o.scr, *o.xr) : s;
   const GflConverterParams& conv = *base.find_converter(chosen.name);
-  const Thevenin th = thevenin_at(base.network, conv.bus);
+  SequenceThevenin seq{thevenin_at(base.network, conv.bus), Complex(0.0), Complex(0.0)};
+  const Thevenin& th = seq.th;
   if (std::abs(th.z_pu) < kZeroImpedancePu)
     throw InputError({s.file, 0, {}}, "converter." + conv.name + ".bus",
                      "the converter's bus is an infinite bus: no dip can be applied there; use "
                      "the impedance bench (--scr and --xr)");
+
+  const bool any_unbalanced = std::any_of(code.tests.begin(), code.tests.end(), [](const auto& t) {
+    return t.kind != TestKind::kBalanced;
+  });
+  if (any_unbalanced) {
+    seq.z2 = sequence_column(base.network, Sequence::kNegative, conv.bus, {}).driving_point();
+    seq.z0 = sequence_column(base.network, Sequence::kZero, conv.bus, {}).driving_point();
+  }
 
   ComplyResult r;
   r.code = code.name;
@@ -427,13 +539,22 @@ ComplyResult comply(const Scenario& s, const ComplyOptions& o) {
   r.tests.resize(code.tests.size());
   WorkPool pool(o.threads);
   pool.run(static_cast<long>(code.tests.size()),
-           [&](long k) { r.tests[k] = run_test(base, conv, code.tests[k], code, o, th); });
-  for (const auto& t : r.tests)
-    if (t.skipped) {
+           [&](long k) { r.tests[k] = run_test(base, conv, code.tests[k], code, o, seq); });
+  if (any_unbalanced) {
+    r.notes.push_back(fmt::format(
+        "unbalanced dips: an ag (line-to-ground) or bc (line-to-line) fault at the bus, its "
+        "impedance from the sequence Thevenin impedances Z2 = {:.4f}{:+.4f}j, Z0 = {} pu (system "
+        "base); retained is the faulted phase-to-ground voltage (ag) or the faulted "
+        "phase-to-phase voltage over sqrt(3) (bc) at no load; judged on U1, -i_q and I2",
+        seq.z2.real(), seq.z2.imag(),
+        std::isinf(std::abs(seq.z0))
+            ? std::string("open")
+            : fmt::format("{:.4f}{:+.4f}j", seq.z0.real(), seq.z0.imag())));
+    if (o.scr)
       r.notes.push_back(
-          "unbalanced tests are listed but not run: they need the unbalanced-fault engine");
-      break;
-    }
+          "impedance bench in the negative and zero sequences: the source's z2 = z0 = z1 (its "
+          "sequence impedances default to z_pu)");
+  }
   return r;
 }
 

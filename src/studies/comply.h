@@ -8,9 +8,10 @@
 // tests run on the work pool; each criterion is evaluated on the run's series with the code's
 // own definitions (analysis/compliance.h).
 //
-// Balanced dips only: tests of kind line-to-ground and line-to-line are listed as skipped until
-// the unbalanced-fault engine exists; their criterion (the negative-sequence phase) is written
-// (analysis/compliance.h, negative_sequence_phase_deg) and read from the code files.
+// Unbalanced dips (tests of kind line-to-ground, line-to-line) are an `ag` or `bc` fault at the
+// converter's bus whose impedance gives the retained voltage at no load from the bus's sequence
+// Thevenin impedances (unbalanced_dip_impedance); they are judged on U1 and on the converter's
+// negative-sequence current as well (docs/COMPLIANCE.md).
 #pragma once
 
 #include <optional>
@@ -71,6 +72,19 @@ struct ComplyResult {
 // naming the test, when a run fails other than by its model losing its solution (counted as a
 // failed ride-through).
 ComplyResult comply(const Scenario& s, const ComplyOptions& o);
+
+// The fault impedance z (in each faulted phase, none to ground) of an unbalanced dip to
+// `retained_pu` at a bus of open-circuit voltage |U_th| = u_th and sequence Thevenin impedances
+// z1, z2, z0 (system pu), at no load. "Retained" is the faulted phase-to-ground voltage of a
+// line-to-ground dip and the faulted phase-to-phase voltage over √3 of a line-to-line dip; with
+// the sequence networks interconnected at the fault (SPEC.md §2b),
+//   line to ground (a):  U_a = E·3z/(Z1 + Z2 + Z0 + 3z)   ⇒ 3z = ρ·(Z1 + Z2 + Z0)
+//   line to line (bc):   (U_b − U_c)/√3 = E·2z/(Z1 + Z2 + 2z)  ⇒ 2z = ρ·(Z1 + Z2)
+// with ρ = r/(1 − r), r = retained_pu/u_th, so that |U| = u_th·ρ/(1 + ρ) = retained_pu exactly.
+// Throws std::invalid_argument unless 0 <= r < 1 and kind is unbalanced (a line-to-ground dip
+// also needs a finite z0: the caller refuses a bus without a zero-sequence path).
+Complex unbalanced_dip_impedance(TestKind kind, double retained_pu, double u_th, Complex z1,
+                                 Complex z2, Complex z0);
 
 nlohmann::json comply_json(const ComplyResult& r);
 // The stdout table: test, criterion, required, measured, pass/fail.

@@ -21,12 +21,14 @@ nlohmann::json comply_json(const std::string& args) {
   return nlohmann::json::parse(r.out);
 }
 
-// The criteria of a given name, over every test that ran.
-std::vector<nlohmann::json> criteria_named(const nlohmann::json& j, const std::string& name) {
+// The criteria of a given name, over every test that ran (or its balanced tests only).
+std::vector<nlohmann::json> criteria_named(const nlohmann::json& j, const std::string& name,
+                                           bool balanced_only = false) {
   std::vector<nlohmann::json> out;
   for (const auto& t : j["tests"])
     for (const auto& c : t["criteria"])
-      if (c["name"] == name) out.push_back(c);
+      if (!balanced_only || t["kind"] == "balanced")
+        if (c["name"] == name) out.push_back(c);
   return out;
 }
 
@@ -157,19 +159,18 @@ TEST(ComplyCli, TheJsonDocumentHasEveryTestAndCriterion) {
   ASSERT_EQ(j["tests"].size(), 4u);
   for (const auto& t : j["tests"]) {
     ASSERT_TRUE(t.contains("name"));
-    if (t["kind"] != "balanced") {
-      EXPECT_TRUE(t["skipped"].get<bool>());
-      continue;
-    }
+    EXPECT_FALSE(t["skipped"].get<bool>()) << t["name"];
     std::vector<std::string> names;
     for (const auto& c : t["criteria"]) {
       for (const char* key : {"name", "required", "measured", "pass"})
         EXPECT_TRUE(c.contains(key)) << key;
       names.push_back(c["name"]);
     }
-    EXPECT_EQ(names, (std::vector<std::string>{"ride-through", "reactive current", "rise time",
-                                               "settling time"}))
-        << t["name"];
+    // An unbalanced test adds VDE's negative-sequence k-factor after the settling time.
+    std::vector<std::string> expected{"ride-through", "reactive current", "rise time",
+                                      "settling time"};
+    if (t["kind"] != "balanced") expected.push_back("negative-sequence current");
+    EXPECT_EQ(names, expected) << t["name"];
   }
 }
 
@@ -180,15 +181,16 @@ TEST(ComplyCli, TheVerdictsDoNotDependOnTheThreads) {
 
 TEST(ComplyCli, NoReactiveCurrentFailsTheReactiveCriteriaAndStillRidesThrough) {
   // K_q = 0 is refused by the scenario reader (a positive number); K_q = 1e-6 is no reactive
-  // current in effect, and so is the law "none".
+  // current in effect, and so is the law "none". Judged on the balanced dips (the unbalanced
+  // ones: tests/unit/test_comply_unbalanced.cc).
   const nlohmann::json base = comply_json(paper("case1") + " --code vde4120");
-  const auto with = criteria_named(base, "reactive current");
+  const auto with = criteria_named(base, "reactive current", true);
   ASSERT_EQ(with.size(), 3u);
   for (const char* set : {"converter.gfl.lvrt.k_q=1e-6", "converter.gfl.lvrt.strategy=none"}) {
     const nlohmann::json kq0 =
         comply_json(paper("case1") + " --code vde4120 --set " + std::string(set));
     for (const auto& c : criteria_named(kq0, "ride-through")) EXPECT_TRUE(c["pass"].get<bool>());
-    const auto reactive = criteria_named(kq0, "reactive current");
+    const auto reactive = criteria_named(kq0, "reactive current", true);
     ASSERT_EQ(reactive.size(), 3u) << set;
     for (std::size_t k = 0; k < reactive.size(); ++k) {
       EXPECT_FALSE(reactive[k]["pass"].get<bool>()) << set << reactive[k];
@@ -196,23 +198,26 @@ TEST(ComplyCli, NoReactiveCurrentFailsTheReactiveCriteriaAndStillRidesThrough) {
       // With the paper's K_q = 1.5 the converter injects more in every test.
       EXPECT_GT(with[k]["measured"].get<double>(), reactive[k]["measured"].get<double>() + 0.05);
     }
-    for (const auto& c : criteria_named(kq0, "rise time")) {
+    for (const auto& c : criteria_named(kq0, "rise time", true)) {
       EXPECT_FALSE(c["pass"].get<bool>()) << set;
       EXPECT_TRUE(c["measured"].is_null()) << set;  // never rises
     }
-    for (const auto& c : criteria_named(kq0, "settling time")) EXPECT_FALSE(c["pass"].get<bool>());
+    for (const auto& c : criteria_named(kq0, "settling time", true))
+      EXPECT_FALSE(c["pass"].get<bool>());
     // IEEE 2800 sets no amplitude, but the current must rise with the dip.
     const nlohmann::json ieee =
         comply_json(paper("case1") + " --code ieee2800 --set " + std::string(set));
-    const auto rises = criteria_named(ieee, "reactive current");
+    const auto rises = criteria_named(ieee, "reactive current", true);
     ASSERT_EQ(rises.size(), 4u);
     for (const auto& c : rises) EXPECT_FALSE(c["pass"].get<bool>()) << set << c;
-    for (const auto& c : criteria_named(ieee, "rise time")) EXPECT_FALSE(c["pass"].get<bool>());
+    for (const auto& c : criteria_named(ieee, "rise time", true))
+      EXPECT_FALSE(c["pass"].get<bool>());
     for (const auto& c : criteria_named(ieee, "ride-through")) EXPECT_TRUE(c["pass"].get<bool>());
   }
   // The paper's converter passes IEEE 2800's reactive current criteria on Case 1.
   const nlohmann::json ieee = comply_json(paper("case1") + " --code ieee2800");
-  for (const auto& c : criteria_named(ieee, "reactive current")) EXPECT_TRUE(c["pass"].get<bool>());
+  for (const auto& c : criteria_named(ieee, "reactive current", true))
+    EXPECT_TRUE(c["pass"].get<bool>());
 }
 
 TEST(ComplyCli, APllThatSlipsOnTheDeepDipFailsRideThrough) {

@@ -25,9 +25,14 @@ def test_comply_table_equals_the_cli_json():
         else:
             assert g[3] == pytest.approx(e[3], rel=1e-12)
         assert g[4] == e[4]
-    # The unbalanced test is a row of its own, skipped.
-    skipped = t[t["criterion"] == "-"]
-    assert list(skipped["kind"]) == ["line-to-ground"]
+    # The unbalanced test runs (issue #28, unbalanced part): its rows, the negative-sequence
+    # current among them, none skipped.
+    assert t[t["criterion"] == "-"].empty
+    lg = t[t["kind"] == "line-to-ground"]
+    assert "ride-through" in list(lg["criterion"])
+    assert "negative-sequence current" in list(lg["criterion"])
+    # The paper's converter injects no negative-sequence current: that criterion fails.
+    assert not lg[lg["criterion"] == "negative-sequence current"]["pass"].any()
     assert t.attrs["report"]["code"] == "vde4120"
 
 
