@@ -181,6 +181,22 @@ void check_expressible(const Scenario& s) {
            "--set " +
                ck + ".emt_model=ideal_current_source");
   if (c.dc_link.enabled) refuse(s, ck + ".dc_link", "a DC-link model");
+  // Under an unbalanced fault the EMT engine's converter measures its sequences by DDSRF
+  // decoupling (docs/MODEL.md §16): its laws act on the positive sequence, its current holds
+  // I2 (zero or its negative-sequence law's). The netlist's converter measures in the SRF frame:
+  // the two are the same converter only without a law (the command = the references) and with
+  // the SRF-PLL on the raw voltage.
+  const bool unbalanced = std::any_of(s.faults.begin(), s.faults.end(), [](const FaultParams& f) {
+    return !f.balanced() && !f.open_conductor();
+  });
+  if (unbalanced && c.lvrt.strategy != LvrtStrategy::kNone)
+    refuse(s, ck + ".lvrt.strategy",
+           "an LVRT law under an unbalanced fault (the EMT engine's laws act on the DDSRF-"
+           "decoupled positive sequence, the netlist's on the SRF frame): strategy = \"none\" "
+           "only");
+  if (c.lvrt.negative_sequence.law != NegativeSequenceLaw::kNone)
+    refuse(s, ck + ".lvrt.negative_sequence", "a negative-sequence current law");
+  if (c.pll.type != PllType::kSrf) refuse(s, ck + ".pll.type", "a DDSRF-PLL");
   // With I_cq,ref = 0 the traditional law equals the references at and above U_low, so the
   // current does not depend on whether LVRT is still active: hysteresis and hold change
   // nothing. Otherwise (and for the decoupled law's timer and release) the mode is a state the

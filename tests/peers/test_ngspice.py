@@ -126,7 +126,10 @@ EXAMPLES = os.path.join(peers.SOURCE, "cases", "examples")
 
 # Unbalanced faults (issue #26 item 8): Case 1's circuit with the grid's and the line's
 # zero-sequence data (cases/examples/case1_slg.toml): the fault legs per type, the source and the
-# line as coupled phases (K-coupled inductors, the mutual resistance as a B source).
+# line as coupled phases (K-coupled inductors, the mutual resistance as a B source). The
+# converter injects its references without an LVRT law: under unbalance the EMT engine's laws act
+# on the DDSRF-decoupled positive sequence, which the netlist does not express (refused below).
+NO_LAW = "converter.gfl.lvrt.strategy=none"
 @pytest.mark.parametrize("scenario, overrides", [
     (os.path.join(EXAMPLES, "case1_slg.toml"), ["fault.f1.type=ag"]),
     (os.path.join(EXAMPLES, "case1_slg.toml"), ["fault.f1.type=bc"]),
@@ -134,7 +137,7 @@ EXAMPLES = os.path.join(peers.SOURCE, "cases", "examples")
                                                 "branch.zc.b_pu=0.05", "branch.zc.b0_pu=0.03"]),
 ])
 def test_unbalanced(scenario, overrides, tmp_path):
-    spice, emt, summary = both(scenario, [ICS, *overrides], tmp_path)
+    spice, emt, summary = both(scenario, [ICS, NO_LAW, *overrides], tmp_path)
     change = compare(spice, emt, summary, scenario)
     print(scenario, overrides, "delta change ngspice / EMT", change)
 
@@ -149,6 +152,11 @@ def test_unbalanced(scenario, overrides, tmp_path):
     (os.path.join(EXAMPLES, "two_converters.toml"), [], "converter.", "2 converters"),
     (peers.case("case3"), [], "motor.", "induction motor"),
     (os.path.join(EXAMPLES, "case1_open_a.toml"), [ICS], "fault.f1.type", "open conductor"),
+    (os.path.join(EXAMPLES, "case1_slg.toml"), [ICS], "converter.gfl.lvrt.strategy",
+     "an LVRT law under an unbalanced fault"),
+    (os.path.join(EXAMPLES, "case1_slg.toml"), [ICS, NO_LAW,
+                                                "converter.gfl.lvrt.negative_sequence=vde4120"],
+     "converter.gfl.lvrt.negative_sequence", "negative-sequence current law"),
 ])
 def test_export_refuses_what_the_netlist_cannot_express(scenario, overrides, key, why):
     sets = [a for o in overrides for a in ("--set", o)]

@@ -226,5 +226,30 @@ TEST(UnbalancedCrossEngine, Case1CircuitWithAnOpenConductor) {
   }
 }
 
+// The 9-bus Case 5 network with a line-to-ground fault at A&F bus 7 (cases/examples/
+// case5_slg.toml: two two-axis machines with exciters, ungrounded in both engines, the
+// converter's traditional law, balanced currents): the converter's on-fault δ_c change within
+// 3°, U1 within 3 % and U2 within 5 % at the last on-fault sample (measured: −9.00/−9.71°,
+// 0.8797/0.8803, 0.2568/0.2477: the RMS machines' negative sequence is r_a + j·x′_d, the EMT
+// machines' their two-axis model's own response), the fault current within 3 %.
+TEST(UnbalancedCrossEngine, NineBusCase5WithALineToGroundFault) {
+  const Scenario s =
+      load_scenario(std::string(IBRSIM_SOURCE_DIR) + "/cases/examples/case5_slg.toml",
+                    {"simulation.t_end_s=0.4"});
+  const SimulationResult rms = simulate_rms(s);
+  const SimulationResult emt = simulate_emt(s);
+  constexpr double kLast = 0.19;  // the fault: 0.1 s to 0.2 s
+  const double d_r = rms.summary["delta_change_on_fault_deg"].get<double>(),
+               d_e = emt.summary["delta_change_on_fault_deg"].get<double>();
+  std::printf("case5_slg: delta change RMS %.2f EMT %.2f\n", d_r, d_e);
+  EXPECT_NEAR(d_e, d_r, 3.0);
+  for (const auto& [ch, tol] :
+       {std::pair{"gfl.u1_pu", 0.03}, std::pair{"gfl.u2_pu", 0.05}, std::pair{"f1.i_a_pu", 0.03}}) {
+    const double r = at(rms.series, ch, kLast), e = at(emt.series, ch, kLast);
+    std::printf("case5_slg %s: RMS %.4f EMT %.4f\n", ch, r, e);
+    EXPECT_NEAR(e, r, tol * r) << ch;
+  }
+}
+
 }  // namespace
 }  // namespace ibrsim

@@ -251,12 +251,10 @@ void SyncMachine::emt_validate(const EmtAttachment& /*a*/) const {
                                  "(x″_d or x′_d): its negative-sequence reactance is x_src; leave "
                                  "x2_pu out or give {}",
                                  x_src, x_src));
-  if (m.grounded && m.x0_pu != x_src)
-    throw InputError({}, key + ".x0_pu",
-                     fmt::format("the EMT engine's machine is its phases behind x_src = {} pu "
-                                 "from ground: a grounded machine's zero-sequence reactance is "
-                                 "x_src there; give x0_pu = {} or use the RMS engine",
-                                 x_src, x_src));
+}
+
+double SyncMachine::Emt::phase_current(int ph) const {
+  return coupled >= 0 ? circuit->coupled_current(coupled, ph) : circuit->current(el[ph]);
 }
 
 std::vector<EmtStepLimit> SyncMachine::emt_step_limits(const EmtAttachment& /*a*/) const {
@@ -368,8 +366,30 @@ void SyncMachine::emt_attach(const EmtAttachment& a) {
   const Complex e0 = emt_source(e.x, e.i);
   // Machine pu to system pu: the voltage is the same, an impedance is divided by k.
   const double r = std::max(p_.machine.ra_pu, 1e-6) / k_, l = e.x_src / (e.w0 * k_);
+  for (int ph = 0; ph < 3; ++ph) e.node[ph] = a.node[ph];
+  if (a.unbalanced) {
+    // The stator's zero sequence (SPEC.md §2b: self (Z0 + 2Z1)/3, mutual (Z0 − Z1)/3): a
+    // solidly grounded neutral r_a + j·x0, or an ungrounded one (the default, as the RMS
+    // engine's open zero sequence): a zero-sequence resistance of kOpenZeroSequenceR.
+    constexpr double kOpenZeroSequenceR = 1e4;  // pu, system base
+    const SyncMachineParams& m = p_.machine;
+    const double r0 = m.grounded ? r : r + kOpenZeroSequenceR;
+    const double l0 = m.grounded ? m.x0_pu / (e.w0 * k_) : l;
+    EmtCircuit::Matrix3 rr{}, ll{};
+    std::array<double, 3> e_abc{}, i_abc{};
+    for (int i = 0; i < 3; ++i) {
+      for (int j = 0; j < 3; ++j) {
+        rr[i][j] = i == j ? (r0 + 2.0 * r) / 3.0 : (r0 - r) / 3.0;
+        ll[i][j] = i == j ? (l0 + 2.0 * l) / 3.0 : (l0 - l) / 3.0;
+      }
+      e_abc[i] = phase_value(e0, 0.0, i);
+      i_abc[i] = phase_value(i0_, 0.0, i);
+    }
+    e.coupled = a.circuit->add_coupled_source({e.node[0], e.node[1], e.node[2]}, rr, ll, e_abc);
+    a.circuit->set_coupled_initial_currents(e.coupled, i_abc);
+    return;
+  }
   for (int ph = 0; ph < 3; ++ph) {
-    e.node[ph] = a.node[ph];
     e.el[ph] = a.circuit->add_controlled_source(e.node[ph], r, l, phase_value(e0, 0.0, ph));
     a.circuit->set_initial_current(e.el[ph], phase_value(i0_, 0.0, ph));
   }
@@ -382,6 +402,10 @@ void SyncMachine::emt_before_step(double t_next) {
   x.m.delta += (t_next - e.circuit->t()) * e.w0 * (x.m.omega - 1.0);
   double v_abc[3];
   phase_values_rot(emt_source(x, e.i), grid_frame(e.w0 * t_next), v_abc);
+  if (e.coupled >= 0) {
+    e.circuit->set_coupled_source_voltages(e.coupled, {v_abc[0], v_abc[1], v_abc[2]});
+    return;
+  }
   for (int ph = 0; ph < 3; ++ph) e.circuit->set_source_voltage(e.el[ph], v_abc[ph]);
 }
 
@@ -390,7 +414,7 @@ void SyncMachine::emt_measure(double /*dt*/) {
   double v_abc[3], i_abc[3];
   for (int ph = 0; ph < 3; ++ph) {
     v_abc[ph] = e.circuit->voltage(e.node[ph]);
-    i_abc[ph] = e.circuit->current(e.el[ph]);
+    i_abc[ph] = e.phase_current(ph);
   }
   const Complex rot = grid_frame(e.w0 * e.circuit->t());
   e.v = park_rot(v_abc, rot);
@@ -431,7 +455,7 @@ void SyncMachine::emt_outputs(double /*t*/, double* out, bool metered_only) cons
 }
 
 bool SyncMachine::emt_bus_currents(double i_abc[3]) const {
-  for (int ph = 0; ph < 3; ++ph) i_abc[ph] = emt_.circuit->current(emt_.el[ph]);
+  for (int ph = 0; ph < 3; ++ph) i_abc[ph] = emt_.phase_current(ph);
   return true;
 }
 

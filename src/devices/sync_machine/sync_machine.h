@@ -128,7 +128,11 @@ class SyncMachine final : public Device {
   struct Emt {
     class EmtCircuit* circuit = nullptr;
     int node[3] = {-1, -1, -1};
-    int el[3] = {-1, -1, -1};  // the controlled sources
+    int el[3] = {-1, -1, -1};  // the controlled sources (balanced scenarios)
+    // Under unbalance the stator is a coupled source (its zero-sequence path explicit): the
+    // group's index, -1 otherwise.
+    int coupled = -1;
+    double phase_current(int ph) const;
     double w0 = 0.0, h = 0.0;
     double x_src = 0.0;  // the d-axis reactance the source stands behind (machine pu)
     State x;
