@@ -72,7 +72,8 @@ struct Expected {
   Complex i_a;  // the fault's phase-a current
   Complex v1_hv, v2_hv, v0_hv, v1_lv, v2_lv, v0_lv;
 };
-Expected closed_form(const std::string& connection, Complex zg, const std::string& bus) {
+Expected closed_form(const std::string& connection, Complex zg, const std::string& bus,
+                     bool load_grounded = true) {
   const bool ynd = connection.rfind("YNd", 0) == 0;
   const int clock = connection.back() == '1' && connection[connection.size() - 2] == '1' ? 11 : 1;
   const Complex tau = deg(30.0 * clock);
@@ -94,7 +95,8 @@ Expected closed_form(const std::string& connection, Complex zg, const std::strin
   } else {
     const Complex eth = e / tau * kZload / (kZs + kZt + kZload);
     const Complex z1 = par(kZs + kZt, kZload);
-    const Complex z0 = ynd ? kZload : par(kZload, kZt + 3.0 * zg);
+    // (A wye or delta load is open in the zero sequence.)
+    const Complex z0 = ynd ? kZload : load_grounded ? par(kZload, kZt + 3.0 * zg) : kZt + 3.0 * zg;
     const Complex i1 = eth / (2.0 * z1 + z0);
     x.i_a = 3.0 * i1;
     x.v1_lv = eth - z1 * i1;
@@ -408,6 +410,28 @@ TEST(Windings, EmtNegativeSequenceTurnsTheOtherWay) {
   const Complex d = kZload / (kZt + kZload);
   EXPECT_NEAR(std::arg(r.hv[1] / (r.lv[1] / d)) * 180.0 / kPi, 30.0, 0.1);
   EXPECT_NEAR(std::arg(r.hv[2] / (r.lv[2] / d)) * 180.0 / kPi, -30.0, 0.1);
+}
+
+// A wye (floating star) or delta load in both engines: open in the zero sequence, the same in
+// the others. A Dyn11 with z_g and the fault at its lv side: Z0 there is zt + 3z_g alone.
+TEST(Windings, WyeAndDeltaLoadsInBothEngines) {
+  for (const std::string c : {"wye", "delta"}) {
+    const Scenario s = parse_scenario(scenario_text("Dyn11", kZg, "lv", false), "w.toml",
+                                      {"load.ld.connection=\"" + c + "\""});
+    const Expected x = closed_form("Dyn11", kZg, "lv", false);
+    // It differs from the grounded-wye load's by more than 1 %: the test sees the connection.
+    EXPECT_GT(std::abs(x.i_a - closed_form("Dyn11", kZg, "lv").i_a), 0.01 * std::abs(x.i_a));
+    const Expected rms = solve_by_sequence_networks(s, *s.network.find_bus("lv"));
+    EXPECT_LT(std::abs(rms.i_a - x.i_a), 1e-9 * std::abs(x.i_a)) << c;
+    EXPECT_LT(std::abs(rms.v1_lv - x.v1_lv), 1e-9) << c;
+    EXPECT_LT(std::abs(rms.v0_lv - x.v0_lv), 1e-9) << c;
+    const EmtResult r = run_emt(s);
+    EXPECT_LT(std::abs(r.i_a - x.i_a), 1e-2 * std::abs(x.i_a))
+        << c << ": EMT " << r.i_a << " closed form " << x.i_a;
+    EXPECT_LT(std::abs(r.lv[1] - x.v1_lv), 1e-2) << c;
+    EXPECT_LT(std::abs(r.lv[2] - x.v2_lv), 1e-2) << c;
+    EXPECT_LT(std::abs(r.lv[0] - x.v0_lv), 1e-2) << c;
+  }
 }
 
 }  // namespace
