@@ -99,4 +99,30 @@ TEST(WindingsCli, TheSpiceExportRefusesWindingsAndWritesADeltaLoad) {
   EXPECT_EQ(d.code, 0) << d.err;
 }
 
+// A machine's sequence keys: a grounded machine needs its x0; the EMT engine refuses an x2 or a
+// grounded x0 other than its source reactance (case4's g1: x′_d = 0.0608); the RMS engine runs
+// with them.
+TEST(WindingsCli, MachineSequenceKeys) {
+  for (const auto& [set, key, what] : {
+           std::tuple{std::string("machine.g1.grounded=true"), std::string("machine.g1.x0_pu"),
+                      std::string("needs its zero-sequence reactance")},
+           std::tuple{std::string("machine.g1.x2_pu=0.3 --engine emt"),
+                      std::string("machine.g1.x2_pu"), std::string("x_src = 0.0608")},
+           std::tuple{
+               std::string("machine.g1.grounded=true --set machine.g1.x0_pu=0.05 --engine emt"),
+               std::string("machine.g1.x0_pu"), std::string("x_src = 0.0608")},
+       }) {
+    const CliRun r =
+        ibrsim("simulate " + paper("case4") + " --set " + set + " --out " + out_dir("machine"));
+    EXPECT_EQ(r.code, 2) << set << "\n" << r.err;
+    EXPECT_NE(r.err.find(key), std::string::npos) << set << "\n" << r.err;
+    EXPECT_NE(r.err.find(what), std::string::npos) << set << "\n" << r.err;
+  }
+  const CliRun ok = ibrsim("simulate " + paper("case4") +
+                           " --set machine.g1.grounded=true --set machine.g1.x0_pu=0.05 --set "
+                           "machine.g1.x2_pu=0.07 --out " +
+                           out_dir("machine_ok"));
+  EXPECT_EQ(ok.code, 0) << ok.err;
+}
+
 }  // namespace
