@@ -99,18 +99,16 @@ TEST(WindingsCli, TheSpiceExportRefusesWindingsAndWritesADeltaLoad) {
   EXPECT_EQ(d.code, 0) << d.err;
 }
 
-// A machine's sequence keys: a grounded machine needs its x0; the EMT engine refuses an x2 or a
-// grounded x0 other than its source reactance (case4's g1: x′_d = 0.0608); the RMS engine runs
-// with them.
+// A machine's sequence keys: a grounded machine needs its x0; the EMT engine refuses an x2 other
+// than its source reactance (case4's g1: x′_d = 0.0608: its negative sequence is its model's
+// own); the RMS engine runs with them, and the EMT engine with a grounded machine's own x0
+// (its stator a coupled source under unbalance, docs/MODEL.md §16).
 TEST(WindingsCli, MachineSequenceKeys) {
   for (const auto& [set, key, what] : {
            std::tuple{std::string("machine.g1.grounded=true"), std::string("machine.g1.x0_pu"),
                       std::string("needs its zero-sequence reactance")},
            std::tuple{std::string("machine.g1.x2_pu=0.3 --engine emt"),
                       std::string("machine.g1.x2_pu"), std::string("x_src = 0.0608")},
-           std::tuple{
-               std::string("machine.g1.grounded=true --set machine.g1.x0_pu=0.05 --engine emt"),
-               std::string("machine.g1.x0_pu"), std::string("x_src = 0.0608")},
        }) {
     const CliRun r =
         ibrsim("simulate " + paper("case4") + " --set " + set + " --out " + out_dir("machine"));
@@ -123,6 +121,11 @@ TEST(WindingsCli, MachineSequenceKeys) {
                            "machine.g1.x2_pu=0.07 --out " +
                            out_dir("machine_ok"));
   EXPECT_EQ(ok.code, 0) << ok.err;
+  const CliRun emt = ibrsim("simulate " + paper("case4") +
+                            " --engine emt --set fault.f1.type=ag --set machine.g1.grounded=true "
+                            "--set machine.g1.x0_pu=0.05 --set simulation.t_end_s=0.3 --out " +
+                            out_dir("machine_emt"));
+  EXPECT_EQ(emt.code, 0) << emt.err;
 }
 
 }  // namespace
