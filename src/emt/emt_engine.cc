@@ -127,6 +127,19 @@ class Meters {
   double span_ = 0.0;
 };
 
+// One device's samples for the sequence meters (kSequenceMeters: per phase v·e^{−jω0t},
+// i·e^{−jω0t} and i²), back = e^{−jω0t}.
+void sequence_samples(double* x, const double v_abc[3], const double i_abc[3], Complex back) {
+  for (int k = 0; k < 3; ++k, x += 5) {
+    const Complex v = v_abc[k] * back, c = i_abc[k] * back;
+    x[0] = v.real();
+    x[1] = v.imag();
+    x[2] = c.real();
+    x[3] = c.imag();
+    x[4] = i_abc[k] * i_abc[k];
+  }
+}
+
 std::string event_text(double t, const std::string& what) {
   return fmt::format("t = {:.6f} s: {}", t, what);
 }
@@ -421,15 +434,12 @@ void EmtRun::prime_sequence_meters() {
     for (std::size_t i = 0; i < devices_.all.size(); ++i) {
       const Device& d = *devices_.all[i];
       const Complex v = v0(static_cast<Eigen::Index>(d.bus())), cur = d.operating_injection();
-      double* x = &scratch[kSequenceMeters * i];
-      for (int k = 0; k < 3; ++k, x += 5) {
-        const double vk = phase_value(v, w0_ * t, k), ik = phase_value(cur, w0_ * t, k);
-        x[0] = (vk * back).real();
-        x[1] = (vk * back).imag();
-        x[2] = (ik * back).real();
-        x[3] = (ik * back).imag();
-        x[4] = ik * ik;
+      double v_abc[3], i_abc[3];
+      for (int k = 0; k < 3; ++k) {
+        v_abc[k] = phase_value(v, w0_ * t, k);
+        i_abc[k] = phase_value(cur, w0_ * t, k);
       }
+      sequence_samples(&scratch[kSequenceMeters * i], v_abc, i_abc, back);
     }
     seq_meters_->add(h_, scratch, seq_cols_, period_);
   }
@@ -549,17 +559,10 @@ void EmtRun::fill_sequences(double dt) {
   const std::size_t n = devices_.all.size();
   for (std::size_t i = 0; i < n; ++i) {
     const Device& d = *devices_.all[i];
-    double i_abc[3] = {0.0, 0.0, 0.0};
+    double v_abc[3], i_abc[3] = {0.0, 0.0, 0.0};
     d.emt_bus_currents(i_abc);  // a device without currents gives zeros
-    double* x = &seq_row_[kSequenceMeters * i];
-    for (int k = 0; k < 3; ++k, x += 5) {
-      const Complex v = circuit_.voltage(bus_node(d.bus(), k)) * back, c = i_abc[k] * back;
-      x[0] = v.real();
-      x[1] = v.imag();
-      x[2] = c.real();
-      x[3] = c.imag();
-      x[4] = i_abc[k] * i_abc[k];
-    }
+    for (int k = 0; k < 3; ++k) v_abc[k] = circuit_.voltage(bus_node(d.bus(), k));
+    sequence_samples(&seq_row_[kSequenceMeters * i], v_abc, i_abc, back);
   }
   seq_meters_->add(dt, seq_row_, seq_cols_, period_);
   // A sinusoid Re(X·e^{jω0t}) averages to X/2 times e^{−jω0t} over a cycle; Fortescue,

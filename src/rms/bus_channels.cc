@@ -10,12 +10,6 @@
 namespace ibrsim {
 
 namespace {
-std::vector<std::size_t> unbalanced_fault_buses(const Scenario& s) {
-  std::vector<std::size_t> buses;
-  for (const FaultParams& f : s.faults)
-    if (!f.balanced() && !f.open_conductor()) buses.push_back(f.bus);
-  return buses;
-}
 // The devices' buses, the recorded ones, then the unbalanced faults' (where negative-sequence
 // sources inject through the fault).
 std::vector<std::size_t> channel_ports(const DeviceSet& d, const OutputLayout& l,
@@ -52,7 +46,7 @@ void RmsBusChannels::fill(const RmsModel& model, double t, const double* y,
   const std::vector<Complex> inj = model.device_injections(t, y);
   std::vector<Complex> port_current(net_->size(), 0.0);
   for (std::size_t i = 0; i < devices_; ++i) port_current[net_->port_of_device(i)] += inj[i];
-  if (const auto fi = model.fault_injection(t, y)) {
+  if (const auto fi = model.fault_injection(model.negative_sequence_currents(t, y))) {
     // The negative-sequence sources' injection through the unbalanced fault (its bus is a port).
     const auto it = std::find(fault_buses_.begin(), fault_buses_.end(), fi->first);
     IBRSIM_CHECK(it != fault_buses_.end(), "the unbalanced fault's bus is not a channel port");

@@ -16,9 +16,8 @@ NegativeSequenceRows::NegativeSequenceRows(const Scenario& s, const DeviceSet& d
       sources_(std::move(sources)),
       shunts_(device_sequence_shunts(d, s.network.buses.size())) {
   for (std::size_t i : sources_) source_bus_.push_back(d.all[i]->bus());
-  for (const FaultParams& f : s.faults) {
-    if (f.balanced()) continue;
-    const std::optional<std::size_t> node = net.node_of_bus(f.bus);
+  for (std::size_t bus : unbalanced_fault_buses(s)) {
+    const std::optional<std::size_t> node = net.node_of_bus(bus);
     IBRSIM_CHECK(node.has_value(), "an unbalanced fault's bus is not a node of the network rows");
     if (std::find(fault_nodes_.begin(), fault_nodes_.end(), *node) == fault_nodes_.end())
       fault_nodes_.push_back(*node);

@@ -139,10 +139,9 @@ Complex RmsModel::source_negative_voltage(std::size_t m, const double* y) const 
   return port_voltage(y + neg_off_, m);
 }
 
-std::optional<std::pair<std::size_t, Complex>> RmsModel::fault_injection(double t,
-                                                                         const double* y) const {
+std::optional<std::pair<std::size_t, Complex>> RmsModel::fault_injection(
+    const std::vector<Complex>& i2) const {
   if (!neg_ || !neg_->unbalanced()) return std::nullopt;
-  const std::vector<Complex> i2 = negative_sequence_currents(t, y);
   std::vector<Complex> inj(net_->nodes(), 0.0);
   neg_->add_fault_injection(i2.data(), inj.data());
   const std::size_t node = *net_->node_of_bus(neg_->unbalanced()->bus);

@@ -90,9 +90,11 @@ class RmsModel {
   const NegativeSequenceRows* negative_sequence() const { return neg_; }
   std::vector<Complex> negative_sequence_currents(double t, const double* y) const;
   Complex source_negative_voltage(std::size_t m, const double* y) const;
-  // The positive-sequence current the sources inject through the unbalanced fault at its node
-  // (0 without sources or without an unbalanced fault applied), and that node.
-  std::optional<std::pair<std::size_t, Complex>> fault_injection(double t, const double* y) const;
+  // The positive-sequence current the sources (their currents i2, negative_sequence_currents)
+  // inject through the unbalanced fault, and its bus; none without sources or without an
+  // unbalanced fault applied.
+  std::optional<std::pair<std::size_t, Complex>> fault_injection(
+      const std::vector<Complex>& i2) const;
 
   const DeviceSet& devices() const { return *devices_; }
   int device_offset(std::size_t i) const { return dev_off_[i]; }

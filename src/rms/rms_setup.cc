@@ -17,55 +17,58 @@ std::vector<std::size_t> negative_sequence_sources(const DeviceSet& devices) {
     if (devices.all[i]->rms_negative_sequence_source()) out.push_back(i);
   return out;
 }
+
+// What the negative-sequence rows do not model, refused naming the key: the buses
+// formulation, an open conductor.
+void refuse_unmodelled_sources(const Scenario& s, const DeviceSet& devices,
+                               const std::vector<std::size_t>& sources) {
+  if (sources.empty()) return;
+  const std::string key =
+      "converter." + devices.all[sources.front()]->name() + ".lvrt.negative_sequence";
+  if (uses_bus_formulation(s))
+    throw InputError(s.where(key), key,
+                     "a converter injecting negative-sequence current is modelled by the RMS "
+                     "engine's ports formulation only (the buses formulation has no negative-"
+                     "sequence rows yet): set simulation.rms_network = \"ports\", or use "
+                     "--engine emt");
+  for (const FaultParams& f : s.faults)
+    if (f.open_conductor())
+      throw InputError(s.where("fault." + f.name + ".type"), "fault." + f.name + ".type",
+                       "an open conductor with a converter injecting negative-sequence "
+                       "current (" +
+                           key +
+                           ") is not modelled by the RMS engine (its negative-"
+                           "sequence rows couple shunt faults only): use --engine emt, or "
+                           "negative_sequence = \"none\"");
+}
 }  // namespace
 
 RmsNetwork set_up_rms_network(const Scenario& s, DeviceSet& devices) {
   RmsNetwork net;
   std::vector<std::size_t> sources = negative_sequence_sources(devices);
-  if (!sources.empty() && uses_bus_formulation(s)) {
-    const std::string& name = devices.all[sources.front()]->name();
-    throw InputError(s.where("converter." + name + ".lvrt.negative_sequence"),
-                     "converter." + name + ".lvrt.negative_sequence",
-                     "a converter injecting negative-sequence current is modelled by the RMS "
-                     "engine's ports formulation only (the buses formulation has no negative-"
-                     "sequence rows yet): set simulation.rms_network = \"ports\", or use "
-                     "--engine emt");
-  }
-  if (!sources.empty())
-    for (const FaultParams& f : s.faults)
-      if (f.open_conductor()) {
-        const std::string& name = devices.all[sources.front()]->name();
-        throw InputError(s.where("fault." + f.name + ".type"), "fault." + f.name + ".type",
-                         "an open conductor with a converter injecting negative-sequence "
-                         "current (converter." + name + ".lvrt.negative_sequence) is not "
-                         "modelled by the RMS engine (its negative-sequence rows couple shunt "
-                         "faults only): use --engine emt, or negative_sequence = \"none\"");
-      }
-  if (!sources.empty()) {
-    // The unbalanced faults' buses become ports: the sources' coupling through the fault needs
-    // the positive-sequence voltage there (rms/negative_sequence_rows.h).
-    std::vector<std::size_t> buses = devices.buses();
-    for (const FaultParams& f : s.faults)
-      if (!f.balanced()) buses.push_back(f.bus);
-    net.ports = std::make_unique<PortNetwork>(s, buses);
-    net.ss = solve_steady_state(devices, *net.ports);
-    net.ports->set_device_sequence(device_sequence_shunts(devices, s.network.buses.size()));
-    net.rows = std::make_unique<PortRows>(*net.ports);
-    net.negative =
-        std::make_unique<NegativeSequenceRows>(s, devices, std::move(sources), *net.rows);
-    return net;
-  }
+  refuse_unmodelled_sources(s, devices, sources);
   if (uses_bus_formulation(s)) {
     net.buses = std::make_unique<BusNetwork>(s);
     net.ss = solve_steady_state(devices, *net.buses);
     net.buses->set_device_sequence(device_sequence_shunts(devices, s.network.buses.size()));
     net.rows = std::make_unique<BusRows>(*net.buses, devices.buses());
-  } else {
-    net.ports = std::make_unique<PortNetwork>(s, devices.buses());
-    net.ss = solve_steady_state(devices, *net.ports);
-    net.ports->set_device_sequence(device_sequence_shunts(devices, s.network.buses.size()));
-    net.rows = std::make_unique<PortRows>(*net.ports);
+    return net;
   }
+  // With negative-sequence sources the unbalanced faults' buses are ports too: the sources'
+  // coupling through the fault needs the positive-sequence voltage there
+  // (rms/negative_sequence_rows.h).
+  std::vector<std::size_t> ports = devices.buses();
+  if (!sources.empty()) {
+    const std::vector<std::size_t> faults = unbalanced_fault_buses(s);
+    ports.insert(ports.end(), faults.begin(), faults.end());
+  }
+  net.ports = std::make_unique<PortNetwork>(s, ports);
+  net.ss = solve_steady_state(devices, *net.ports);
+  net.ports->set_device_sequence(device_sequence_shunts(devices, s.network.buses.size()));
+  net.rows = std::make_unique<PortRows>(*net.ports);
+  if (!sources.empty())
+    net.negative =
+        std::make_unique<NegativeSequenceRows>(s, devices, std::move(sources), *net.rows);
   return net;
 }
 

@@ -61,14 +61,7 @@ void RmsSequenceChannels::fill(const RmsModel& model, double t, const double* y,
   std::vector<Complex> current(net_->size(), 0.0);
   for (std::size_t i = 0; i < devices_; ++i) current[net_->port_of_device(i)] += inj[i];
   if (model.negative_sequence()) {
-    // The sources' injection through the unbalanced fault, at its port.
-    if (const auto fi = model.fault_injection(t, y))
-      for (std::size_t f = 0; f < s_->faults.size(); ++f)
-        if (s_->faults[f].bus == fi->first) {
-          current[net_->port_of_device(devices_ + f)] += fi->second;
-          break;
-        }
-    fill_with_sources(model, t, y, inj, current, row);
+    fill_with_sources(model, t, y, inj, std::move(current), row);
     return;
   }
   const std::vector<bool>& active = model.faults();
@@ -84,15 +77,7 @@ void RmsSequenceChannels::fill(const RmsModel& model, double t, const double* y,
     double* out = row.data() + layout_->fault_column(f);
     out[0] = out[1] = out[2] = 0.0;
     if (!active[f]) continue;
-    // The network seen from the fault's bus without it, the devices' injections in.
-    std::vector<bool> others = active;
-    others[f] = false;
-    const PortEquivalent& e = net_->equivalent(others, tripped);
-    const auto p = static_cast<Eigen::Index>(net_->port_of_device(devices_ + f));
-    Complex v_th = e.u_open(p);
-    for (std::size_t q = 0; q < current.size(); ++q)
-      v_th += e.z(p, static_cast<Eigen::Index>(q)) * current[q];
-    const Complex z_th = e.z(p, p);
+    const auto [v_th, z_th] = fault_thevenin(f, active, tripped, current);
     if (fp.balanced()) {
       const double i = std::abs(v_th / (z_th + fp.z_pu));
       out[0] = out[1] = out[2] = i;
@@ -116,12 +101,32 @@ void RmsSequenceChannels::fill(const RmsModel& model, double t, const double* y,
   }
 }
 
+std::pair<Complex, Complex> RmsSequenceChannels::fault_thevenin(
+    std::size_t f, const std::vector<bool>& active, const std::vector<bool>& tripped,
+    const std::vector<Complex>& current) const {
+  std::vector<bool> others = active;
+  others[f] = false;
+  const PortEquivalent& e = net_->equivalent(others, tripped);
+  const auto p = static_cast<Eigen::Index>(net_->port_of_device(devices_ + f));
+  Complex v_th = e.u_open(p);
+  for (std::size_t q = 0; q < current.size(); ++q)
+    v_th += e.z(p, static_cast<Eigen::Index>(q)) * current[q];
+  return {v_th, e.z(p, p)};
+}
+
 void RmsSequenceChannels::fill_with_sources(const RmsModel& model, double t, const double* y,
                                             const std::vector<Complex>& inj,
-                                            const std::vector<Complex>& current,
+                                            std::vector<Complex> current,
                                             std::vector<double>& row) {
   const NegativeSequenceRows& neg = *model.negative_sequence();
   const std::vector<Complex> i2 = model.negative_sequence_currents(t, y);
+  // The sources' injection through the unbalanced fault, at its port.
+  if (const auto fi = model.fault_injection(i2))
+    for (std::size_t f = 0; f < s_->faults.size(); ++f)
+      if (s_->faults[f].bus == fi->first) {
+        current[net_->port_of_device(devices_ + f)] += fi->second;
+        break;
+      }
   const FaultSequenceEquivalent* eq = neg.unbalanced();
   const FaultSequenceSolution sol = neg.fault_solution(y, i2.data());
   const std::vector<bool>& active = model.faults();
@@ -136,16 +141,8 @@ void RmsSequenceChannels::fill_with_sources(const RmsModel& model, double t, con
       for (int k = 0; k < 3; ++k) out[k] = std::abs(sol.i_abc[static_cast<std::size_t>(k)]);
       continue;
     }
-    // A balanced fault: the network seen from its bus without it, the injections in.
-    std::vector<bool> others = active;
-    others[f] = false;
-    const PortEquivalent& e = net_->equivalent(others, model.tripped());
-    const auto p = static_cast<Eigen::Index>(net_->port_of_device(devices_ + f));
-    Complex v_th = e.u_open(p);
-    for (std::size_t q = 0; q < current.size(); ++q)
-      v_th += e.z(p, static_cast<Eigen::Index>(q)) * current[q];
-    const double i = std::abs(v_th / (e.z(p, p) + fp.z_pu));
-    out[0] = out[1] = out[2] = i;
+    const auto [v_th, z_th] = fault_thevenin(f, active, model.tripped(), current);
+    out[0] = out[1] = out[2] = std::abs(v_th / (z_th + fp.z_pu));
   }
   for (std::size_t i = 0; i < devices_; ++i) {
     const Device& dev = *model.devices().all[i];

@@ -11,6 +11,7 @@
 #include <memory>
 #include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "rms/rms_model.h"
@@ -32,8 +33,13 @@ class RmsSequenceChannels {
   // With negative-sequence sources (RmsModel::negative_sequence): the fault's solution and the
   // negative-sequence voltages from the model's own rows.
   void fill_with_sources(const RmsModel& model, double t, const double* y,
-                         const std::vector<Complex>& inj, const std::vector<Complex>& current,
+                         const std::vector<Complex>& inj, std::vector<Complex> current,
                          std::vector<double>& row);
+  // The network seen from fault f's bus without it, the ports' currents in: its Thevenin
+  // voltage and impedance.
+  std::pair<Complex, Complex> fault_thevenin(std::size_t f, const std::vector<bool>& active,
+                                             const std::vector<bool>& tripped,
+                                             const std::vector<Complex>& current) const;
   // Device i's sequence voltages and currents (I1 its injection; I2 a source's own, else from
   // its negative-sequence admittance; I0 from its zero-sequence one) into its columns.
   void put_device(std::size_t i, const Device& dev, Complex v1, Complex v2, Complex v0, Complex i1,

@@ -70,6 +70,13 @@ UnbalancedFaultShape fault_shape(const FaultParams& f) {
   return shape;
 }
 
+std::vector<std::size_t> unbalanced_fault_buses(const Scenario& s) {
+  std::vector<std::size_t> buses;
+  for (const FaultParams& f : s.faults)
+    if (!f.balanced() && !f.open_conductor()) buses.push_back(f.bus);
+  return buses;
+}
+
 namespace {
 // An applied open conductor in topology t (the other faults' shunts neg, zero in the other
 // sequences): the break's sequence equivalent and the positive-sequence network with Z_s1 at

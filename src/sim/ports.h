@@ -25,6 +25,9 @@ DeviceSequenceShunts device_sequence_shunts(const DeviceSet& d, std::size_t buse
 
 // An unbalanced fault's connection in the sequence networks (SPEC.md §2b).
 UnbalancedFaultShape fault_shape(const FaultParams& f);
+// The buses of the scenario's unbalanced shunt faults (not open conductors), in fault order:
+// the ports the negative-sequence sources' coupling and its channels need.
+std::vector<std::size_t> unbalanced_fault_buses(const Scenario& s);
 
 // Refuses (InputError on the later fault's type, exit 2) two unbalanced faults applied at the
 // same time: their sequence networks couple at two buses and cannot be reduced one at a time.
