@@ -167,10 +167,10 @@ TEST(ComplyUnbalanced, Ieee2800NegativeSequencePhaseFailsWithoutI2AndPassesWithT
         EXPECT_FALSE(c->measured) << engine << " " << t.name << " " << name;
       }
     }
-    // RMS: both pass (I2 at 90 % in 14-18 ms). EMT: settling passes; the rise is later, by
-    // less than 2.5 cycles (the channel's one-cycle meter and the converter's sequence
-    // separation through its filter), and fails on the line-to-line dip (docs/COMPLIANCE.md:
-    // the one verdict the engines do not share).
+    // RMS: both pass (I2 at 90 % in 14-18 ms). EMT: both pass too (26-31 ms), the rise later
+    // by less than 2.5 cycles (the channel's one-cycle meter, the DDSRF measurement of U2; the
+    // averaged model's first dual loop took 52 ms on the line-to-line dip and failed it,
+    // docs/COMPLIANCE.md).
     for (const auto& t : law.tests) {
       if (t.kind != "line-to-ground" && t.kind != "line-to-line") continue;
       const ComplyCriterion* rise = find(t, "negative-sequence rise time");
@@ -179,8 +179,8 @@ TEST(ComplyUnbalanced, Ieee2800NegativeSequencePhaseFailsWithoutI2AndPassesWithT
       ASSERT_TRUE(rise->measured && settle->measured) << engine << " " << t.name;
       EXPECT_TRUE(settle->pass) << engine << " " << t.name << " " << *settle->measured;
       EXPECT_GT(*rise->measured, 0.0) << engine << " " << t.name;
+      EXPECT_TRUE(rise->pass) << engine << " " << t.name << " " << *rise->measured;
       if (std::string(engine) == "rms") {
-        EXPECT_TRUE(rise->pass) << t.name << " " << *rise->measured;
         rms_rise[t.name] = *rise->measured;
       } else {
         ASSERT_TRUE(rms_rise.count(t.name)) << t.name;

@@ -214,6 +214,95 @@ TEST(EmtConverterUnbalance, TheDdsrfPllFollowsTheSrfPllOnABalancedFault) {
   EXPECT_LT(worst, 4.0);
 }
 
+// The dual-sequence current loop (positive and negative frames) on a balanced fault, where the
+// negative sequence is zero, follows the single dq PI (whose closed loop is the phasor face's lag
+// T_i): its frames' resonant sum has the same envelope e^{−t/T_i} (docs/MODEL.md §16). A loop
+// whose cross-decoupling runs on the DDSRF's filtered sequences lags it: P and Q 10 % of S_c
+// apart 30 ms after the fault (measured before the loop was rebuilt).
+TEST(EmtConverterUnbalance, TheDualCurrentLoopFollowsTheSinglePiOnABalancedFault) {
+  const std::vector<std::string> abc = {"fault.f1.type=abc", "fault.f1.duration_s=0.15",
+                                        "fault.f1.z_ohm=[0.0, 26.45]"};
+  std::vector<std::string> dual = abc;
+  dual.push_back("converter.gfl.lvrt.negative_sequence=vde4120");  // I2 = K2·U2 = 0
+  EmtOptions o;
+  const SimulationResult single = simulate_emt(example(abc), o);
+  const SimulationResult two = simulate_emt(example(dual), o);
+  double worst = 0.0;
+  for (const char* ch : {"gfl.p_mw", "gfl.q_mvar"}) {
+    const std::size_t c = single.series.col(ch), t = single.series.col("t_s");
+    for (std::size_t r = 0; r < single.series.rows.size() && r < two.series.rows.size(); ++r) {
+      const double tr = single.series.rows[r][t];
+      if (tr < 0.1 + 1.0 / kF || tr > 0.25) continue;  // on fault, after its first cycle
+      worst = std::max(worst, std::fabs(single.series.rows[r][c] - two.series.rows[r][c]) / 120.0);
+    }
+  }
+  std::printf("balanced fault: dual loop vs single PI, largest P/Q difference %.4f of S_c\n",
+              worst);
+  EXPECT_LT(worst, 0.035);
+}
+
+// The negative-sequence current's rise on a line-to-line fault (IEEE 2800's law): the averaged
+// model's dual loop against the ideal current source, whose I2 is the command through the exact
+// lag T_i: the 90 % rise times within 5 ms (the loop with the DDSRF's filtered sequences in its
+// cross-decoupling took 48 ms against 28 ms).
+TEST(EmtConverterUnbalance, TheNegativeSequenceCurrentRisesAsTheIdealSourceLag) {
+  // At the PCC through an impedance, K2 = 0.5: the phase-current limit does not bind (I2 is
+  // the law's, not the limit's).
+  const std::vector<std::string> bc = {
+      "fault.f1.type=bc", "fault.f1.bus=pcc", "fault.f1.z_ohm=[63.85, 104.74]",
+      "converter.gfl.lvrt.negative_sequence=ieee2800", "converter.gfl.lvrt.k2=0.5"};
+  std::vector<std::string> ideal = bc;
+  ideal.push_back("converter.gfl.emt_model=ideal_current_source");
+  EmtOptions o;
+  auto rise = [](const SimulationResult& r) {
+    const std::size_t t = r.series.col("t_s"), c = r.series.col("gfl.i2_pu");
+    double final = 0.0;
+    int n = 0;
+    for (const auto& row : r.series.rows)
+      if (row[t] > 0.3) final += row[c], ++n;
+    final /= n;
+    for (const auto& row : r.series.rows)
+      if (row[t] >= 0.1 && row[c] >= 0.9 * final) return row[t] - 0.1;
+    return 1.0;
+  };
+  const double averaged = rise(simulate_emt(example(bc), o)),
+               lagged = rise(simulate_emt(example(ideal), o));
+  std::printf("bc fault, I2's 90 %% rise: averaged %.1f ms, ideal source %.1f ms\n", 1e3 * averaged,
+              1e3 * lagged);
+  EXPECT_NEAR(averaged, lagged, 0.005);
+}
+
+// A fault's DC offset in the converter's phase currents: the dual loop's resonant part has no
+// gain at DC, its proportional part places that pole at −1/(4·T_i) (docs/MODEL.md §16): 100 ms
+// after a line-to-line fault no phase's one-cycle mean is above 0.005 pu (with the pole left to
+// the filter's L/R = 0.13 s: 0.017 pu).
+TEST(EmtConverterUnbalance, AFaultsDcOffsetLeavesTheConverterCurrents) {
+  const SimulationResult r =
+      run({"fault.f1.type=bc", "fault.f1.bus=pcc", "fault.f1.z_ohm=[63.85, 104.74]"});
+  const TimeSeries& w = r.waveforms;
+  const std::size_t tc = w.col("t_s");
+  auto dc = [&](double t0) {
+    std::array<double, 3> sum{};
+    double span = 0.0;
+    for (std::size_t k = 1; k < w.rows.size(); ++k) {
+      const double t = w.rows[k][tc];
+      if (t <= t0 || t > t0 + 1.0 / kF) continue;
+      const double h = t - w.rows[k - 1][tc];
+      span += h;
+      for (std::size_t ph = 0; ph < 3; ++ph) sum[ph] += h * w.rows[k][4 + ph] / kK;
+    }
+    double worst = 0.0;
+    for (double s : sum) worst = std::max(worst, std::fabs(s / span));
+    return worst;
+  };
+  std::printf("bc fault: the phase currents' largest DC: %.4f pu at 0.12 s, %.4f pu at 0.2 s\n",
+              dc(0.12), dc(0.2));
+  EXPECT_LT(dc(0.2), 0.005);
+  // Before the fault none, but for the rectangle rule over a cycle to a step (h·f0 ≈ 1e-3 of
+  // the amplitude).
+  EXPECT_LT(dc(0.05), 1e-3);
+}
+
 // The DC link sees the terminal's instantaneous power: on an a-g fault with negative-sequence
 // current its 2ω ripple, |E1·I2 + E2·I1| (E = U + Z_f·I, each sequence; converter pu), moves
 // u_dc by |P_2ω| / (2·H_dc·u_dc·2ω0) at 2·f0.

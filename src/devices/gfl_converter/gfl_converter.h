@@ -224,10 +224,6 @@ class GflConverter final : public Device {
   void emt_attach_dual(const EmtAttachment& a, Complex i_sys);
   void emt_measure_dual(double dt);
   double emt_advance_averaged_dual(double dt, const SequenceCommand& cmd);
-  // The stationary-frame space vector of the converter's current (converter base) and its
-  // voltage (averaged), at the frame rot.
-  Complex emt_current_vector(Complex rot) const;
-  Complex emt_voltage_vector(Complex rot) const;
 };
 
 }  // namespace ibrsim

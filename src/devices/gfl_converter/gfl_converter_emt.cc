@@ -235,6 +235,10 @@ void GflConverter::emt_attach_dual(const EmtAttachment& a, Complex i_sys) {
   x.cd = {Complex(i0_.d, i0_.q), {}};
   x.u_p = u_pll;
   if (p_.emt_ideal_current_source) return;
+  // The positive frame's integrator holds the whole steady drop (R + jωL)·I (no decoupling).
+  const Complex x_p = p_.filter_z_pu * Complex(i0_.d, i0_.q);
+  x.x_d = x_p.real();
+  x.x_q = x_p.imag();
   const Complex zf = p_.filter_z_pu / k_;
   const double r0 = zf.real() + kOpenZeroSequenceR;
   EmtCircuit::Matrix3 r{}, l{};
@@ -256,8 +260,9 @@ void GflConverter::emt_attach_dual(const EmtAttachment& a, Complex i_sys) {
 
 namespace {
 // p·rot + conj(n·rot), written out in real arithmetic (the same operations as the complex
-// products, in the same order: the same value, without their NaN branches). GCC still keeps
-// emt_voltage_vector a call (~8 % of the unbalanced step, docs/PERFORMANCE.md).
+// products, in the same order: the same value, without their NaN branches). Written at each
+// use: a member function returning it stayed a call, its complex argument and result passed
+// through the stack (a store-forwarding stall, ~8 % of the unbalanced step).
 inline Complex two_sequence_vector(Complex p, Complex n, Complex rot) {
   const double pr = p.real() * rot.real() - p.imag() * rot.imag();
   const double pi = p.real() * rot.imag() + p.imag() * rot.real();
@@ -267,16 +272,6 @@ inline Complex two_sequence_vector(Complex p, Complex n, Complex rot) {
 }
 }  // namespace
 
-Complex GflConverter::emt_current_vector(Complex rot) const {
-  const Emt& x = emt_;
-  return two_sequence_vector(Complex(x.id, x.iq), x.i2, rot);
-}
-
-Complex GflConverter::emt_voltage_vector(Complex rot) const {
-  const Emt& x = emt_;
-  return two_sequence_vector(x.e_dq, x.e_n, rot);
-}
-
 void GflConverter::emt_before_step(double t_next) {
   Emt& x = emt_;
   EmtCircuit& c = *x.circuit;
@@ -284,8 +279,9 @@ void GflConverter::emt_before_step(double t_next) {
   // the next sample is taken in (δ_c does not change until then).
   const Complex rot = x.frame.advance(t_next, x.delta);
   if (x.dual) {
-    const Complex sv =
-        p_.emt_ideal_current_source ? emt_current_vector(rot) : emt_voltage_vector(rot);
+    const Complex sv = p_.emt_ideal_current_source
+                           ? two_sequence_vector(Complex(x.id, x.iq), x.i2, rot)
+                           : two_sequence_vector(x.e_dq, x.e_n, rot);
     std::array<double, 3> abc{};
     for (int ph = 0; ph < 3; ++ph) abc[ph] = std::real(sv * kPhaseShift[ph]);
     if (!p_.emt_ideal_current_source) {
@@ -366,17 +362,28 @@ double GflConverter::emt_advance_averaged_dual(double dt, const SequenceCommand&
   x.i2 = di.n;
   const double l = p_.filter_z_pu.imag() / x.w0, r = p_.filter_z_pu.real();
   const double ti = std::max(p_.dynamics.current_tau_s, 20.0 * x.h);
-  const double kp = l / ti, ki = r / ti;
-  const double wl = (x.w0 + x.omega) * l;
-  const Complex err_p = Complex(cmd.i1.d, cmd.i1.q) - di.p, err_n = cmd.i2 - di.n;
-  // The feed-forward is the whole sampled voltage, split into the sequences by the filtered
-  // negative-sequence estimate N̄ so that each part turns with its own frame over the step (the
-  // negative sequence fed forward in the positive frame would be 2·ω0·h late in angle, a
-  // disturbance the PIs' slow mode (L/R) would take a second to remove); a lag of N̄ only moves
-  // voltage between the parts, by that small angle.
+  // The error in the stationary frame, whole: the proportional part acts on it at once, each
+  // frame's integrator takes it rotated into its frame (the other sequence turning at 2ω there,
+  // which the integrator averages): a resonant controller at ±ω, without the sequences'
+  // estimates in the loop (docs/MODEL.md §16). The complex integral gain (R + jωL)/T_i gives
+  // either sequence's envelope the lag T_i (dT/ds = −T_i at s = ±jω). K_p = α·L/T_i places the
+  // third pole, the stationary frame's DC (a fault's offset, which the resonant part does not
+  // see), at −c/T_i: α = (c³ + (c + 2)·w²)/(c² + w²), w = ω0·T_i (R neglected). c = 1/4: DC
+  // offsets leave with 4·T_i; α = 2 (c = 0) would leave them to the filter's L/R (forever at
+  // R = 0), c = 1 overshoots the envelope (phases 1.024·I_max on a line-to-line fault).
+  constexpr double kDcPole = 0.25;  // c
+  const double w = x.w0 + x.omega;
+  const double w2 = x.w0 * x.w0 * ti * ti;
+  const double alpha =
+      (kDcPole * kDcPole * kDcPole + (kDcPole + 2.0) * w2) / (kDcPole * kDcPole + w2);
+  const double kp = alpha * l / ti;
+  const Complex ki = Complex(r, w * l) / ti;
+  const Complex i_ref = Complex(cmd.i1.d, cmd.i1.q) * x.rot + std::conj(cmd.i2 * x.rot);
+  const Complex err_s = i_ref - i_s;
+  const Complex err_p = err_s * std::conj(x.rot), err_n = std::conj(err_s * x.rot);
   const Complex n_ff = x.vd.n_bar, p_ff = x.u - std::conj(n_ff) * std::conj(x.rot * x.rot);
-  Complex e_p = p_ff + kp * err_p + Complex(x.x_d, x.x_q) + kJ * wl * di.p;
-  Complex e_n = n_ff + kp * err_n + x.x_n + kJ * wl * di.n;
+  Complex e_p = p_ff + kp * err_p + Complex(x.x_d, x.x_q);
+  Complex e_n = n_ff + x.x_n;
   // The fast current limit (as in emt_advance) on the predicted phase currents' instantaneous
   // values, which under unbalance the space vector's magnitude overstates.
   constexpr double kFastLimit = 1.1;
@@ -384,7 +391,8 @@ double GflConverter::emt_advance_averaged_dual(double dt, const SequenceCommand&
     const double g = 2.0 * l / x.h;
     const Complex rot_now = x.rot, rot_next = x.rot * x.w0h * small_turn(dt * x.omega);
     const Complex u_s = x.u * rot_now;
-    const Complex a = (g - r) * i_s + emt_voltage_vector(rot_now) - u_s * (1.0 + x.w0h);
+    const Complex a =
+        (g - r) * i_s + two_sequence_vector(x.e_dq, x.e_n, rot_now) - u_s * (1.0 + x.w0h);
     const Complex e_next = e_p * rot_next + std::conj(e_n * rot_next);
     Complex i_pred = (a + e_next) / (g + r);
     double peak = 0.0;
@@ -404,13 +412,14 @@ double GflConverter::emt_advance_averaged_dual(double dt, const SequenceCommand&
     e_p *= e_max / e_peak;
     e_n *= e_max / e_peak;
   } else if (!x.limiting) {
-    x.x_d += dt * ki * err_p.real();
-    x.x_q += dt * ki * err_p.imag();
+    const Complex dx_p = dt * ki * err_p;
+    x.x_d += dx_p.real();
+    x.x_q += dx_p.imag();
     x.x_n += dt * ki * err_n;
   }
   x.e_dq = e_p;
   x.e_n = e_n;
-  return std::real(emt_voltage_vector(x.rot) * std::conj(i_s));
+  return std::real(two_sequence_vector(x.e_dq, x.e_n, x.rot) * std::conj(i_s));
 }
 
 void GflConverter::emt_advance(double dt) {
@@ -440,7 +449,9 @@ void GflConverter::emt_advance(double dt) {
     x.iq += ai * (cmd.i1.q - x.iq);
     if (x.dual) {
       x.i2 += ai * (cmd.i2 - x.i2);
-      p_c = std::real(u * x.rot * std::conj(emt_current_vector(x.rot)));  // instantaneous
+      p_c = std::real(
+          u * x.rot *
+          std::conj(two_sequence_vector(Complex(x.id, x.iq), x.i2, x.rot)));  // instantaneous
     } else {
       p_c = u.real() * x.id + u.imag() * x.iq;  // eq. (5)
     }
@@ -555,7 +566,8 @@ bool GflConverter::emt_bus_currents(double i_abc[3]) const {
     return true;
   }
   if (x.dual) {
-    const Complex sv = k_ * emt_current_vector(unit_phasor(x.w0 * x.circuit->t() + x.delta));
+    const Complex sv = k_ * two_sequence_vector(Complex(x.id, x.iq), x.i2,
+                                                unit_phasor(x.w0 * x.circuit->t() + x.delta));
     for (int ph = 0; ph < 3; ++ph) i_abc[ph] = std::real(sv * kPhaseShift[ph]);
     return true;
   }
