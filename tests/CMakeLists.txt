@@ -49,6 +49,7 @@ add_executable(ibrsim_reference_tests reference/test_rms_reference.cc reference/
                                       reference/test_negative_sequence_rms.cc
                                       reference/test_windings.cc
                                       reference/test_open_conductor.cc
+                                      reference/test_open_conductor_sources_rms.cc
                                       reference/test_smallsignal_large.cc
                                       reference/test_smallsignal_boundary.cc)
 target_link_libraries(ibrsim_reference_tests PRIVATE ibrsim_lib GTest::gtest_main)

@@ -437,7 +437,7 @@ BreakSequenceEquivalent break_sequence_equivalent(const Network& broken, std::si
 }
 
 BreakPositiveSequence break_positive_sequence(const Branch& br, std::optional<Complex> z_s1,
-                                              Complex v_from, Complex v_to) {
+                                              Complex v_from, Complex v_to, Complex j_internal) {
   const BranchAdmittance y = branch_admittance(br);
   BreakPositiveSequence p;
   if (!z_s1) {
@@ -447,36 +447,54 @@ BreakPositiveSequence break_positive_sequence(const Branch& br, std::optional<Co
     return p;
   }
   if (std::abs(*z_s1) <= kZeroImpedancePu) {
-    p.i1 = y.ff * v_from + y.ft * v_to;
-    p.v1 = *z_s1 * p.i1;
+    p.i1 = y.ff * v_from + y.ft * v_to - j_internal;
+    p.v1 = *z_s1 * (p.i1 + j_internal);
     return p;
   }
-  // F' between Z_s1 and the branch: (y_s + y_ff)·V(F') = y_s·V(F) − y_ft·V(T).
+  // F' between Z_s1 and the branch: (y_s + y_ff)·V(F') = y_s·V(F) − y_ft·V(T) + J, and the
+  // break carries into F' what the branch takes less J.
   const Complex ys = 1.0 / *z_s1;
-  const Complex v_internal = (ys * v_from - y.ft * v_to) / (ys + y.ff);
+  const Complex v_internal = (ys * v_from - y.ft * v_to + j_internal) / (ys + y.ff);
   p.v1 = v_from - v_internal;
-  p.i1 = ys * p.v1;
+  p.i1 = ys * p.v1 + j_internal;
   return p;
 }
 
+Complex open_conductor_source_coupling(const BreakSequenceEquivalent& eq) {
+  if (!eq.z_s1) return 0.0;
+  const Complex r = std::pow(kA, eq.shape.phase);
+  if (eq.shape.two_poles) return -r * r / *eq.z_s1;
+  if (is_infinite(eq.z2())) return 0.0;
+  return r * r / eq.z2();
+}
+
+std::pair<Complex, Complex> open_conductor_injection_pair(const Branch& br,
+                                                          const BreakSequenceEquivalent& eq) {
+  const Complex c = open_conductor_source_coupling(eq);
+  if (c == Complex(0.0)) return {0.0, 0.0};
+  const BranchAdmittance y = branch_admittance(br);
+  const Complex share = c * *eq.z_s1 / (1.0 + y.ff * *eq.z_s1);
+  return {share * y.ff, share * y.tf};
+}
+
 BreakSequenceSolution solve_break_sequences(const BreakSequenceEquivalent& eq,
-                                            const BreakPositiveSequence& p) {
+                                            const BreakPositiveSequence& p, Complex e2) {
   // Referred to the symmetric phase k as in solve_fault_sequences.
   const Complex r = std::pow(kA, eq.shape.phase);
-  const Complex i1r = std::conj(r) * p.i1, v1r = std::conj(r) * p.v1;
+  const Complex i1r = std::conj(r) * p.i1, v1r = std::conj(r) * p.v1, e2r = r * e2;
   const Complex z2 = eq.z2(), z0 = eq.z0();
   const bool inf2 = is_infinite(z2), inf0 = is_infinite(z0);
   Complex i2r = 0.0, i0r = 0.0, v2r = 0.0, v0r = 0.0;
   if (!eq.shape.two_poles) {
     // The open pole carries nothing, the closed ones no voltage: v1 = v2 = v0, ΣI = 0.
     v2r = v0r = v1r;
-    i2r = inf2 ? Complex(0.0) : -v1r / z2;
+    i2r = inf2 ? Complex(0.0) : (e2r - v1r) / z2;
     i0r = inf0 ? Complex(0.0) : -v1r / z0;
   } else {
     // The open poles carry nothing, the closed one no voltage: I1 = I2 = I0, Σv = 0.
     i2r = i0r = i1r;
     if (!inf2) {
-      v2r = -z2 * i2r;
+      v2r = e2r - z2 * i2r;
       v0r = -v1r - v2r;
     } else if (!inf0) {
       v0r = -z0 * i0r;
@@ -492,13 +510,14 @@ BreakSequenceSolution solve_break_sequences(const BreakSequenceEquivalent& eq,
   s.v2 = std::conj(r) * v2r;
   s.i0 = i0r;
   s.v0 = v0r;
+  s.e2 = e2;
   s.i_abc = phases_of_sequences(s.i0, s.i1, s.i2);
   return s;
 }
 
 Complex negative_sequence_voltage(const BreakSequenceEquivalent& eq,
                                   const BreakSequenceSolution& sol, std::size_t b) {
-  return eq.neg.open ? eq.neg.z[b] * sol.v2 : eq.neg.z[b] * sol.i2;
+  return eq.neg.open ? eq.neg.z[b] * (sol.v2 - sol.e2) : eq.neg.z[b] * sol.i2;
 }
 
 Complex zero_sequence_voltage(const BreakSequenceEquivalent& eq, const BreakSequenceSolution& sol,

@@ -21,6 +21,7 @@
 #include <array>
 #include <cstddef>
 #include <optional>
+#include <utility>
 #include <vector>
 
 #include "core/complex.h"
@@ -195,15 +196,34 @@ BreakSequenceEquivalent break_sequence_equivalent(const Network& broken, std::si
 struct BreakPositiveSequence {
   Complex i1, v1;
 };
+// `j_internal`: a current injected at F' besides (the negative-sequence sources' −c·e2', below).
 BreakPositiveSequence break_positive_sequence(const Branch& br, std::optional<Complex> z_s1,
-                                              Complex v_from, Complex v_to);
+                                              Complex v_from, Complex v_to,
+                                              Complex j_internal = 0.0);
 // The break's sequence currents (F to F'), voltages across it (V(F) − V(F')) and phase currents.
+// With negative-sequence current sources (docs/MODEL.md §16, "Open conductors with negative-
+// sequence sources"), e2 is their open-circuit negative-sequence voltage across the break
+// (V(F) − V(F') with the break open, e2' = Σ_k (Z2(F, k) − Z2(F', k))·I2_k): the negative
+// network across the break is e2 behind Z2' (v2 = e2 − Z2'·I2).
 struct BreakSequenceSolution {
   Complex i1, i2, i0, v1, v2, v0;
+  Complex e2;
   std::array<Complex, 3> i_abc{};
 };
 BreakSequenceSolution solve_break_sequences(const BreakSequenceEquivalent& eq,
-                                            const BreakPositiveSequence& p);
+                                            const BreakPositiveSequence& p, Complex e2 = 0.0);
+// The break with the sources' e2 is, in the positive-sequence network, Z_s1 in parallel with a
+// current −c·e2 from F to F' (I1 = v1/Z_s1 − c·e2):
+//   one pole open    c = r²/Z2'     (0 when Z2' is infinite)
+//   two poles open   c = −r²/Z_s1
+// with r = a^k for the symmetric phase k; 0 when the break carries no current (Z_s1 infinite).
+Complex open_conductor_source_coupling(const BreakSequenceEquivalent& eq);
+// That current source with F' eliminated (F' joins only Z_s1 and the branch `br`): the
+// positive-sequence currents injected at F and at the branch's to bus T per unit e2,
+//   g_F = c·y_ff·Z_s1/(1 + y_ff·Z_s1),  g_T = c·y_tf·Z_s1/(1 + y_ff·Z_s1)
+// (y_ff, y_tf the branch's admittances, F' its from end); {0, 0} when c = 0.
+std::pair<Complex, Complex> open_conductor_injection_pair(const Branch& br,
+                                                          const BreakSequenceEquivalent& eq);
 // The negative- and zero-sequence voltages at bus b with the break's currents.
 Complex negative_sequence_voltage(const BreakSequenceEquivalent& eq,
                                   const BreakSequenceSolution& sol, std::size_t b);

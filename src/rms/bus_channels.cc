@@ -10,8 +10,8 @@
 namespace ibrsim {
 
 namespace {
-// The devices' buses, the recorded ones, then the unbalanced faults' (where negative-sequence
-// sources inject through the fault).
+// The devices' buses, the recorded ones, then the unbalanced faults' and the open conductors'
+// branch ends (where negative-sequence sources inject through the fault or the break).
 std::vector<std::size_t> channel_ports(const DeviceSet& d, const OutputLayout& l,
                                        const std::vector<std::size_t>& fault_buses) {
   std::vector<std::size_t> buses = d.buses();
@@ -24,6 +24,8 @@ std::vector<std::size_t> channel_ports(const DeviceSet& d, const OutputLayout& l
 RmsBusChannels::RmsBusChannels(const Scenario& s, const DeviceSet& d, const OutputLayout& layout,
                                const NetworkRows& rows)
     : layout_(&layout), devices_(d.all.size()), fault_buses_(unbalanced_fault_buses(s)) {
+  const std::vector<std::size_t> ends = open_conductor_buses(s);
+  fault_buses_.insert(fault_buses_.end(), ends.begin(), ends.end());
   if (dynamic_cast<const BusRows*>(&rows)) {
     for (std::size_t bus : layout.buses()) node_.push_back(*rows.node_of_bus(bus));
   } else {
@@ -46,13 +48,14 @@ void RmsBusChannels::fill(const RmsModel& model, double t, const double* y,
   const std::vector<Complex> inj = model.device_injections(t, y);
   std::vector<Complex> port_current(net_->size(), 0.0);
   for (std::size_t i = 0; i < devices_; ++i) port_current[net_->port_of_device(i)] += inj[i];
-  if (const auto fi = model.fault_injection(model.negative_sequence_currents(t, y))) {
-    // The negative-sequence sources' injection through the unbalanced fault (its bus is a port).
-    const auto it = std::find(fault_buses_.begin(), fault_buses_.end(), fi->first);
+  for (const auto& [bus, current] : model.fault_injection(model.negative_sequence_currents(t, y))) {
+    // The negative-sequence sources' injection through the unbalanced fault or the break (its
+    // buses are ports).
+    const auto it = std::find(fault_buses_.begin(), fault_buses_.end(), bus);
     IBRSIM_CHECK(it != fault_buses_.end(), "the unbalanced fault's bus is not a channel port");
     port_current[net_->port_of_device(devices_ + layout_->buses().size() +
                                       static_cast<std::size_t>(it - fault_buses_.begin()))] +=
-        fi->second;
+        current;
   }
   const PortEquivalent& eq = net_->equivalent(model.faults(), model.tripped());
   for (std::size_t k = 0; k < layout_->buses().size(); ++k) {

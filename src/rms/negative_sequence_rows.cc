@@ -16,7 +16,10 @@ NegativeSequenceRows::NegativeSequenceRows(const Scenario& s, const DeviceSet& d
       sources_(std::move(sources)),
       shunts_(device_sequence_shunts(d, s.network.buses.size())) {
   for (std::size_t i : sources_) source_bus_.push_back(d.all[i]->bus());
-  for (std::size_t bus : unbalanced_fault_buses(s)) {
+  std::vector<std::size_t> buses = unbalanced_fault_buses(s);
+  const std::vector<std::size_t> ends = open_conductor_buses(s);
+  buses.insert(buses.end(), ends.begin(), ends.end());
+  for (std::size_t bus : buses) {
     const std::optional<std::size_t> node = net.node_of_bus(bus);
     IBRSIM_CHECK(node.has_value(), "an unbalanced fault's bus is not a node of the network rows");
     if (std::find(fault_nodes_.begin(), fault_nodes_.end(), *node) == fault_nodes_.end())
@@ -34,7 +37,12 @@ std::optional<std::size_t> NegativeSequenceRows::source_of_device(std::size_t i)
 NegativeSequenceRows::Topology NegativeSequenceRows::build(const std::vector<bool>& active,
                                                            const std::vector<bool>& tripped) const {
   FaultedTopology ft = faulted_topology(*s_, active, tripped, &shunts_);
-  const Network net = ft.open.empty() ? s_->network : without_branches(s_->network, ft.open);
+  // With an open conductor, the network with its break open (F' a bus of its own, last).
+  const Network with_f =
+      ft.open_conductor
+          ? with_break(s_->network, s_->faults[ft.unbalanced_fault].branch, std::nullopt)
+          : s_->network;
+  const Network net = ft.open.empty() ? with_f : without_branches(with_f, ft.open);
   // The balanced faults applied are shunts z in the negative sequence too.
   std::vector<Shunt> neg;
   for (std::size_t f = 0; f < active.size(); ++f)
@@ -54,6 +62,18 @@ NegativeSequenceRows::Topology NegativeSequenceRows::build(const std::vector<boo
     t.fault_node = net_->node_of_bus(ft.unbalanced->bus);
     IBRSIM_CHECK(t.fault_node.has_value(), "the unbalanced fault's bus is not a node");
     t.fault = std::move(ft.unbalanced);
+    t.injection_nodes = {*t.fault_node};
+  }
+  if (ft.open_conductor) {
+    t.oc_branch = &s_->network.branches[s_->faults[ft.unbalanced_fault].branch];
+    const std::optional<std::size_t> from = net_->node_of_bus(ft.open_conductor->from),
+                                     to = net_->node_of_bus(t.oc_branch->to);
+    IBRSIM_CHECK(from && to, "an open conductor's branch ends are not nodes");
+    t.oc_from = *from;
+    t.oc_to = *to;
+    t.oc_g = open_conductor_injection_pair(*t.oc_branch, *ft.open_conductor);
+    t.oc = std::move(ft.open_conductor);
+    t.injection_nodes = {t.oc_from, t.oc_to};
   }
   return t;
 }
@@ -70,14 +90,33 @@ void NegativeSequenceRows::set_topology(const std::vector<bool>& active,
 
 Complex NegativeSequenceRows::e2(const Topology& t, const Complex* i2) const {
   Complex e = 0.0;
-  if (!t.fault) return e;
-  for (std::size_t j = 0; j < sources_.size(); ++j) e += t.z2[j][t.fault->bus] * i2[j];
+  if (t.fault)
+    for (std::size_t j = 0; j < sources_.size(); ++j) e += t.z2[j][t.fault->bus] * i2[j];
+  if (t.oc)  // across the break, V(F) − V(F')
+    for (std::size_t j = 0; j < sources_.size(); ++j)
+      e += (t.z2[j][t.oc->from] - t.z2[j][t.oc->internal]) * i2[j];
   return e;
 }
 
 void NegativeSequenceRows::add_fault_injection(const Complex* i2, Complex* injected) const {
-  if (!top_->fault) return;
-  injected[*top_->fault_node] += fault_source_coupling(*top_->fault) * e2(*top_, i2);
+  if (top_->fault) {
+    injected[*top_->fault_node] += fault_source_coupling(*top_->fault) * e2(*top_, i2);
+  } else if (top_->oc) {
+    const Complex e = e2(*top_, i2);
+    injected[top_->oc_from] += top_->oc_g.first * e;
+    injected[top_->oc_to] += top_->oc_g.second * e;
+  }
+}
+
+BreakSequenceSolution NegativeSequenceRows::break_solution(const double* y,
+                                                           const Complex* i2) const {
+  if (!top_->oc) return {};
+  const Complex e = e2(*top_, i2);
+  const std::size_t f = top_->oc_from, t = top_->oc_to;
+  const BreakPositiveSequence p = break_positive_sequence(
+      *top_->oc_branch, top_->oc->z_s1, Complex(y[2 * f], y[2 * f + 1]),
+      Complex(y[2 * t], y[2 * t + 1]), -open_conductor_source_coupling(*top_->oc) * e);
+  return solve_break_sequences(*top_->oc, p, e);
 }
 
 const FaultSequenceEquivalent* NegativeSequenceRows::unbalanced() const {
@@ -91,20 +130,33 @@ FaultSequenceSolution NegativeSequenceRows::fault_solution(const double* y,
   return solve_fault_sequences(*top_->fault, Complex(y[2 * n], y[2 * n + 1]), e2(*top_, i2));
 }
 
-Complex NegativeSequenceRows::negative_sequence_voltage_at(std::size_t bus,
-                                                           const FaultSequenceSolution& sol,
-                                                           const Complex* i2) const {
+Complex NegativeSequenceRows::v2_at(std::size_t bus, const FaultSequenceSolution& fs,
+                                    const BreakSequenceSolution& bs, const Complex* i2) const {
   Complex v = 0.0;
   for (std::size_t j = 0; j < sources_.size(); ++j) v += top_->z2[j][bus] * i2[j];
-  if (top_->fault) v += negative_sequence_voltage(*top_->fault, sol, bus);
+  if (top_->fault) v += negative_sequence_voltage(*top_->fault, fs, bus);
+  if (top_->oc) v += negative_sequence_voltage(*top_->oc, bs, bus);
   return v;
+}
+
+Complex NegativeSequenceRows::negative_sequence_voltage_at(std::size_t bus, const double* y,
+                                                           const Complex* i2) const {
+  return v2_at(bus, fault_solution(y, i2), break_solution(y, i2), i2);
+}
+
+Complex NegativeSequenceRows::zero_sequence_voltage_at(std::size_t bus, const double* y,
+                                                       const Complex* i2) const {
+  if (top_->fault) return zero_sequence_voltage(*top_->fault, fault_solution(y, i2), bus);
+  if (top_->oc) return zero_sequence_voltage(*top_->oc, break_solution(y, i2), bus);
+  return 0.0;
 }
 
 void NegativeSequenceRows::residual(const double* y, const double* v2, const Complex* i2,
                                     double* r) const {
-  const FaultSequenceSolution sol = fault_solution(y, i2);
+  const FaultSequenceSolution fs = fault_solution(y, i2);
+  const BreakSequenceSolution bs = break_solution(y, i2);
   for (std::size_t m = 0; m < sources_.size(); ++m) {
-    const Complex v = negative_sequence_voltage_at(source_bus_[m], sol, i2);
+    const Complex v = v2_at(source_bus_[m], fs, bs, i2);
     r[2 * m] = v2[2 * m] - v.real();
     r[2 * m + 1] = v2[2 * m + 1] - v.imag();
   }

@@ -11,8 +11,15 @@
 //  - the fault: with e2 = Σ_j Z2(f, j)·I2_j, its negative-sequence network is e2 behind Z2, and it
 //    draws I1 = (V1_f − κ·r²·e2)/Z_f1 (solve_fault_sequences), so the positive-sequence network
 //    sees, besides the shunt Z_f1, an injection c·e2 at the fault's bus (fault_source_coupling).
-// V1_f is a node of the positive-sequence rows: the fault's bus is a port (rms_setup.cc). Every
-// relation is linear; the devices close the loop through their laws (I2 from V2).
+// V1_f is a node of the positive-sequence rows: the fault's bus is a port (rms_setup.cc).
+// An open conductor (a series fault, docs/MODEL.md §16 "Open conductors with negative-sequence
+// sources") likewise: the superposition runs in the network with the break open (F' a bus of
+// its own), e2' = Σ_j (Z2(F, j) − Z2(F', j))·I2_j is the sources' open-circuit voltage across
+// the break, the break is Z_s1 in parallel with a current −c·e2' from F to F'
+// (open_conductor_source_coupling), which, F' eliminated, injects g_F·e2' at F and g_T·e2' at
+// the branch's to bus T (open_conductor_injection_pair): both are nodes (ports). The sources'
+// rows take the break's I2 through the break's column, V2_m = Σ_j Z2(m, j)·I2_j + Z2b(m)·I2_b.
+// Every relation is linear; the devices close the loop through their laws (I2 from V2).
 #pragma once
 
 #include <cstddef>
@@ -42,14 +49,16 @@ class NegativeSequenceRows {
   std::optional<std::size_t> source_of_device(std::size_t i) const;
   void set_topology(const std::vector<bool>& active, const std::vector<bool>& tripped);
 
-  // The fault's positive-sequence injection c·e2 at its node (added to injected[node]), for the
-  // sources' currents i2 (system pu).
+  // The fault's positive-sequence injection c·e2 at its node, or an open conductor's pair at
+  // its two nodes (added to injected[node]), for the sources' currents i2 (system pu).
   void add_fault_injection(const Complex* i2, Complex* injected) const;
+  // The nodes add_fault_injection adds to in the topology in force (none, one or two).
+  const std::vector<std::size_t>& injection_nodes() const { return top_->injection_nodes; }
   // The rows V2_m − (…) (2·size() of them) from the node voltages y (positive sequence), the
   // negative-sequence unknowns v2 (2·size()) and the sources' currents i2.
   void residual(const double* y, const double* v2, const Complex* i2, double* r) const;
-  // The positive-sequence node of every unbalanced fault's bus (the nodes the rows depend on in
-  // some topology).
+  // The positive-sequence node of every unbalanced fault's bus and of both ends of every open
+  // conductor's branch (the nodes the rows depend on in some topology).
   const std::vector<std::size_t>& fault_nodes() const { return fault_nodes_; }
 
   // For the output channels, in the topology in force: the unbalanced fault applied (nullptr
@@ -58,18 +67,31 @@ class NegativeSequenceRows {
   // The node of the unbalanced fault applied (none without one).
   std::optional<std::size_t> unbalanced_node() const { return top_->fault_node; }
   FaultSequenceSolution fault_solution(const double* y, const Complex* i2) const;
-  Complex negative_sequence_voltage_at(std::size_t bus, const FaultSequenceSolution& sol,
-                                       const Complex* i2) const;
+  // The applied open conductor (nullptr for none) and its break's solution at y.
+  const BreakSequenceEquivalent* open_conductor() const { return top_->oc ? &*top_->oc : nullptr; }
+  BreakSequenceSolution break_solution(const double* y, const Complex* i2) const;
+  // Bus `bus`'s negative-sequence voltage at y (the sources' and the applied fault's parts).
+  Complex negative_sequence_voltage_at(std::size_t bus, const double* y, const Complex* i2) const;
+  // Its zero-sequence voltage (the applied fault's or break's).
+  Complex zero_sequence_voltage_at(std::size_t bus, const double* y, const Complex* i2) const;
 
  private:
   struct Topology {
     std::optional<FaultSequenceEquivalent> fault;  // the unbalanced fault applied
     std::optional<std::size_t> fault_node;
-    // Column j: the negative-sequence voltage of every bus per unit I2 injected by source j.
+    std::optional<BreakSequenceEquivalent> oc;  // the open conductor applied
+    const Branch* oc_branch = nullptr;          // its branch
+    std::size_t oc_from = 0, oc_to = 0;         // the nodes of F and T
+    std::pair<Complex, Complex> oc_g;           // g_F, g_T
+    std::vector<std::size_t> injection_nodes;
+    // Column j: the negative-sequence voltage of every bus per unit I2 injected by source j
+    // (with an open conductor, in the network with the break open: F' last).
     std::vector<std::vector<Complex>> z2;
   };
   Topology build(const std::vector<bool>& active, const std::vector<bool>& tripped) const;
   Complex e2(const Topology& t, const Complex* i2) const;
+  Complex v2_at(std::size_t bus, const FaultSequenceSolution& fs, const BreakSequenceSolution& bs,
+                const Complex* i2) const;
 
   const Scenario* s_;
   const NetworkRows* net_;

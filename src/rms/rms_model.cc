@@ -139,13 +139,15 @@ Complex RmsModel::source_negative_voltage(std::size_t m, const double* y) const 
   return port_voltage(y + neg_off_, m);
 }
 
-std::optional<std::pair<std::size_t, Complex>> RmsModel::fault_injection(
+std::vector<std::pair<std::size_t, Complex>> RmsModel::fault_injection(
     const std::vector<Complex>& i2) const {
-  if (!neg_ || !neg_->unbalanced()) return std::nullopt;
+  std::vector<std::pair<std::size_t, Complex>> out;
+  if (!neg_) return out;
   std::vector<Complex> inj(net_->nodes(), 0.0);
   neg_->add_fault_injection(i2.data(), inj.data());
-  const std::size_t node = *net_->node_of_bus(neg_->unbalanced()->bus);
-  return std::pair{net_->bus_of_node(node), inj[node]};
+  for (std::size_t node : neg_->injection_nodes())
+    out.emplace_back(net_->bus_of_node(node), inj[node]);
+  return out;
 }
 
 std::vector<std::vector<int>> RmsModel::jacobian_pattern() const {

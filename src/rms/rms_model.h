@@ -92,10 +92,10 @@ class RmsModel {
   int negative_offset() const { return neg_off_; }
   std::vector<Complex> negative_sequence_currents(double t, const double* y) const;
   Complex source_negative_voltage(std::size_t m, const double* y) const;
-  // The positive-sequence current the sources (their currents i2, negative_sequence_currents)
-  // inject through the unbalanced fault, and its bus; none without sources or without an
-  // unbalanced fault applied.
-  std::optional<std::pair<std::size_t, Complex>> fault_injection(
+  // The positive-sequence currents the sources (their currents i2, negative_sequence_currents)
+  // inject through the unbalanced fault (at its bus) or the open conductor (at its branch's two
+  // ends), by bus; empty without sources or without either applied.
+  std::vector<std::pair<std::size_t, Complex>> fault_injection(
       const std::vector<Complex>& i2) const;
 
   const DeviceSet& devices() const { return *devices_; }

@@ -18,28 +18,11 @@ std::vector<std::size_t> negative_sequence_sources(const DeviceSet& devices) {
   return out;
 }
 
-// What the negative-sequence rows do not model, refused naming the key: an open conductor.
-void refuse_unmodelled_sources(const Scenario& s, const DeviceSet& devices,
-                               const std::vector<std::size_t>& sources) {
-  if (sources.empty()) return;
-  const std::string key =
-      "converter." + devices.all[sources.front()]->name() + ".lvrt.negative_sequence";
-  for (const FaultParams& f : s.faults)
-    if (f.open_conductor())
-      throw InputError(s.where("fault." + f.name + ".type"), "fault." + f.name + ".type",
-                       "an open conductor with a converter injecting negative-sequence "
-                       "current (" +
-                           key +
-                           ") is not modelled by the RMS engine (its negative-"
-                           "sequence rows couple shunt faults only): use --engine emt, or "
-                           "negative_sequence = \"none\"");
-}
 }  // namespace
 
 RmsNetwork set_up_rms_network(const Scenario& s, DeviceSet& devices) {
   RmsNetwork net;
   std::vector<std::size_t> sources = negative_sequence_sources(devices);
-  refuse_unmodelled_sources(s, devices, sources);
   if (uses_bus_formulation(s)) {
     net.buses = std::make_unique<BusNetwork>(s);
     net.ss = solve_steady_state(devices, *net.buses);
@@ -50,13 +33,15 @@ RmsNetwork set_up_rms_network(const Scenario& s, DeviceSet& devices) {
           std::make_unique<NegativeSequenceRows>(s, devices, std::move(sources), *net.rows);
     return net;
   }
-  // With negative-sequence sources the unbalanced faults' buses are ports too: the sources'
-  // coupling through the fault needs the positive-sequence voltage there
-  // (rms/negative_sequence_rows.h).
+  // With negative-sequence sources the unbalanced faults' buses and both ends of the open
+  // conductors' branches are ports too: the sources' coupling through the fault or the break
+  // needs the positive-sequence voltage there (rms/negative_sequence_rows.h).
   std::vector<std::size_t> ports = devices.buses();
   if (!sources.empty()) {
     const std::vector<std::size_t> faults = unbalanced_fault_buses(s);
+    const std::vector<std::size_t> ends = open_conductor_buses(s);
     ports.insert(ports.end(), faults.begin(), faults.end());
+    ports.insert(ports.end(), ends.begin(), ends.end());
   }
   net.ports = std::make_unique<PortNetwork>(s, ports);
   net.ss = solve_steady_state(devices, *net.ports);

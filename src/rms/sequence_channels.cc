@@ -120,11 +120,11 @@ void RmsSequenceChannels::fill_with_sources(const RmsModel& model, double t, con
                                             std::vector<double>& row) {
   const NegativeSequenceRows& neg = *model.negative_sequence();
   const std::vector<Complex> i2 = model.negative_sequence_currents(t, y);
-  // The sources' injection through the unbalanced fault, at its port.
-  if (const auto fi = model.fault_injection(i2))
-    for (std::size_t f = 0; f < s_->faults.size(); ++f)
-      if (s_->faults[f].bus == fi->first) {
-        current[net_->port_of_device(devices_ + f)] += fi->second;
+  // The sources' injection through the unbalanced fault or the open conductor, at its ports.
+  for (const auto& [bus, c] : model.fault_injection(i2))
+    for (std::size_t p = 0; p < net_->size(); ++p)
+      if (net_->bus_of_port(p) == bus) {
+        current[p] += c;
         break;
       }
   const FaultSequenceEquivalent* eq = neg.unbalanced();
@@ -132,7 +132,7 @@ void RmsSequenceChannels::fill_with_sources(const RmsModel& model, double t, con
   const std::vector<bool>& active = model.faults();
   for (std::size_t f = 0; f < s_->faults.size(); ++f) {
     const FaultParams& fp = s_->faults[f];
-    if (!layout_->has_fault_column(f)) continue;  // an open conductor (refused with sources)
+    if (!layout_->has_fault_column(f)) continue;  // an open conductor
     double* out = row.data() + layout_->fault_column(f);
     out[0] = out[1] = out[2] = 0.0;
     if (!active[f]) continue;
@@ -149,8 +149,8 @@ void RmsSequenceChannels::fill_with_sources(const RmsModel& model, double t, con
     const std::size_t bus = dev.bus();
     const std::optional<std::size_t> m = neg.source_of_device(i);
     put_device(i, dev, model.device_voltage(i, y),
-               neg.negative_sequence_voltage_at(bus, sol, i2.data()),
-               eq ? zero_sequence_voltage(*eq, sol, bus) : Complex(0.0), inj[i],
+               neg.negative_sequence_voltage_at(bus, y, i2.data()),
+               neg.zero_sequence_voltage_at(bus, y, i2.data()), inj[i],
                m ? std::optional<Complex>(i2[*m]) : std::nullopt, row);
   }
 }

@@ -171,13 +171,17 @@ bool SparseBusJacobian::partials(double t, double h, double cj, const double* y,
     }
   }
   if (neg_) negative_partials(y);
-  // The unbalanced fault applied, if the sources' I2 reaches its bus rows.
-  std::optional<std::size_t> fault_k;
-  if (neg_)
-    if (const std::optional<std::size_t> n = neg_->unbalanced_node(); n && !top.fixed[*n]) {
-      const auto& fn = neg_->fault_nodes();
-      fault_k = static_cast<std::size_t>(std::find(fn.begin(), fn.end(), *n) - fn.begin());
-    }
+  // The nodes of the unbalanced fault or the open conductor applied whose bus rows the sources'
+  // I2 reaches: (its index among the fault nodes, its index among the injection nodes).
+  std::vector<std::pair<std::size_t, std::size_t>> fault_k;
+  if (neg_) {
+    const auto& fn = neg_->fault_nodes();
+    const auto& in = neg_->injection_nodes();
+    for (std::size_t q = 0; q < in.size(); ++q)
+      if (!top.fixed[in[q]])
+        fault_k.emplace_back(
+            static_cast<std::size_t>(std::find(fn.begin(), fn.end(), in[q]) - fn.begin()), q);
+  }
   // Each device by differences of itself.
   const auto& all = model_->devices().all;
   for (std::size_t i = 0; i < all.size(); ++i) {
@@ -265,36 +269,37 @@ void SparseBusJacobian::negative_partials(const double* y) {
         dfdy_[static_cast<std::size_t>(neg_fault_[f][2 * q + d])] = r1_[q] - r0_[q];
     }
   dv2_di2_.assign(rows_n * rows_n, 0.0);
-  fault_di2_.assign(s, {Complex(0.0), Complex(0.0)});
-  const std::optional<std::size_t> node = neg.unbalanced_node();
-  inj_.assign(node ? *node + 1 : 0, 0.0);
+  const std::vector<std::size_t>& nodes = neg.injection_nodes();
+  fault_di2_.assign(s * nodes.size(), {Complex(0.0), Complex(0.0)});
+  inj_.assign(rows_->nodes(), 0.0);
   for (std::size_t j = 0; j < s; ++j)
     for (std::size_t d = 0; d < 2; ++d) {
       i2[j] = d == 0 ? Complex(1.0, 0.0) : Complex(0.0, 1.0);
       neg.residual(ys_.data(), v2.data(), i2.data(), r1_.data());
       for (std::size_t q = 0; q < rows_n; ++q) dv2_di2_[q * rows_n + 2 * j + d] = r1_[q] - r0_[q];
-      if (node) {
-        inj_[*node] = 0.0;
-        neg.add_fault_injection(i2.data(), inj_.data());
-        (d == 0 ? fault_di2_[j].first : fault_di2_[j].second) = inj_[*node];
-      }
+      for (std::size_t n : nodes) inj_[n] = 0.0;
+      neg.add_fault_injection(i2.data(), inj_.data());
+      for (std::size_t q = 0; q < nodes.size(); ++q)
+        (d == 0 ? fault_di2_[j * nodes.size() + q].first
+                : fault_di2_[j * nodes.size() + q].second) = inj_[nodes[q]];
       i2[j] = 0.0;
     }
 }
 
-void SparseBusJacobian::add_negative_chain(const Column& c, std::size_t j, Complex di2,
-                                           std::optional<std::size_t> fault_k,
-                                           const BusTopology& top) {
+void SparseBusJacobian::add_negative_chain(
+    const Column& c, std::size_t j, Complex di2,
+    const std::vector<std::pair<std::size_t, std::size_t>>& fault_k, const BusTopology& top) {
   const std::size_t rows_n = 2 * neg_->size();
   for (std::size_t q = 0; q < rows_n; ++q)
     dfdy_[static_cast<std::size_t>(c.neg[q])] +=
         dv2_di2_[q * rows_n + 2 * j] * di2.real() + dv2_di2_[q * rows_n + 2 * j + 1] * di2.imag();
-  if (!fault_k) return;
-  const std::size_t n = *neg_->unbalanced_node();
-  const Complex dinj =
-      (fault_di2_[j].first * di2.real() + fault_di2_[j].second * di2.imag()) * top.row_scale[n];
-  dfdy_[static_cast<std::size_t>(c.fault[2 * *fault_k])] -= dinj.real();
-  dfdy_[static_cast<std::size_t>(c.fault[2 * *fault_k + 1])] -= dinj.imag();
+  const std::vector<std::size_t>& nodes = neg_->injection_nodes();
+  for (const auto& [k, q] : fault_k) {
+    const std::pair<Complex, Complex>& g = fault_di2_[j * nodes.size() + q];
+    const Complex dinj = (g.first * di2.real() + g.second * di2.imag()) * top.row_scale[nodes[q]];
+    dfdy_[static_cast<std::size_t>(c.fault[2 * k])] -= dinj.real();
+    dfdy_[static_cast<std::size_t>(c.fault[2 * k + 1])] -= dinj.imag();
+  }
 }
 
 int SparseBusJacobian::evaluate(double t, double cj, N_Vector yy, N_Vector ypv, N_Vector,

@@ -17,6 +17,7 @@
 #pragma once
 
 #include <optional>
+#include <utility>
 #include <vector>
 
 #include <ida/ida.h>
@@ -73,9 +74,11 @@ class SparseBusJacobian final : public JacobianPiece {
   // their coefficients on the sources' I2 into dv2_di2_, fault_di2_.
   void negative_partials(const double* y);
   // A source j's column c: its ∂I2 (di2) through those coefficients into the negative-sequence
-  // rows and the bus rows of the fault applied (fault_k: its index among the fault nodes).
+  // rows and the bus rows of the fault or open conductor applied (fault_k: per node it injects
+  // at, its index among the fault nodes and among NegativeSequenceRows::injection_nodes).
   void add_negative_chain(const Column& c, std::size_t j, Complex di2,
-                          std::optional<std::size_t> fault_k, const BusTopology& top);
+                          const std::vector<std::pair<std::size_t, std::size_t>>& fault_k,
+                          const BusTopology& top);
   // ∂F/∂y and ∂F/∂y' into dfdy_, dfdyp_ at (t, y, y'), h the step IDA is taking (0: none).
   bool partials(double t, double h, double cj, const double* y, const double* yp);
 
@@ -93,7 +96,8 @@ class SparseBusJacobian final : public JacobianPiece {
   // The negative-sequence rows (null without sources): the nonzeros of their diagonal, of their
   // columns at each fault node (per node: row-major, 2·sources rows × 2 columns); the rows'
   // derivatives on the sources' I2 (2·sources square, row-major: column 2j + (0 re, 1 im)); the
-  // fault's injection per unit I2_j (re, im directions).
+  // fault's injection per unit I2_j (re, im directions) at each of its injection nodes
+  // (index j·nodes + q).
   const NegativeSequenceRows* neg_ = nullptr;
   std::vector<long> neg_diag_;
   std::vector<std::vector<long>> neg_fault_;

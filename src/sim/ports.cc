@@ -92,6 +92,16 @@ std::vector<std::size_t> unbalanced_fault_buses(const Scenario& s) {
   return buses;
 }
 
+std::vector<std::size_t> open_conductor_buses(const Scenario& s) {
+  std::vector<std::size_t> buses;
+  for (const FaultParams& f : s.faults)
+    if (f.open_conductor()) {
+      buses.push_back(f.bus);
+      buses.push_back(s.network.branches[f.branch].to);
+    }
+  return buses;
+}
+
 namespace {
 // An applied open conductor in topology t (the other faults' shunts neg, zero in the other
 // sequences): the break's sequence equivalent and the positive-sequence network with Z_s1 at

@@ -83,9 +83,9 @@ TEST(UnbalancedFaultsCli, ThePhasorAnalysesWithoutSequenceNetworksRefuseAnUnbala
     EXPECT_EQ(r.code, 2) << cmd << "\n" << r.err;
     EXPECT_NE(r.err.find("fault.f1.type"), std::string::npos) << r.err;
     EXPECT_NE(r.err.find(why), std::string::npos) << r.err;
-    EXPECT_NE(
-        r.err.find(cmd.find("open") == std::string::npos ? "two-lines-to-ground" : "one-pole-open"),
-        std::string::npos)
+    EXPECT_NE(r.err.find(cmd.find("case1_open_a") == std::string::npos ? "two-lines-to-ground"
+                                                                       : "one-pole-open"),
+              std::string::npos)
         << r.err;
   }
 }

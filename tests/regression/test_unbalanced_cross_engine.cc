@@ -12,6 +12,7 @@
 //    converter: the same as with the ideal current source (measured numbers in docs/MODEL.md
 //    §16; before the dual-sequence control its grounded neutral and single PI drew zero- and
 //    negative-sequence current: ag 6.94 against 8.59 pu).
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <cstdio>
@@ -224,6 +225,62 @@ TEST(UnbalancedCrossEngine, Case1CircuitWithAnOpenConductor) {
     EXPECT_GT(r2, 0.005) << type;  // the unbalance is seen
     EXPECT_NEAR(d_emt, d_rms, 3.0) << type;
   }
+}
+
+// An open conductor with the converter injecting negative-sequence current (vde4120, ieee2800 at
+// 95°; rms/negative_sequence_rows.h, the break's coupling): cases/examples/case1_open_a.toml
+// with the pole open for 0.5 s, the RMS model against the EMT averaged model with its
+// dual-sequence control, on the last on-fault sample: the on-fault δ_c change within 3°, U1 and
+// U2 within 3 %, the converter's I2 within 5 % (K2 = K_q = 1.5 on U2 of a few hundredths: the
+// limit does not bind). Both RMS formulations give the same run within 1e-6.
+TEST(UnbalancedCrossEngine, Case1CircuitWithAnOpenConductorAndANegativeSequenceSource) {
+  constexpr double kSettled = 0.59;
+  for (const std::string type : {"open_a", "open_bc"})
+    for (const std::string neg : {"vde4120", "ieee2800"}) {
+      std::vector<std::string> sets = {"fault.f1.type=" + type, "fault.f1.duration_s=0.5",
+                                       "simulation.t_end_s=0.65",
+                                       "converter.gfl.lvrt.negative_sequence=" + neg};
+      if (neg == "ieee2800") sets.push_back("converter.gfl.lvrt.negative_sequence_angle_deg=95");
+      Scenario s =
+          load_scenario(std::string(IBRSIM_SOURCE_DIR) + "/cases/examples/case1_open_a.toml", sets);
+      s.simulation.rms_network = "ports";
+      const SimulationResult rms = simulate_rms(s);
+      s.simulation.rms_network = "buses";
+      const SimulationResult rms_buses = simulate_rms(s);
+      EmtOptions o;
+      o.waveforms = true;
+      const SimulationResult emt = simulate_emt(s, o);
+      const std::string what = type + " " + neg;
+      auto both = [&](const char* ch) {
+        return std::array<double, 2>{at(rms.series, std::string("gfl.") + ch, kSettled),
+                                     at(emt.series, std::string("gfl.") + ch, kSettled)};
+      };
+      const double d_r = rms.summary["delta_change_on_fault_deg"].get<double>(),
+                   d_e = emt.summary["delta_change_on_fault_deg"].get<double>();
+      // EMT's U1, U2: the fundamental of the terminal waveforms over the cycle ending there (as
+      // the open-conductor test above); the channels' own are printed beside them.
+      const auto [e1, e2] = emt_sequences(emt.waveforms, kSettled, s.base.f_hz);
+      const auto c1 = both("u1_pu"), c2 = both("u2_pu"), i2 = both("i2_pu");
+      const std::array<double, 2> u1 = {c1[0], e1}, u2 = {c2[0], e2};
+      std::printf(
+          "%s: delta change RMS %.3f EMT %.3f; U1 %.4f/%.4f (channel %.4f) U2 %.4f/%.4f "
+          "(channel %.4f) I2 %.4f/%.4f\n",
+          what.c_str(), d_r, d_e, u1[0], u1[1], c1[1], u2[0], u2[1], c2[1], i2[0], i2[1]);
+      EXPECT_NEAR(d_e, d_r, 3.0) << what;
+      EXPECT_NEAR(u1[1], u1[0], 0.03 * u1[0]) << what;
+      EXPECT_NEAR(u2[1], u2[0], 0.03 * u2[0]) << what;
+      EXPECT_GT(i2[0], 0.01) << what;  // the source is at work
+      EXPECT_NEAR(i2[1], i2[0], 0.05 * i2[0]) << what;
+      // The two formulations, sample by sample.
+      ASSERT_EQ(rms.series.rows.size(), rms_buses.series.rows.size()) << what;
+      double worst = 0.0;
+      for (const char* c : {"gfl.u1_pu", "gfl.u2_pu", "gfl.i2_pu", "gfl.delta_deg"})
+        for (std::size_t k = 0; k < rms.series.rows.size(); ++k)
+          worst = std::max(worst, std::fabs(rms.series.rows[k][rms.series.col(c)] -
+                                            rms_buses.series.rows[k][rms_buses.series.col(c)]));
+      std::printf("%s: ports against buses, largest difference %.2e\n", what.c_str(), worst);
+      EXPECT_LT(worst, 1e-6) << what;
+    }
 }
 
 // The 9-bus Case 5 network with a line-to-ground fault at A&F bus 7 (cases/examples/

@@ -357,6 +357,22 @@ TEST(RmsModel, JacobianPatternCoversTheNegativeSequenceRows) {
       }
 }
 
+// An open conductor with a negative-sequence source: the injection pair at the branch's two
+// ends and the V2 rows on their voltages.
+TEST(RmsModel, JacobianPatternCoversAnOpenConductorWithASource) {
+  for (const char* type : {"open_a", "open_bc"}) {
+    const std::string file = "examples/case1_open_a.toml";
+    const Scenario s = load_scenario(
+        std::string(IBRSIM_SOURCE_DIR) + "/cases/" + file,
+        {std::string("fault.f1.type=") + type, "converter.gfl.lvrt.negative_sequence=vde4120"});
+    DeviceSet devices = make_devices(s);
+    RmsNetwork net = set_up_rms_network(s, devices);
+    ASSERT_NE(net.negative, nullptr);
+    RmsModel model(s, devices, *net.rows, net.ss.v_node, net.negative.get());
+    expect_model_pattern_covers_jacobian(s, devices, model, file + " " + type);
+  }
+}
+
 TEST(RmsModel, JacobianPatternCoversEveryDependency) {
   for (const bool buses : {false, true}) {
     expect_pattern_covers_jacobian("paper/case1.toml", {}, buses);

@@ -248,6 +248,14 @@ TEST(SparseRms, MatrixMatchesDifferencesWithNegativeSequenceSources) {
       {"converter.gfl.lvrt.negative_sequence=ieee2800", "converter.gfl.lvrt.strategy=decoupled"});
   expect_matrix_matches_differences("examples/case5_slg.toml",
                                     {"converter.gfl.lvrt.negative_sequence=vde4120"});
+  // An open conductor (the break's injection pair at both ends of its branch, the V2 rows on
+  // both ends' voltages), one pole and two.
+  for (const char* type : {"open_a", "open_bc"})
+    for (const char* law : {"vde4120", "ieee2800"})
+      expect_matrix_matches_differences(
+          "examples/case1_open_a.toml",
+          {std::string("fault.f1.type=") + type,
+           std::string("converter.gfl.lvrt.negative_sequence=") + law});
 }
 
 // The two formulations integrate the same DAE with negative-sequence sources: the 9-bus Case 5
