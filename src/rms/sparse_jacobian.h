@@ -11,7 +11,7 @@
 //    unknowns: linear in the fault's node voltage and the sources' I2, their coefficients by
 //    unit differences of those rows alone, chained with each source's ∂I2/∂(its variables) from
 //    its own differences (Device::rms_residual_unbalanced); the fault's injection at its bus
-//    likewise.
+//    (an open conductor's at both ends of its branch) likewise.
 // The increments are IDA's (as GroupedDenseJacobian's), and the partials are reused over
 // several matrix requests in the same way.
 #pragma once

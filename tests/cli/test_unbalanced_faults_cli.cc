@@ -301,6 +301,25 @@ TEST(UnbalancedFaultsCli, OpenConductorKeysAreCheckedWithTheKey) {
   }
 }
 
+// An open conductor with the converter injecting negative-sequence current: the RMS engine
+// runs it (it was refused, exit 2, before the break's coupling; docs/MODEL.md §16), in both
+// formulations, and the converter's I2 is K2 = K_q = 1.5 times its U2.
+TEST(UnbalancedFaultsCli, TheRmsEngineRunsAnOpenConductorWithANegativeSequenceSource) {
+  for (const std::string formulation : {"ports", "buses"}) {
+    const std::string name = "oc_ns_" + formulation;
+    const CliRun r = ibrsim("simulate '" + std::string(IBRSIM_SOURCE_DIR) +
+                            "/cases/examples/case1_open_a.toml' --engine rms --set "
+                            "converter.gfl.lvrt.negative_sequence=vde4120 --set "
+                            "simulation.rms_network=" +
+                            formulation + " --out " + out_dir(name));
+    ASSERT_EQ(r.code, 0) << formulation << "\n" << r.err;
+    const nlohmann::json s = nlohmann::json::parse(slurp(temp_dir() / name / "summary.json"));
+    const double i2 = s["converters"]["gfl"]["faults"]["f1"]["max_i2_pu"].get<double>();
+    EXPECT_GT(i2, 0.03) << formulation;
+    EXPECT_LT(i2, 0.2) << formulation;
+  }
+}
+
 TEST(UnbalancedFaultsCli, AnalyzeRefusesAnOpenConductor) {
   const CliRun r =
       ibrsim("analyze '" + std::string(IBRSIM_SOURCE_DIR) + "/cases/examples/case1_open_a.toml'");
