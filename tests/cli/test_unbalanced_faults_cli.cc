@@ -83,9 +83,9 @@ TEST(UnbalancedFaultsCli, ThePhasorAnalysesWithoutSequenceNetworksRefuseAnUnbala
     EXPECT_EQ(r.code, 2) << cmd << "\n" << r.err;
     EXPECT_NE(r.err.find("fault.f1.type"), std::string::npos) << r.err;
     EXPECT_NE(r.err.find(why), std::string::npos) << r.err;
-    EXPECT_NE(
-        r.err.find(cmd.find("open") == std::string::npos ? "two-lines-to-ground" : "one-pole-open"),
-        std::string::npos)
+    EXPECT_NE(r.err.find(cmd.find("case1_open_a") == std::string::npos ? "two-lines-to-ground"
+                                                                       : "one-pole-open"),
+              std::string::npos)
         << r.err;
   }
 }
@@ -298,6 +298,25 @@ TEST(UnbalancedFaultsCli, OpenConductorKeysAreCheckedWithTheKey) {
       EXPECT_NE(r.err.find(key), std::string::npos) << fault << "\n" << r.err;
       EXPECT_NE(r.err.find(what), std::string::npos) << fault << "\n" << r.err;
     }
+  }
+}
+
+// An open conductor with the converter injecting negative-sequence current: the RMS engine
+// runs it (it was refused, exit 2, before the break's coupling; docs/MODEL.md §16), in both
+// formulations, and the converter's I2 is K2 = K_q = 1.5 times its U2.
+TEST(UnbalancedFaultsCli, TheRmsEngineRunsAnOpenConductorWithANegativeSequenceSource) {
+  for (const std::string formulation : {"ports", "buses"}) {
+    const std::string name = "oc_ns_" + formulation;
+    const CliRun r = ibrsim("simulate '" + std::string(IBRSIM_SOURCE_DIR) +
+                            "/cases/examples/case1_open_a.toml' --engine rms --set "
+                            "converter.gfl.lvrt.negative_sequence=vde4120 --set "
+                            "simulation.rms_network=" +
+                            formulation + " --out " + out_dir(name));
+    ASSERT_EQ(r.code, 0) << formulation << "\n" << r.err;
+    const nlohmann::json s = nlohmann::json::parse(slurp(temp_dir() / name / "summary.json"));
+    const double i2 = s["converters"]["gfl"]["faults"]["f1"]["max_i2_pu"].get<double>();
+    EXPECT_GT(i2, 0.03) << formulation;
+    EXPECT_LT(i2, 0.2) << formulation;
   }
 }
 
