@@ -71,14 +71,8 @@ double largest_phase_current(Complex i1, Complex i2) {
   return std::max({std::abs(ph.a), std::abs(ph.b), std::abs(ph.c)});
 }
 
-SequenceCurrents limit_phase_currents(const NegativeSequenceParams& p, Complex i1, Complex i2,
-                                      double i_max) {
-  // Every phase's magnitude is at most |i1| + |i2|: below i_max, nothing binds (and with
-  // i2 = 0 the positive priority has nothing to scale).
-  const double n1 = std::norm(i1), n2 = std::norm(i2);
-  if ((n2 == 0.0 && p.priority == CurrentPriority::kPositive) ||
-      n1 + n2 + 2.0 * std::sqrt(n1 * n2) < i_max * i_max * (1.0 - 1e-9))
-    return {i1, i2};
+SequenceCurrents limit_binding_phase_currents(const NegativeSequenceParams& p, Complex i1,
+                                              Complex i2, double i_max) {
   if (p.priority == CurrentPriority::kProportional) {
     const double peak = largest_phase_current(i1, i2);
     const double scale = peak > i_max ? i_max / peak : 1.0;

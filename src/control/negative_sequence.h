@@ -4,6 +4,7 @@
 // (injected into the network). Fortescue amplitude-invariant, a = e^{j2π/3}.
 #pragma once
 
+#include <cmath>
 #include <string>
 
 #include "core/complex.h"
@@ -65,7 +66,18 @@ double largest_phase_current(Complex i1, Complex i2);
 struct SequenceCurrents {
   Complex i1, i2;
 };
-SequenceCurrents limit_phase_currents(const NegativeSequenceParams& p, Complex i1, Complex i2,
-                                      double i_max);
+// The limit where it may bind (the closed form or the scaling).
+SequenceCurrents limit_binding_phase_currents(const NegativeSequenceParams& p, Complex i1,
+                                              Complex i2, double i_max);
+// Inline: the EMT engine asks every step, and a call across translation units passes the
+// complex arguments through the stack.
+inline SequenceCurrents limit_phase_currents(const NegativeSequenceParams& p, Complex i1,
+                                             Complex i2, double i_max) {
+  const double n1 = std::norm(i1), n2 = std::norm(i2);
+  if ((n2 == 0.0 && p.priority == CurrentPriority::kPositive) ||
+      n1 + n2 + 2.0 * std::sqrt(n1 * n2) < i_max * i_max * (1.0 - 1e-9))
+    return {i1, i2};
+  return limit_binding_phase_currents(p, i1, i2, i_max);
+}
 
 }  // namespace ibrsim
