@@ -84,32 +84,44 @@ class Meters {
   // (the averages are read only at the output rows; the sums are kept every step).
   void add(double dt, std::vector<double>& row, const std::vector<std::size_t>& cols, double period,
            bool write = true) {
+    add_samples(
+        dt, row.data(), [&cols](std::size_t m) { return cols[m]; }, period, write);
+  }
+  // The same with meter m's sample at row[m] (a contiguous row: loops the compiler vectorises).
+  void add(double dt, std::vector<double>& row, double period, bool write = true) {
+    IBRSIM_CHECK(row.size() == n_, "a meter row of another size");
+    add_samples(
+        dt, row.data(), [](std::size_t m) { return m; }, period, write);
+  }
+
+ private:
+  template <class Column>
+  void add_samples(double dt, double* row, Column col, double period, bool write) {
     if (n_ == 0) return;
     if (count_ == cap_) grow();
     std::size_t tail = head_ + count_;
     if (tail >= cap_) tail -= cap_;
     dt_[tail] = dt;
-    double* slot = &val_[tail * n_];
+    double* __restrict slot = &val_[tail * n_];
+    double* __restrict sum = sum_.data();
     for (std::size_t m = 0; m < n_; ++m) {
-      const double v = row[cols[m]];
+      const double v = row[col(m)];
       slot[m] = v;
-      sum_[m] += dt * v;
+      sum[m] += dt * v;
     }
     ++count_;
     span_ += dt;
     while (count_ > 1 && span_ - dt_[head_] >= period - 1e-12) {
       const double d = dt_[head_];
-      const double* old = &val_[head_ * n_];
-      for (std::size_t m = 0; m < n_; ++m) sum_[m] -= d * old[m];
+      const double* __restrict old = &val_[head_ * n_];
+      for (std::size_t m = 0; m < n_; ++m) sum[m] -= d * old[m];
       span_ -= d;
       if (++head_ == cap_) head_ = 0;
       --count_;
     }
     if (!write) return;
-    for (std::size_t m = 0; m < n_; ++m) row[cols[m]] = span_ > 0.0 ? sum_[m] / span_ : slot[m];
+    for (std::size_t m = 0; m < n_; ++m) row[col(m)] = span_ > 0.0 ? sum[m] / span_ : slot[m];
   }
-
- private:
   void grow() {
     const std::size_t cap = std::max<std::size_t>(64, 2 * cap_);
     std::vector<double> dt(cap), val(cap * n_);
@@ -274,7 +286,9 @@ class EmtRun {
   // a converter, 1 for the system base).
   static constexpr std::size_t kSequenceMeters = 15;
   std::vector<double> seq_row_, seq_base_;
-  std::vector<std::size_t> seq_cols_;
+  // e^{−jω0t} at the circuit's time, by a rotation per step (RotatingFrame: exact at odd steps
+  // and every 512 steps, the drift below 1e-13) instead of a sincos.
+  RotatingFrame seq_back_;
   std::optional<Meters> seq_meters_;
   void prime_sequence_meters();
   long k_out_ = 0;  // the next output instant: k_out_·output_step_s
@@ -345,6 +359,7 @@ EmtRun::EmtRun(const Scenario& s, const EmtOptions& options)
   attach_devices();
   set_up_outputs();
   for (auto& g : net_.grid_sources) g.frame.reset(w0_, h_, 0.0, 0.0);
+  seq_back_.reset(-w0_, h_, 0.0, 0.0);
   schedule_switchings();
   i_last_.assign(static_cast<std::size_t>(circuit_.num_elements()), 0.0);
   i_before_.assign(i_last_.size(), 0.0);
@@ -420,7 +435,6 @@ void EmtRun::set_up_outputs() {
   meters_.emplace(metered_.size());
   if (layout_.has_sequence_channels()) {
     seq_row_.assign(kSequenceMeters * devices_.all.size(), 0.0);
-    for (std::size_t m = 0; m < seq_row_.size(); ++m) seq_cols_.push_back(m);
     seq_meters_.emplace(seq_row_.size());
     seq_base_.assign(devices_.all.size(), 1.0);
     for (std::size_t i = 0; i < devices_.all.size(); ++i)
@@ -450,7 +464,7 @@ void EmtRun::prime_sequence_meters() {
       }
       sequence_samples(&scratch[kSequenceMeters * i], v_abc, i_abc, back);
     }
-    seq_meters_->add(h_, scratch, seq_cols_, period_);
+    seq_meters_->add(h_, scratch, period_);
   }
 }
 
@@ -564,7 +578,7 @@ void EmtRun::fill_row(double dt) {
 }
 
 void EmtRun::fill_sequences(double dt, bool full) {
-  const Complex back = unit_phasor(-w0_ * circuit_.t());
+  const Complex back = seq_back_.advance(circuit_.t(), 0.0);
   const std::size_t n = devices_.all.size();
   for (std::size_t i = 0; i < n; ++i) {
     const Device& d = *devices_.all[i];
@@ -573,7 +587,7 @@ void EmtRun::fill_sequences(double dt, bool full) {
     for (int k = 0; k < 3; ++k) v_abc[k] = circuit_.voltage(bus_node(d.bus(), k));
     sequence_samples(&seq_row_[kSequenceMeters * i], v_abc, i_abc, back);
   }
-  seq_meters_->add(dt, seq_row_, seq_cols_, period_, full);
+  seq_meters_->add(dt, seq_row_, period_, full);
   if (!full) return;
   // A sinusoid Re(X·e^{jω0t}) averages to X/2 times e^{−jω0t} over a cycle; Fortescue,
   // amplitude-invariant (SPEC.md §2b).

@@ -1,3 +1,4 @@
+#include <algorithm>
 #include <cmath>
 #include <string>
 
@@ -6,6 +7,7 @@
 #include "core/error.h"
 #include "network/network.h"
 #include "network/thevenin.h"
+#include "network/three_phase.h"
 
 namespace ibrsim {
 namespace {
@@ -221,6 +223,30 @@ TEST(Network, IslandsAndSingularNetworks) {
   EXPECT_EQ(islands(n).size(), 2u);
   // No source and no shunt: nothing ties the voltages down.
   EXPECT_THROW(thevenin_at(n, 1), InputError);
+}
+
+// A frame advanced by multiplication (the EMT grid sources' e^{jω0t}, and turning backwards)
+// stays within 1e-13 of the exact rotation over 1 s of 20 µs steps at 60 Hz (the exact angle in
+// long double; a double's ω0·t itself is rounded by up to 6e-14 there); an odd step is resynced.
+TEST(RotatingFrame, StaysOnTheExactRotation) {
+  const double w0 = 2.0 * kPi * 60.0, h = 20e-6;
+  for (const double sign : {1.0, -1.0}) {
+    RotatingFrame f;
+    f.reset(sign * w0, h, 0.0, 0.0);
+    double worst = 0.0, t = 0.0;
+    const auto exact = [&](double at) {
+      const long double a = static_cast<long double>(sign * w0) * static_cast<long double>(at);
+      return Complex(static_cast<double>(std::cos(a)), static_cast<double>(std::sin(a)));
+    };
+    for (int n = 1; n <= 50000; ++n) {
+      t = static_cast<double>(n) * h;
+      worst = std::max(worst, std::abs(f.advance(t, 0.0) - exact(t)));
+    }
+    EXPECT_LT(worst, 1e-13) << sign;
+    EXPECT_GT(worst, 1e-17) << sign;  // the recurrence, not a sincos every step
+    const double odd = t + 0.37 * h;
+    EXPECT_EQ(f.advance(odd, 0.0), unit_phasor(sign * w0 * odd)) << sign;
+  }
 }
 
 }  // namespace
