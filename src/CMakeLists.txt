@@ -91,6 +91,7 @@ add_library(ibrsim_engines STATIC
   rms/klu_solver.cc
   rms/serial_ops.cc
   emt/emt_engine.cc
+  emt/sequence_meter.cc
   emt/emt_network.cc
 )
 # SUNDIALS's arithmetic, operation for operation: no fused multiply-add (rms/serial_ops.h).

@@ -21,6 +21,7 @@ add_executable(ibrsim_unit_tests
   unit/test_comply_unbalanced.cc
   unit/test_comply_swell.cc
   unit/test_emt_unbalanced.cc
+  unit/test_sequence_meter.cc
   unit/test_emt_converter_unbalance.cc
   unit/test_sequence_network.cc
   unit/test_open_conductor.cc

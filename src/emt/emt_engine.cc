@@ -14,6 +14,7 @@
 
 #include "core/error.h"
 #include "emt/emt_network.h"
+#include "emt/sequence_meter.h"
 #include "network/emt_circuit.h"
 #include "network/thevenin.h"
 #include "network/three_phase.h"
@@ -142,19 +143,6 @@ class Meters {
   double span_ = 0.0;
 };
 
-// One device's samples for the sequence meters (kSequenceMeters: per phase v·e^{−jω0t},
-// i·e^{−jω0t} and i²), back = e^{−jω0t}.
-void sequence_samples(double* x, const double v_abc[3], const double i_abc[3], Complex back) {
-  for (int k = 0; k < 3; ++k, x += 5) {
-    const Complex v = v_abc[k] * back, c = i_abc[k] * back;
-    x[0] = v.real();
-    x[1] = v.imag();
-    x[2] = c.real();
-    x[3] = c.imag();
-    x[4] = i_abc[k] * i_abc[k];
-  }
-}
-
 std::string event_text(double t, const std::string& what) {
   return fmt::format("t = {:.6f} s: {}", t, what);
 }
@@ -232,7 +220,7 @@ class EmtRun {
   // sequence voltages and currents from the one-cycle DFT of its bus voltages and its phase
   // currents, its largest phase current's one-cycle rms.
   // `full`: the channels written (else the meters only take the step's samples).
-  void fill_sequences(double dt, bool full);
+  void fill_sequences(bool full);
   // Output rows at the multiples of output_step_s passed by the last step.
   void emit();
   // A diverged or non-finite state ends the run: the EMT engine never reports garbage.
@@ -281,15 +269,10 @@ class EmtRun {
   std::vector<double> row_now_, row_prev_;
   std::vector<std::size_t> metered_;  // the devices' metered columns (the unprefixed are copies)
   std::optional<Meters> meters_;
-  // The sequence channels' meters: per device and phase Re and Im of v·e^{−jω0t} and of
-  // i·e^{−jω0t}, and i² (kSequenceMeters a device), and each device's current base (S_c/S_b for
-  // a converter, 1 for the system base).
-  static constexpr std::size_t kSequenceMeters = 15;
-  std::vector<double> seq_row_, seq_base_;
-  // e^{−jω0t} at the circuit's time, by a rotation per step (RotatingFrame: exact at odd steps
-  // and every 512 steps, the drift below 1e-13) instead of a sincos.
-  RotatingFrame seq_back_;
-  std::optional<Meters> seq_meters_;
+  // The sequence channels' meters (SequenceMeter: 128 samples a cycle) and each device's current
+  // base (S_c/S_b for a converter, 1 for the system base).
+  std::vector<double> seq_base_;
+  std::optional<SequenceMeter> seq_meter_;
   void prime_sequence_meters();
   long k_out_ = 0;  // the next output instant: k_out_·output_step_s
 
@@ -359,7 +342,6 @@ EmtRun::EmtRun(const Scenario& s, const EmtOptions& options)
   attach_devices();
   set_up_outputs();
   for (auto& g : net_.grid_sources) g.frame.reset(w0_, h_, 0.0, 0.0);
-  seq_back_.reset(-w0_, h_, 0.0, 0.0);
   schedule_switchings();
   i_last_.assign(static_cast<std::size_t>(circuit_.num_elements()), 0.0);
   i_before_.assign(i_last_.size(), 0.0);
@@ -434,8 +416,7 @@ void EmtRun::set_up_outputs() {
     if (layout_.metered(c) && (c < seq_begin || c >= seq_end)) metered_.push_back(c);
   meters_.emplace(metered_.size());
   if (layout_.has_sequence_channels()) {
-    seq_row_.assign(kSequenceMeters * devices_.all.size(), 0.0);
-    seq_meters_.emplace(seq_row_.size());
+    seq_meter_.emplace(devices_.all.size(), period_);
     seq_base_.assign(devices_.all.size(), 1.0);
     for (std::size_t i = 0; i < devices_.all.size(); ++i)
       for (const GflConverter* c : devices_.converters)
@@ -449,23 +430,16 @@ void EmtRun::set_up_outputs() {
 // sequences from the first sample instead of a partial cycle's (a U2 of 1 pu at t = 0).
 void EmtRun::prime_sequence_meters() {
   const Eigen::VectorXcd v0 = network_phasors(s_, devices_);
-  const auto steps = static_cast<long>(std::ceil(period_ / h_ - 1e-9));
-  std::vector<double> scratch(seq_row_.size());
-  for (long n = steps; n >= 1; --n) {
-    const double t = -static_cast<double>(n) * h_;
-    const Complex back = unit_phasor(-w0_ * t);
-    for (std::size_t i = 0; i < devices_.all.size(); ++i) {
+  seq_meter_->prime([&](double t, double* x) {
+    for (std::size_t i = 0; i < devices_.all.size(); ++i, x += SequenceMeter::kValues) {
       const Device& d = *devices_.all[i];
       const Complex v = v0(static_cast<Eigen::Index>(d.bus())), cur = d.operating_injection();
-      double v_abc[3], i_abc[3];
       for (int k = 0; k < 3; ++k) {
-        v_abc[k] = phase_value(v, w0_ * t, k);
-        i_abc[k] = phase_value(cur, w0_ * t, k);
+        x[k] = phase_value(v, w0_ * t, k);
+        x[3 + k] = phase_value(cur, w0_ * t, k);
       }
-      sequence_samples(&scratch[kSequenceMeters * i], v_abc, i_abc, back);
     }
-    seq_meters_->add(h_, scratch, period_);
-  }
+  });
 }
 
 void EmtRun::schedule_switchings() {
@@ -564,7 +538,7 @@ void EmtRun::fill_row(double dt) {
         double& x = row_now_[layout_.fault_column(f) + k];
         x = std::sqrt(std::max(x, 0.0));
       }
-  if (layout_.has_sequence_channels()) fill_sequences(dt, full);
+  if (layout_.has_sequence_channels()) fill_sequences(full);
   if (full) layout_.fill_unprefixed(row_now_);
   if (options_.waveforms) try {
       std::vector<double> w(7, 0.0);
@@ -577,30 +551,25 @@ void EmtRun::fill_row(double dt) {
     }
 }
 
-void EmtRun::fill_sequences(double dt, bool full) {
-  const Complex back = seq_back_.advance(circuit_.t(), 0.0);
+void EmtRun::fill_sequences(bool full) {
   const std::size_t n = devices_.all.size();
+  double* in = seq_meter_->input(circuit_.t());
   for (std::size_t i = 0; i < n; ++i) {
     const Device& d = *devices_.all[i];
-    double v_abc[3], i_abc[3] = {0.0, 0.0, 0.0};
-    d.emt_bus_currents(i_abc);  // a device without currents gives zeros
-    for (int k = 0; k < 3; ++k) v_abc[k] = circuit_.voltage(bus_node(d.bus(), k));
-    sequence_samples(&seq_row_[kSequenceMeters * i], v_abc, i_abc, back);
+    double* x = in + SequenceMeter::kValues * i;
+    for (int k = 0; k < 3; ++k) x[k] = circuit_.voltage(bus_node(d.bus(), k));
+    x[3] = x[4] = x[5] = 0.0;
+    d.emt_bus_currents(x + 3);  // a device without currents gives zeros
   }
-  seq_meters_->add(dt, seq_row_, period_, full);
+  seq_meter_->step(circuit_.t());
   if (!full) return;
-  // A sinusoid Re(X·e^{jω0t}) averages to X/2 times e^{−jω0t} over a cycle; Fortescue,
-  // amplitude-invariant (SPEC.md §2b).
+  // Fortescue, amplitude-invariant (SPEC.md §2b), on the fundamentals.
   const Complex a = unit_phasor(kTwoPiThird), a2 = std::conj(a);
   for (std::size_t i = 0; i < n; ++i) {
-    const double* x = &seq_row_[kSequenceMeters * i];
-    Complex v[3], c[3];
-    double peak = 0.0;
-    for (int k = 0; k < 3; ++k, x += 5) {
-      v[k] = 2.0 * Complex(x[0], x[1]);
-      c[k] = 2.0 * Complex(x[2], x[3]);
-      peak = std::max(peak, std::sqrt(std::max(2.0 * x[4], 0.0)));
-    }
+    const SequenceMeter::Reading m = seq_meter_->reading(i);
+    const Complex* v = m.v;
+    const Complex* c = m.i;
+    const double peak = std::max({m.i_rms[0], m.i_rms[1], m.i_rms[2]});
     double* out = row_now_.data() + layout_.sequence_column(i);
     out[0] = std::abs(v[0] + a * v[1] + a2 * v[2]) / 3.0;
     out[1] = std::abs(v[0] + a2 * v[1] + a * v[2]) / 3.0;
