@@ -221,6 +221,8 @@ class EmtRun {
   // currents, its largest phase current's one-cycle rms.
   // `full`: the channels written (else the meters only take the step's samples).
   void fill_sequences(bool full);
+  // seq_out_ from the meters' present reading.
+  void fortescue_channels();
   // Output rows at the multiples of output_step_s passed by the last step.
   void emit();
   // A diverged or non-finite state ends the run: the EMT engine never reports garbage.
@@ -273,6 +275,10 @@ class EmtRun {
   // base (S_c/S_b for a converter, 1 for the system base).
   std::vector<double> seq_base_;
   std::optional<SequenceMeter> seq_meter_;
+  // The sequence channels (kSequenceChannels a device) of the reading after seq_samples_
+  // samples: the rows between two samples read the same.
+  std::vector<double> seq_out_;
+  long seq_samples_ = -1;
   void prime_sequence_meters();
   long k_out_ = 0;  // the next output instant: k_out_·output_step_s
 
@@ -417,6 +423,7 @@ void EmtRun::set_up_outputs() {
   meters_.emplace(metered_.size());
   if (layout_.has_sequence_channels()) {
     seq_meter_.emplace(devices_.all.size(), period_);
+    seq_out_.assign(OutputLayout::kSequenceChannels * devices_.all.size(), 0.0);
     seq_base_.assign(devices_.all.size(), 1.0);
     for (std::size_t i = 0; i < devices_.all.size(); ++i)
       for (const GflConverter* c : devices_.converters)
@@ -553,24 +560,38 @@ void EmtRun::fill_row(double dt) {
 
 void EmtRun::fill_sequences(bool full) {
   const std::size_t n = devices_.all.size();
-  double* in = seq_meter_->input(circuit_.t());
-  for (std::size_t i = 0; i < n; ++i) {
-    const Device& d = *devices_.all[i];
-    double* x = in + SequenceMeter::kValues * i;
-    for (int k = 0; k < 3; ++k) x[k] = circuit_.voltage(bus_node(d.bus(), k));
-    x[3] = x[4] = x[5] = 0.0;
-    d.emt_bus_currents(x + 3);  // a device without currents gives zeros
+  const double t = circuit_.t();
+  // The meters sample 128 times a cycle: a step's values only when a sample may need them.
+  if (seq_meter_->wants(t, 2.0 * h_)) {
+    double* in = seq_meter_->input(t);
+    for (std::size_t i = 0; i < n; ++i) {
+      const Device& d = *devices_.all[i];
+      double* x = in + SequenceMeter::kValues * i;
+      for (int k = 0; k < 3; ++k) x[k] = circuit_.voltage(bus_node(d.bus(), k));
+      x[3] = x[4] = x[5] = 0.0;
+      d.emt_bus_currents(x + 3);  // a device without currents gives zeros
+    }
+    seq_meter_->step(t);
   }
-  seq_meter_->step(circuit_.t());
   if (!full) return;
+  if (seq_samples_ != seq_meter_->samples()) {
+    seq_samples_ = seq_meter_->samples();
+    fortescue_channels();
+  }
+  for (std::size_t i = 0; i < n; ++i)
+    std::copy_n(&seq_out_[OutputLayout::kSequenceChannels * i], OutputLayout::kSequenceChannels,
+                row_now_.data() + layout_.sequence_column(i));
+}
+
+void EmtRun::fortescue_channels() {
   // Fortescue, amplitude-invariant (SPEC.md §2b), on the fundamentals.
   const Complex a = unit_phasor(kTwoPiThird), a2 = std::conj(a);
-  for (std::size_t i = 0; i < n; ++i) {
+  for (std::size_t i = 0; i < devices_.all.size(); ++i) {
     const SequenceMeter::Reading m = seq_meter_->reading(i);
     const Complex* v = m.v;
     const Complex* c = m.i;
     const double peak = std::max({m.i_rms[0], m.i_rms[1], m.i_rms[2]});
-    double* out = row_now_.data() + layout_.sequence_column(i);
+    double* out = &seq_out_[OutputLayout::kSequenceChannels * i];
     out[0] = std::abs(v[0] + a * v[1] + a2 * v[2]) / 3.0;
     out[1] = std::abs(v[0] + a2 * v[1] + a * v[2]) / 3.0;
     out[2] = std::abs(v[0] + v[1] + v[2]) / 3.0;

@@ -43,6 +43,11 @@ class SequenceMeter {
   // samples due at t from its values.
   double* input(double t);
   void step(double t);
+  // Whether a step ending at t must be given: a sample is due within `span` after t. With
+  // span = twice the longest step, the steps left out are none of the three around a sample.
+  bool wants(double t, double span) const { return instant(next_) <= t + span + 1e-9 * dt_; }
+  // The samples taken so far (their count changes when the reading may have).
+  long samples() const { return next_; }
 
   // One device's reading: the phasors of its three phase voltages and currents (a sinusoid
   // Re(X·e^{jω0t}) gives X) and each phase current's one-cycle rms on the peak base,
