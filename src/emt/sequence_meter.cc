@@ -54,6 +54,7 @@ void SequenceMeter::take_at(long j, double tj) {
   const double* now = buf_[0];
   const double* x[3] = {now, now, now};
   double w[3] = {1.0, 0.0, 0.0};
+  bool linear = false;
   if (steps_ >= 2) {
     // Lagrange through the last three steps (t2 < t1 < t0): a sinusoid's sample within
     // (ω0·h)³/16 of it (3e-8 of the amplitude at 20 µs and 60 Hz; a straight line's (ω0·h)²/8,
@@ -64,7 +65,15 @@ void SequenceMeter::take_at(long j, double tj) {
     w[0] = (tj - t1) * (tj - t2) / ((t0 - t1) * (t0 - t2));
     w[1] = (tj - t0) * (tj - t2) / ((t1 - t0) * (t1 - t2));
     w[2] = (tj - t0) * (tj - t1) / ((t2 - t0) * (t2 - t1));
-  } else if (steps_ == 1) {
+    // Evenly spaced steps give weights within [−1/8, 1], a step ten times its predecessor within
+    // ±3; one after a step 30 times shorter (shortened to a current zero, 1 ns) makes the parabola
+    // a difference quotient over that step, which a switching's jump in it would blow up: then
+    // the straight line between the last two steps.
+    if (std::max({std::fabs(w[0]), std::fabs(w[1]), std::fabs(w[2])}) > 8.0) linear = true;
+  }
+  if (linear || steps_ == 1) {
+    x[2] = now;
+    w[2] = 0.0;
     const double a = std::clamp((tj - t_[1]) / (t_[0] - t_[1]), 0.0, 1.0);
     x[1] = buf_[1];
     w[0] = a;

@@ -94,12 +94,47 @@ TEST(SequenceMeter, DcOffsetAndIrregularStepsCancel) {
   for (int n = 0; t < 0.3; ++n) {
     s.at(t, m.input(t));
     m.step(t);
-    t += (n % 7 == 3) ? 3.1e-6 : (n % 11 == 5 ? 200e-6 : 20e-6);
+    // (A long step right after a short one takes the straight line: the next test.)
+    t += (n % 7 == 3 && n % 11 != 4) ? 3.1e-6 : (n % 11 == 5 ? 200e-6 : 20e-6);
   }
   const SequenceMeter::Reading r = m.reading(0);
   EXPECT_NEAR(std::abs(positive(r.v)), 0.9, 1e-5);
   EXPECT_NEAR(std::abs(negative(r.v)), 0.2, 1e-5);
   EXPECT_NEAR(std::abs(negative(r.i)), 0.3, 1e-5);
+}
+
+// A step shortened to 1 ns (to a current zero) with a switching's jump in it: the next sample
+// is not the parabola through it (a difference quotient over 1 ns, 1e4 times the jump) but the
+// straight line between the last two steps; a cycle after the jump (a DC step on phase a) the
+// reading is the sinusoids' again.
+TEST(SequenceMeter, AJumpInAShortStepDoesNotBlowUpTheSample) {
+  Signals s = unbalanced();
+  SequenceMeter m(1, 1.0 / kF);
+  m.prime([&](double t, double* x) { s.at(t, x); });
+  // Sample 768 is at 0.1 s (six cycles): the steps 20 µs to 0.09998 s, one of 10 µs, the 1 ns
+  // one (the jump), then 20 µs ones: the sample lies in the step after the short one.
+  const double h = 20e-6, t_jump = 0.1 - 10e-6 + 1e-9;
+  ASSERT_NEAR(m.instant(768), 0.1, 1e-15);
+  std::vector<double> times;
+  for (int n = 0; n <= 4999; ++n) times.push_back(n * h);
+  times.push_back(0.1 - 10e-6);
+  times.push_back(t_jump);
+  for (int n = 1; n <= 5000; ++n) times.push_back(t_jump + n * h);
+  double worst = 0.0;
+  for (const double t : times) {
+    s.v_dc = t >= t_jump ? 0.5 : 0.0;
+    s.at(t, m.input(t));
+    m.step(t);
+    if (t > t_jump && t < t_jump + 1.0 / kF) {
+      const SequenceMeter::Reading r = m.reading(0);
+      worst = std::max(worst, std::abs(positive(r.v)));
+    }
+  }
+  // 0.9 and at most the jump's own 0.5·(2/3)·(k/N) on the positive sequence.
+  EXPECT_LT(worst, 0.9 + 0.5 * 2.0 / 3.0 + 1e-6);
+  const SequenceMeter::Reading r = m.reading(0);
+  EXPECT_NEAR(std::abs(positive(r.v)), 0.9, 1e-6);
+  EXPECT_NEAR(std::abs(negative(r.v)), 0.2, 1e-6);
 }
 
 // Unprimed, the first cycle is the meter's fill: a third of a cycle in, a third of the
@@ -109,7 +144,7 @@ TEST(SequenceMeter, UnprimedFillsOverTheFirstCycle) {
   s.v1 = 1.0;
   const SequenceMeter::Reading r = run(s, 1.0 / kF / 384.0, 1.0 / kF / 3.0 - 1e-12, false);
   // Samples 0..42 of 128 taken: 43/128 of the phasor.
-  EXPECT_NEAR(std::abs(positive(r.v)), 43.0 / 128.0, 2e-3);
+  EXPECT_NEAR(std::abs(positive(r.v)), 43.0 / 128.0, 1e-6);
 }
 
 }  // namespace
