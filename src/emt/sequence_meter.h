@@ -1,8 +1,9 @@
 // The EMT engine's sequence meters (a scenario with an unbalanced fault): per device the
 // one-cycle DFT of its bus's three phase voltages and of its three phase currents, and the mean
 // of each phase current's square, as PSCAD's on-line FFT takes them: a fixed number of samples
-// per cycle at the instants j·T/N (not every step), each the linear interpolation between the two
-// steps around it, and the window exactly the last N samples (one period). A pure sinusoid's
+// per cycle at the instants j·T/N (not every step), each interpolated through the last three
+// steps (a parabola; the straight line between the last two after a very short step), and the
+// window exactly the last N samples (one period). A pure sinusoid's
 // phasor is then exact (the N-point DFT of a sampled sinusoid), its DC offset and harmonics up to
 // the (N−2)th cancel, and e^{−jω0·t_j} = e^{−j2πj/N} is a table. docs/MODEL.md §16.
 #pragma once
