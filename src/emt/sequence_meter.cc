@@ -22,6 +22,7 @@ SequenceMeter::SequenceMeter(std::size_t devices, double period_s)
 }
 
 void SequenceMeter::take(long j, const double* const x[3], const double w[3]) {
+  if (devices_ == 0) return;  // a circuit without metered devices: empty rings
   const auto slot = static_cast<std::size_t>(((j % kSamples) + kSamples) % kSamples);
   const Complex back = back_[slot];
   double* row = &ring_[slot * kSums * devices_];
