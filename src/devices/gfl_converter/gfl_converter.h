@@ -202,7 +202,8 @@ class GflConverter final : public Device {
     bool limiting = false;                  // the fast current limit acted in the last step
     // Under unbalance (docs/MODEL.md §16; `dual`: the scenario has an unbalanced fault, a
     // negative-sequence law or a DDSRF PLL): the DDSRF decoupling of the PCC voltage and of the
-    // current (control/ddsrf.h), the negative-sequence current loop in the frame −θ (written
+    // current (control/ddsrf.h; the current's for the channels), the negative-sequence current
+    // loop in the frame −θ (written
     // in the conjugate frame: its values are phasors times the positive frame's rotation), the
     // averaged model's filter three-wire (a coupled source with an open zero sequence).
     bool dual = false;

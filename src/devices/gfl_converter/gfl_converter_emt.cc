@@ -343,12 +343,13 @@ void GflConverter::emt_measure_dual(double dt) {
   x.theta_meas = std::atan2(x.uq_m, x.ud_m);
 }
 
-// The averaged model's dual-sequence current control: the filter current decoupled by the DDSRF
-// into I1 (frame θ) and I2 (frame −θ), a PI in each with the cross-decoupling ω·L of its frame,
-// tuned as the single PI (closed loop = the lag T_i), the PCC voltage fed forward whole (each
-// sequence in its frame); the fast current limit on the predicted phase currents. Returns the power
-// at the converter's terminal (converter pu), instantaneous: its 2ω ripple under unbalance drives
-// the DC link.
+// The averaged model's dual-sequence current control: a PI in the positive frame (θ) and one in
+// the negative frame (−θ) on the sampled current's error (a resonant controller at ±ω in the
+// stationary frame; each sequence's envelope the lag T_i), the PCC voltage fed forward whole
+// (each sequence in its frame); the fast current limit on the predicted phase currents. The
+// DDSRF of the current gives the I1, I2 of the channels only. Returns the power at the
+// converter's terminal (converter pu), instantaneous: its 2ω ripple under unbalance drives the
+// DC link.
 double GflConverter::emt_advance_averaged_dual(double dt, const SequenceCommand& cmd) {
   Emt& x = emt_;
   const EmtCircuit& c = *x.circuit;
