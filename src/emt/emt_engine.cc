@@ -85,19 +85,6 @@ class Meters {
   // (the averages are read only at the output rows; the sums are kept every step).
   void add(double dt, std::vector<double>& row, const std::vector<std::size_t>& cols, double period,
            bool write = true) {
-    add_samples(
-        dt, row.data(), [&cols](std::size_t m) { return cols[m]; }, period, write);
-  }
-  // The same with meter m's sample at row[m] (a contiguous row: loops the compiler vectorises).
-  void add(double dt, std::vector<double>& row, double period, bool write = true) {
-    IBRSIM_CHECK(row.size() == n_, "a meter row of another size");
-    add_samples(
-        dt, row.data(), [](std::size_t m) { return m; }, period, write);
-  }
-
- private:
-  template <class Column>
-  void add_samples(double dt, double* row, Column col, double period, bool write) {
     if (n_ == 0) return;
     if (count_ == cap_) grow();
     std::size_t tail = head_ + count_;
@@ -106,7 +93,7 @@ class Meters {
     double* __restrict slot = &val_[tail * n_];
     double* __restrict sum = sum_.data();
     for (std::size_t m = 0; m < n_; ++m) {
-      const double v = row[col(m)];
+      const double v = row[cols[m]];
       slot[m] = v;
       sum[m] += dt * v;
     }
@@ -121,8 +108,10 @@ class Meters {
       --count_;
     }
     if (!write) return;
-    for (std::size_t m = 0; m < n_; ++m) row[col(m)] = span_ > 0.0 ? sum[m] / span_ : slot[m];
+    for (std::size_t m = 0; m < n_; ++m) row[cols[m]] = span_ > 0.0 ? sum[m] / span_ : slot[m];
   }
+
+ private:
   void grow() {
     const std::size_t cap = std::max<std::size_t>(64, 2 * cap_);
     std::vector<double> dt(cap), val(cap * n_);

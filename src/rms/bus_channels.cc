@@ -23,9 +23,7 @@ std::vector<std::size_t> channel_ports(const DeviceSet& d, const OutputLayout& l
 
 RmsBusChannels::RmsBusChannels(const Scenario& s, const DeviceSet& d, const OutputLayout& layout,
                                const NetworkRows& rows)
-    : layout_(&layout), devices_(d.all.size()), fault_buses_(unbalanced_fault_buses(s)) {
-  const std::vector<std::size_t> ends = open_conductor_buses(s);
-  fault_buses_.insert(fault_buses_.end(), ends.begin(), ends.end());
+    : layout_(&layout), devices_(d.all.size()), fault_buses_(negative_sequence_coupling_buses(s)) {
   if (dynamic_cast<const BusRows*>(&rows)) {
     for (std::size_t bus : layout.buses()) node_.push_back(*rows.node_of_bus(bus));
   } else {

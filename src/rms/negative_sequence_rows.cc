@@ -16,10 +16,7 @@ NegativeSequenceRows::NegativeSequenceRows(const Scenario& s, const DeviceSet& d
       sources_(std::move(sources)),
       shunts_(device_sequence_shunts(d, s.network.buses.size())) {
   for (std::size_t i : sources_) source_bus_.push_back(d.all[i]->bus());
-  std::vector<std::size_t> buses = unbalanced_fault_buses(s);
-  const std::vector<std::size_t> ends = open_conductor_buses(s);
-  buses.insert(buses.end(), ends.begin(), ends.end());
-  for (std::size_t bus : buses) {
+  for (std::size_t bus : negative_sequence_coupling_buses(s)) {
     const std::optional<std::size_t> node = net.node_of_bus(bus);
     IBRSIM_CHECK(node.has_value(), "an unbalanced fault's bus is not a node of the network rows");
     if (std::find(fault_nodes_.begin(), fault_nodes_.end(), *node) == fault_nodes_.end())
@@ -130,33 +127,26 @@ FaultSequenceSolution NegativeSequenceRows::fault_solution(const double* y,
   return solve_fault_sequences(*top_->fault, Complex(y[2 * n], y[2 * n + 1]), e2(*top_, i2));
 }
 
-Complex NegativeSequenceRows::v2_at(std::size_t bus, const FaultSequenceSolution& fs,
-                                    const BreakSequenceSolution& bs, const Complex* i2) const {
+Complex NegativeSequenceRows::negative_sequence_voltage_at(std::size_t bus, const Solution& sol,
+                                                           const Complex* i2) const {
   Complex v = 0.0;
   for (std::size_t j = 0; j < sources_.size(); ++j) v += top_->z2[j][bus] * i2[j];
-  if (top_->fault) v += negative_sequence_voltage(*top_->fault, fs, bus);
-  if (top_->oc) v += negative_sequence_voltage(*top_->oc, bs, bus);
+  if (top_->fault) v += negative_sequence_voltage(*top_->fault, sol.fault, bus);
+  if (top_->oc) v += negative_sequence_voltage(*top_->oc, sol.brk, bus);
   return v;
 }
 
-Complex NegativeSequenceRows::negative_sequence_voltage_at(std::size_t bus, const double* y,
-                                                           const Complex* i2) const {
-  return v2_at(bus, fault_solution(y, i2), break_solution(y, i2), i2);
-}
-
-Complex NegativeSequenceRows::zero_sequence_voltage_at(std::size_t bus, const double* y,
-                                                       const Complex* i2) const {
-  if (top_->fault) return zero_sequence_voltage(*top_->fault, fault_solution(y, i2), bus);
-  if (top_->oc) return zero_sequence_voltage(*top_->oc, break_solution(y, i2), bus);
+Complex NegativeSequenceRows::zero_sequence_voltage_at(std::size_t bus, const Solution& sol) const {
+  if (top_->fault) return zero_sequence_voltage(*top_->fault, sol.fault, bus);
+  if (top_->oc) return zero_sequence_voltage(*top_->oc, sol.brk, bus);
   return 0.0;
 }
 
 void NegativeSequenceRows::residual(const double* y, const double* v2, const Complex* i2,
                                     double* r) const {
-  const FaultSequenceSolution fs = fault_solution(y, i2);
-  const BreakSequenceSolution bs = break_solution(y, i2);
+  const Solution sol = solution(y, i2);
   for (std::size_t m = 0; m < sources_.size(); ++m) {
-    const Complex v = v2_at(source_bus_[m], fs, bs, i2);
+    const Complex v = negative_sequence_voltage_at(source_bus_[m], sol, i2);
     r[2 * m] = v2[2 * m] - v.real();
     r[2 * m + 1] = v2[2 * m + 1] - v.imag();
   }

@@ -64,16 +64,23 @@ class NegativeSequenceRows {
   // For the output channels, in the topology in force: the unbalanced fault applied (nullptr
   // for none), its solution, and the negative-sequence voltage of any bus.
   const FaultSequenceEquivalent* unbalanced() const;
-  // The node of the unbalanced fault applied (none without one).
-  std::optional<std::size_t> unbalanced_node() const { return top_->fault_node; }
   FaultSequenceSolution fault_solution(const double* y, const Complex* i2) const;
-  // The applied open conductor (nullptr for none) and its break's solution at y.
-  const BreakSequenceEquivalent* open_conductor() const { return top_->oc ? &*top_->oc : nullptr; }
+  // The applied open conductor's break solution at y (empty for none).
   BreakSequenceSolution break_solution(const double* y, const Complex* i2) const;
-  // Bus `bus`'s negative-sequence voltage at y (the sources' and the applied fault's parts).
-  Complex negative_sequence_voltage_at(std::size_t bus, const double* y, const Complex* i2) const;
+  // Both solutions at y, for the voltages below (solved once for every bus asked).
+  struct Solution {
+    FaultSequenceSolution fault;
+    BreakSequenceSolution brk;
+  };
+  Solution solution(const double* y, const Complex* i2) const {
+    return {fault_solution(y, i2), break_solution(y, i2)};
+  }
+  // Bus `bus`'s negative-sequence voltage (the sources' and the applied fault's or break's
+  // parts).
+  Complex negative_sequence_voltage_at(std::size_t bus, const Solution& sol,
+                                       const Complex* i2) const;
   // Its zero-sequence voltage (the applied fault's or break's).
-  Complex zero_sequence_voltage_at(std::size_t bus, const double* y, const Complex* i2) const;
+  Complex zero_sequence_voltage_at(std::size_t bus, const Solution& sol) const;
 
  private:
   struct Topology {
@@ -90,8 +97,6 @@ class NegativeSequenceRows {
   };
   Topology build(const std::vector<bool>& active, const std::vector<bool>& tripped) const;
   Complex e2(const Topology& t, const Complex* i2) const;
-  Complex v2_at(std::size_t bus, const FaultSequenceSolution& fs, const BreakSequenceSolution& bs,
-                const Complex* i2) const;
 
   const Scenario* s_;
   const NetworkRows* net_;

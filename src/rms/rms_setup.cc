@@ -38,10 +38,8 @@ RmsNetwork set_up_rms_network(const Scenario& s, DeviceSet& devices) {
   // needs the positive-sequence voltage there (rms/negative_sequence_rows.h).
   std::vector<std::size_t> ports = devices.buses();
   if (!sources.empty()) {
-    const std::vector<std::size_t> faults = unbalanced_fault_buses(s);
-    const std::vector<std::size_t> ends = open_conductor_buses(s);
-    ports.insert(ports.end(), faults.begin(), faults.end());
-    ports.insert(ports.end(), ends.begin(), ends.end());
+    const std::vector<std::size_t> coupling = negative_sequence_coupling_buses(s);
+    ports.insert(ports.end(), coupling.begin(), coupling.end());
   }
   net.ports = std::make_unique<PortNetwork>(s, ports);
   net.ss = solve_steady_state(devices, *net.ports);

@@ -128,7 +128,7 @@ void RmsSequenceChannels::fill_with_sources(const RmsModel& model, double t, con
         break;
       }
   const FaultSequenceEquivalent* eq = neg.unbalanced();
-  const FaultSequenceSolution sol = neg.fault_solution(y, i2.data());
+  const NegativeSequenceRows::Solution sol = neg.solution(y, i2.data());
   const std::vector<bool>& active = model.faults();
   for (std::size_t f = 0; f < s_->faults.size(); ++f) {
     const FaultParams& fp = s_->faults[f];
@@ -138,7 +138,7 @@ void RmsSequenceChannels::fill_with_sources(const RmsModel& model, double t, con
     if (!active[f]) continue;
     if (!fp.balanced()) {
       if (eq->zero.open && fp.grounded()) no_zero_path_[f] = true;
-      for (int k = 0; k < 3; ++k) out[k] = std::abs(sol.i_abc[static_cast<std::size_t>(k)]);
+      for (int k = 0; k < 3; ++k) out[k] = std::abs(sol.fault.i_abc[static_cast<std::size_t>(k)]);
       continue;
     }
     const auto [v_th, z_th] = fault_thevenin(f, active, model.tripped(), current);
@@ -149,8 +149,8 @@ void RmsSequenceChannels::fill_with_sources(const RmsModel& model, double t, con
     const std::size_t bus = dev.bus();
     const std::optional<std::size_t> m = neg.source_of_device(i);
     put_device(i, dev, model.device_voltage(i, y),
-               neg.negative_sequence_voltage_at(bus, y, i2.data()),
-               neg.zero_sequence_voltage_at(bus, y, i2.data()), inj[i],
+               neg.negative_sequence_voltage_at(bus, sol, i2.data()),
+               neg.zero_sequence_voltage_at(bus, sol), inj[i],
                m ? std::optional<Complex>(i2[*m]) : std::nullopt, row);
   }
 }

@@ -85,15 +85,10 @@ bool zero_sequence_open(const Scenario& s, std::size_t f, const DeviceSequenceSh
   return sequence_column(s.network, Sequence::kZero, fp.bus, seq).open;
 }
 
-std::vector<std::size_t> unbalanced_fault_buses(const Scenario& s) {
+std::vector<std::size_t> negative_sequence_coupling_buses(const Scenario& s) {
   std::vector<std::size_t> buses;
   for (const FaultParams& f : s.faults)
     if (!f.balanced() && !f.open_conductor()) buses.push_back(f.bus);
-  return buses;
-}
-
-std::vector<std::size_t> open_conductor_buses(const Scenario& s) {
-  std::vector<std::size_t> buses;
   for (const FaultParams& f : s.faults)
     if (f.open_conductor()) {
       buses.push_back(f.bus);

@@ -25,12 +25,10 @@ DeviceSequenceShunts device_sequence_shunts(const DeviceSet& d, std::size_t buse
 
 // An unbalanced fault's connection in the sequence networks (SPEC.md §2b).
 UnbalancedFaultShape fault_shape(const FaultParams& f);
-// The buses of the scenario's unbalanced shunt faults (not open conductors), in fault order:
-// the ports the negative-sequence sources' coupling and its channels need.
-std::vector<std::size_t> unbalanced_fault_buses(const Scenario& s);
-// Both ends (from bus F, to bus T) of every open conductor's branch, in fault order: the ports
-// the negative-sequence sources' coupling through a break needs.
-std::vector<std::size_t> open_conductor_buses(const Scenario& s);
+// Where the negative-sequence sources couple into the positive-sequence network, the ports that
+// coupling and its channels need: the buses of the unbalanced shunt faults in fault order, then
+// both ends (from bus F, to bus T) of every open conductor's branch in fault order.
+std::vector<std::size_t> negative_sequence_coupling_buses(const Scenario& s);
 // The note of a grounded unbalanced fault (fault index f) whose bus has no zero-sequence path to
 // ground: both engines say it (the RMS engine where its sequence network is open, the EMT engine
 // from the pre-fault topology with the devices' zero-sequence shunts, zero_sequence_open).

@@ -117,7 +117,8 @@ Sequences rows_solution(const Scenario& s) {
   const BreakSequenceSolution b = net.negative->break_solution(y.data(), i2.data());
   const std::size_t bus_b = devices.all[0]->bus(), node_b = net.rows->node_of_device(0);
   return {b.i1, b.i2, b.i0, Complex(y[2 * node_b], y[2 * node_b + 1]),
-          net.negative->negative_sequence_voltage_at(bus_b, y.data(), i2.data())};
+          net.negative->negative_sequence_voltage_at(
+              bus_b, net.negative->solution(y.data(), i2.data()), i2.data())};
 }
 
 TEST(OpenConductorSourcesRms, RowsEqualThePhaseByPhaseSolution) {

@@ -54,6 +54,17 @@ double at(const TimeSeries& ts, const std::string& col, double t) {
   return best;
 }
 
+// The converter's channel `gfl.CH` at t in the RMS and the EMT run, and their δ_c changes on
+// fault (summary).
+std::array<double, 2> both_at(const SimulationResult& rms, const SimulationResult& emt,
+                              const char* ch, double t) {
+  return {at(rms.series, std::string("gfl.") + ch, t), at(emt.series, std::string("gfl.") + ch, t)};
+}
+std::array<double, 2> delta_changes(const SimulationResult& rms, const SimulationResult& emt) {
+  return {rms.summary["delta_change_on_fault_deg"].get<double>(),
+          emt.summary["delta_change_on_fault_deg"].get<double>()};
+}
+
 // |V1| and |V2| of the terminal waveforms' fundamental over the cycle ending at t.
 std::array<double, 2> emt_sequences(const TimeSeries& w, double t, double f_hz) {
   std::array<Complex, 3> v{};
@@ -159,12 +170,8 @@ void compare_laws(const std::string& type, const std::string& strategy, const st
   const SimulationResult emt = simulate_emt(s);
   const std::string what =
       type + " " + strategy + " " + neg + (binding ? " (limit binding)" : " (k2 0.5, I_max 1.5)");
-  auto both = [&](const char* ch) {
-    return std::array<double, 2>{at(rms.series, std::string("gfl.") + ch, kSettled),
-                                 at(emt.series, std::string("gfl.") + ch, kSettled)};
-  };
-  const double d_r = rms.summary["delta_change_on_fault_deg"].get<double>(),
-               d_e = emt.summary["delta_change_on_fault_deg"].get<double>();
+  auto both = [&](const char* ch) { return both_at(rms, emt, ch, kSettled); };
+  const auto [d_r, d_e] = delta_changes(rms, emt);
   const auto u1 = both("u1_pu"), u2 = both("u2_pu"), i2 = both("i2_pu"), pk = both("i_peak_pu");
   std::printf(
       "%s: delta change RMS %.2f EMT %.2f; U1 %.4f/%.4f U2 %.4f/%.4f I2 %.4f/%.4f "
@@ -251,12 +258,8 @@ TEST(UnbalancedCrossEngine, Case1CircuitWithAnOpenConductorAndANegativeSequenceS
       o.waveforms = true;
       const SimulationResult emt = simulate_emt(s, o);
       const std::string what = type + " " + neg;
-      auto both = [&](const char* ch) {
-        return std::array<double, 2>{at(rms.series, std::string("gfl.") + ch, kSettled),
-                                     at(emt.series, std::string("gfl.") + ch, kSettled)};
-      };
-      const double d_r = rms.summary["delta_change_on_fault_deg"].get<double>(),
-                   d_e = emt.summary["delta_change_on_fault_deg"].get<double>();
+      auto both = [&](const char* ch) { return both_at(rms, emt, ch, kSettled); };
+      const auto [d_r, d_e] = delta_changes(rms, emt);
       // EMT's U1, U2: the fundamental of the terminal waveforms over the cycle ending there (as
       // the open-conductor test above); the channels' own are printed beside them.
       const auto [e1, e2] = emt_sequences(emt.waveforms, kSettled, s.base.f_hz);
